@@ -1,0 +1,43 @@
+"""quadvmc: quadruped locomotion with PoE kinematics, Newton-Euler dynamics and a
+virtual spring-damping body controller, simulated in MuJoCo.
+
+Quick start::
+
+    import quadvmc as qv
+    robot = qv.Quadruped()                 # the paper's robot (Table 1) with our mass model
+    leg = robot.leg("RF")
+    T_sb = leg.fk([0.0, -0.7, 1.3])        # foot pose in the body frame {s}
+    theta = leg.ik(T_sb[:3, 3])            # back to joint angles
+"""
+
+from quadvmc.dynamics import LegDynamics
+from quadvmc.errors import (
+    FootUnreachable,
+    JointLimitError,
+    ParameterError,
+    QuadvmcError,
+    ShapeError,
+    SimulationError,
+)
+from quadvmc.kinematics import LegKinematics
+from quadvmc.params import LEG_NAMES, LinkInertia, RobotParams, paper_robot, small_robot
+from quadvmc.quadruped import Quadruped
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "LEG_NAMES",
+    "FootUnreachable",
+    "JointLimitError",
+    "LegDynamics",
+    "LegKinematics",
+    "LinkInertia",
+    "ParameterError",
+    "Quadruped",
+    "QuadvmcError",
+    "RobotParams",
+    "ShapeError",
+    "SimulationError",
+    "paper_robot",
+    "small_robot",
+]

@@ -1,0 +1,101 @@
+"""Error hierarchy of quadvmc.
+
+Every error keeps the data that caused it, so a caller can inspect the bad
+value instead of parsing a message.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class QuadvmcError(Exception):
+    """Base class of all quadvmc errors."""
+
+
+class ParameterError(QuadvmcError, ValueError):
+    """A parameter or input field has an invalid value.
+
+    Attributes:
+        field: Name of the offending field (dotted for nested configs).
+        value: The value that was received.
+    """
+
+    def __init__(self, field: str, value: object, reason: str) -> None:
+        self.field = field
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{field} = {value!r}: {reason}")
+
+
+class ShapeError(QuadvmcError, ValueError):
+    """An array argument has the wrong shape or contains NaN/inf."""
+
+    def __init__(self, name: str, expected: str, received: object) -> None:
+        self.name = name
+        self.expected = expected
+        self.received = received
+        super().__init__(f"{name}: expected {expected}, received {received}")
+
+
+class FootUnreachable(QuadvmcError, ValueError):
+    """An IK target lies outside the leg's workspace.
+
+    Attributes:
+        leg: Leg name (RF, LF, LH, RH).
+        distance: Distance [m] from the thigh joint to the target, in the leg plane.
+        reach: The reachable interval [min, max] of that distance [m].
+    """
+
+    def __init__(self, leg: str, distance: float, reach: tuple[float, float]) -> None:
+        self.leg = leg
+        self.distance = float(distance)
+        self.reach = (float(reach[0]), float(reach[1]))
+        super().__init__(
+            f"leg {leg}: target at distance {self.distance:.4f} m from the thigh joint is out "
+            f"of reach [{self.reach[0]:.4f}, {self.reach[1]:.4f}] m"
+        )
+
+
+class JointLimitError(QuadvmcError, ValueError):
+    """An IK solution exists but violates a joint position limit."""
+
+    def __init__(
+        self, leg: str, joint: str, angle: float, limits: tuple[float, float]
+    ) -> None:
+        self.leg = leg
+        self.joint = joint
+        self.angle = float(angle)
+        self.limits = (float(limits[0]), float(limits[1]))
+        super().__init__(
+            f"leg {leg}: target needs {joint} = {self.angle:.4f} rad, outside the joint "
+            f"limits [{self.limits[0]:.4f}, {self.limits[1]:.4f}] rad"
+        )
+
+
+class SimulationError(QuadvmcError, RuntimeError):
+    """A simulation diverged (NaN, MuJoCo warning)."""
+
+
+def as_array(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """Convert to a float array of a given shape, rejecting NaN and inf.
+
+    Args:
+        x: Array-like input.
+        shape: Expected shape; ``-1`` in a position accepts any length there.
+        name: Argument name used in the error message.
+
+    Raises:
+        ShapeError: When the shape differs or a value is not finite.
+    """
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(name, f"a float array of shape {shape}", repr(x)) from exc
+    if arr.ndim != len(shape) or any(
+        s != -1 and s != a for s, a in zip(shape, arr.shape, strict=False)
+    ):
+        raise ShapeError(name, f"shape {shape}", f"shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ShapeError(name, "finite values", f"non-finite values in {arr!r}")
+    return arr

@@ -1,0 +1,394 @@
+"""Leg kinematics by product of exponentials (paper sections 2 and 3.1).
+
+Frames (see ``docs/conventions.md``):
+
+* {s}: body frame at the CoM, x forward, y left, z up.
+* {c_i}: the hip (reference) frame of leg i, at the hip joint; its x axis points
+  up, y along m y_s, z along -m x_s (eq. 19, corrected). The hip axis is z_c.
+* {b_i}: the foot frame at the foot centre, parallel to {s} at zero angles.
+
+Joint angles are the paper's theta: zero is the leg straight down (eq. 11),
+positive about Table 3's screw axes: hip m(-1, 0, 0), thigh and calf
+iota(0, -1, 0). Positive hip moves the foot inward (adduction) on every leg;
+positive thigh and calf move a front foot forward and a hind foot backward.
+
+Two code paths compute the same quantities:
+
+* the general PoE path (:meth:`LegKinematics.fk`, :meth:`jacobian_space`),
+  literally eq. (7), (13) and the Jacobian columns Ad(e^{[S1]t1}...) S_i, and
+* closed-form expansions of the same products for the 1 kHz loop
+  (:meth:`foot_position_and_jacobian`, :meth:`fk_and_jacobian`) and their
+  batched forms; tests check that the two agree and that both agree with MuJoCo
+  and Pinocchio.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quadvmc import screws
+from quadvmc.errors import FootUnreachable, JointLimitError, ShapeError, as_array
+from quadvmc.params import JOINT_NAMES, RobotParams, leg_signs
+
+SINGULAR_TOL = 1e-9
+"""Distance [m] below which a foot target on the hip axis is treated as singular."""
+
+
+def _theta3(theta: object) -> tuple[float, float, float]:
+    """Fast validation of a joint vector for the per-tick paths."""
+    return _vec3(theta, "theta")
+
+
+class LegKinematics:
+    """Kinematics of one leg of a :class:`~quadvmc.params.RobotParams` robot.
+
+    Args:
+        robot: Robot parameters.
+        leg: Leg name, one of RF, LF, LH, RH.
+
+    Attributes:
+        name: The leg name.
+        m: +1 left, -1 right (eq. 2).
+        iota: +1 front, -1 hind (eq. 6, 12).
+        knee: Knee branch sign (+1: theta_3 > 0).
+        p_hip: Hip joint position (3,) in {s} [m].
+        S_s: Screw axes (6, 3) in {s}, columns hip, thigh, calf (Table 3).
+        S_c: Screw axes (6, 3) in {c} (Table 2).
+        M_sb: Foot home pose (4, 4) in {s} (eq. 11).
+        M_cb: Foot home pose (4, 4) in {c} (eq. 1).
+        T_sc: Pose (4, 4) of {c} in {s} (eq. 19).
+        limits: Joint limits (3, 2) [rad].
+    """
+
+    def __init__(self, robot: RobotParams, leg: str) -> None:
+        sg = leg_signs(leg)
+        self.robot = robot
+        self.name = sg.name
+        self.m = sg.m
+        self.iota = sg.iota
+        self.knee = robot.knee_sign[sg.index - 1]
+        self.l1, self.l2, self.l3 = robot.l1, robot.l2, robot.l3
+        self.p_hip = robot.hip_position(leg)
+        self.limits = robot.joint_limits(leg)
+        self._limits = tuple((float(lo), float(hi)) for lo, hi in self.limits)
+        L = self.l1 + self.l2 + self.l3
+        m, io = self.m, self.iota
+        w_hip = np.array([-m, 0.0, 0.0])
+        w_sag = np.array([0.0, -io, 0.0])
+        q = [
+            self.p_hip,
+            self.p_hip + np.array([0.0, 0.0, -self.l1]),
+            self.p_hip + np.array([0.0, 0.0, -self.l1 - self.l2]),
+        ]
+        self.joint_points_home = np.array(q)
+        self.S_s = np.column_stack(
+            [screws.screw_axis(w_hip, q[0]), screws.screw_axis(w_sag, q[1]),
+             screws.screw_axis(w_sag, q[2])]
+        )
+        self.M_sb = np.eye(4)
+        self.M_sb[:3, 3] = self.p_hip + np.array([0.0, 0.0, -L])
+        R_sc = np.array([[0.0, 0.0, -m], [0.0, m, 0.0], [1.0, 0.0, 0.0]])
+        self.T_sc = screws.rp_to_trans(R_sc, self.p_hip)
+        self.T_cs = screws.trans_inv(self.T_sc)
+        self.S_c = screws.adjoint(self.T_cs) @ self.S_s
+        self.M_cb = self.T_cs @ self.M_sb
+        self._Ad_cs = screws.adjoint(self.T_cs)
+        self._ph = (float(self.p_hip[0]), float(self.p_hip[1]), float(self.p_hip[2]))
+        self.reach = (abs(self.l2 - self.l3), self.l2 + self.l3)
+
+    # ----------------------------------------------------------- PoE (general)
+    def fk(self, theta: object, frame: str = "s") -> np.ndarray:
+        """Foot pose by the product of exponentials.
+
+        Implements eq. (13) for ``frame="s"`` (T_sb = e^{[S1]t1} e^{[S2]t2} e^{[S3]t3} M_sb)
+        and eq. (7) for ``frame="c"`` (T_cb, with Table 2's axes). T_sc @ T_cb = T_sb.
+
+        Args:
+            theta: Joint angles (3,) [rad].
+            frame: "s" (body) or "c" (hip reference frame).
+
+        Returns:
+            The (4, 4) pose of {b} in the chosen frame.
+        """
+        th = as_array(theta, (3,), "theta")
+        S, M = self._frame_axes(frame)
+        T = np.eye(4)
+        for i in range(3):
+            T = T @ screws.exp6(S[:, i] * th[i])
+        return T @ M
+
+    def jacobian_space(self, theta: object, frame: str = "s") -> np.ndarray:
+        """Space Jacobian (6, 3), columns Ad(e^{[S1]t1} ... e^{[S(i-1)]t(i-1)}) S_i.
+
+        ``frame="c"`` gives J_cb of eq. (15)-(16) and Table 4; ``frame="s"`` gives
+        J_sb = [Ad_T_sc] J_cb of eq. (22). V = J theta_dot is the foot twist
+        [omega; v] in that frame, v being the velocity of the point at the frame origin.
+        """
+        th = as_array(theta, (3,), "theta")
+        S, _ = self._frame_axes(frame)
+        J = np.zeros((6, 3))
+        T = np.eye(4)
+        for i in range(3):
+            J[:, i] = screws.adjoint(T) @ S[:, i]
+            T = T @ screws.exp6(S[:, i] * th[i])
+        return J
+
+    def jacobian_body(self, theta: object) -> np.ndarray:
+        """Body Jacobian J_b (6, 3) in the foot frame {b}: J_b = [Ad_{T_bs}] J_s."""
+        T_sb = self.fk(theta)
+        return screws.adjoint(screws.trans_inv(T_sb)) @ self.jacobian_space(theta)
+
+    def _frame_axes(self, frame: str) -> tuple[np.ndarray, np.ndarray]:
+        if frame == "s":
+            return self.S_s, self.M_sb
+        if frame == "c":
+            return self.S_c, self.M_cb
+        raise ShapeError("frame", "'s' or 'c'", repr(frame))
+
+    # ------------------------------------------------------ closed form (fast)
+    def foot_position(self, theta: object) -> np.ndarray:
+        """Foot centre p_foot_in_body (3,) [m]: the translation of eq. (13), expanded."""
+        t1, t2, t3 = _theta3(theta)
+        s1, c1 = math.sin(t1), math.cos(t1)
+        s2, c2 = math.sin(t2), math.cos(t2)
+        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
+        X = self.l2 * s2 + self.l3 * s23
+        r = self.l1 + self.l2 * c2 + self.l3 * c23
+        px, py, pz = self._ph
+        return np.array([px + self.iota * X, py - self.m * s1 * r, pz - c1 * r])
+
+    def foot_position_and_jacobian(self, theta: object) -> tuple[np.ndarray, np.ndarray]:
+        """Foot centre (3,) in {s} and the translational Jacobian d p / d theta (3, 3).
+
+        The translational rows equal R_sb times the linear rows of J_b (eq. 15),
+        i.e. the velocity of the foot point in {s}. Statics for a foot force f
+        exerted on the environment: tau = J^T f (eq. 23 with the wrench at the foot).
+        """
+        t1, t2, t3 = _theta3(theta)
+        s1, c1 = math.sin(t1), math.cos(t1)
+        s2, c2 = math.sin(t2), math.cos(t2)
+        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
+        l2, l3, m, io = self.l2, self.l3, self.m, self.iota
+        X = l2 * s2 + l3 * s23
+        r = self.l1 + l2 * c2 + l3 * c23
+        Xd2 = l2 * c2 + l3 * c23
+        px, py, pz = self._ph
+        # One allocation, two views: array construction dominates the cost here.
+        buf = np.array(
+            (
+                px + io * X, py - m * s1 * r, pz - c1 * r,
+                0.0, io * Xd2, io * l3 * c23,
+                -m * c1 * r, m * s1 * X, m * s1 * l3 * s23,
+                s1 * r, c1 * X, c1 * l3 * s23,
+            )
+        )
+        return buf[:3], buf[3:].reshape(3, 3)
+
+    def jacobian_foot(self, theta: object) -> np.ndarray:
+        """Translational foot Jacobian (3, 3) in {s}; see :meth:`foot_position_and_jacobian`."""
+        return self.foot_position_and_jacobian(theta)[1]
+
+    def fk_and_jacobian(self, theta: object) -> tuple[np.ndarray, np.ndarray]:
+        """Closed-form T_sb (4, 4) and space Jacobian J_s (6, 3) in {s}.
+
+        The same numbers as :meth:`fk` and :meth:`jacobian_space` (eq. 13, 22), with
+        the three exponentials multiplied out by hand for speed.
+        """
+        t1, t2, t3 = _theta3(theta)
+        s1, c1 = math.sin(t1), math.cos(t1)
+        s2, c2 = math.sin(t2), math.cos(t2)
+        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
+        l1, l2, l3, m, io = self.l1, self.l2, self.l3, self.m, self.iota
+        px, py, pz = self._ph
+        X = l2 * s2 + l3 * s23
+        r = l1 + l2 * c2 + l3 * c23
+        # R_sb = R_x(-m t1) R_y(-iota (t2 + t3))
+        sa, ca = -m * s1, c1
+        sb, cb = -io * s23, c23
+        w2x, w2y, w2z = 0.0, -io * c1, io * m * s1
+        q2x, q2y, q2z = px, py - m * s1 * l1, pz - c1 * l1
+        r3 = l1 + l2 * c2
+        q3x, q3y, q3z = px + io * l2 * s2, py - m * s1 * r3, pz - c1 * r3
+        # R_sb = R_x(-m t1) R_y(-iota (t2 + t3)); axes w1 = (-m, 0, 0) through the hip,
+        # w2 = w3 = R_x(-m t1)(0, -iota, 0); v = q x w.  One allocation, two views.
+        buf = np.array(
+            (
+                cb, 0.0, sb, px + io * X,
+                sa * sb, ca, -sa * cb, py - m * s1 * r,
+                -ca * sb, sa, ca * cb, pz - c1 * r,
+                0.0, 0.0, 0.0, 1.0,
+                -m, w2x, w2x,
+                0.0, w2y, w2y,
+                0.0, w2z, w2z,
+                0.0, q2y * w2z - q2z * w2y, q3y * w2z - q3z * w2y,
+                -pz * m, q2z * w2x - q2x * w2z, q3z * w2x - q3x * w2z,
+                py * m, q2x * w2y - q2y * w2x, q3x * w2y - q3y * w2x,
+            )
+        )
+        return buf[:16].reshape(4, 4), buf[16:].reshape(6, 3)
+
+    # ------------------------------------------------------------------ IK
+    def ik(self, p_foot_in_body: object, check_limits: bool = True,
+           limit_tol: float = 1e-9) -> np.ndarray:
+        """Analytic inverse kinematics (eq. 9-10, corrected) of the foot centre.
+
+        theta_1 = atan2(-m y, -z) of the foot relative to the hip; D = sqrt(y^2 + z^2) - l1
+        (eq. 10); theta_3 = knee * acos((X^2 + D^2 - l2^2 - l3^2) / (2 l2 l3)) with
+        X = iota x; theta_2 = atan2(X, D) - atan2(l3 sin t3, l2 + l3 cos t3).
+
+        Args:
+            p_foot_in_body: Target foot centre (3,) in {s} [m].
+            check_limits: Raise :class:`JointLimitError` outside the joint limits.
+            limit_tol: Slack [rad] allowed on the limits.
+
+        Raises:
+            FootUnreachable: The target is out of the leg's reach (names the leg,
+                the distance from the thigh joint and the reach).
+            JointLimitError: Reachable only outside the joint limits.
+        """
+        x, y, z = _vec3(p_foot_in_body)
+        t1, t2, t3 = self._ik_scalar(x, y, z)
+        if check_limits:
+            for j, t in enumerate((t1, t2, t3)):
+                lo, hi = self._limits[j]
+                if t < lo - limit_tol or t > hi + limit_tol:
+                    raise JointLimitError(self.name, JOINT_NAMES[j], t, (lo, hi))
+        return np.array((t1, t2, t3))
+
+    def _ik_scalar(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        px, py, pz = self._ph
+        dx, dy, dz = x - px, y - py, z - pz
+        r_yz = math.hypot(dy, dz)
+        if r_yz < SINGULAR_TOL:
+            raise FootUnreachable(self.name, 0.0, self.reach)
+        t1 = math.atan2(-self.m * dy, -dz)
+        D = r_yz - self.l1
+        X = self.iota * dx
+        d2 = X * X + D * D
+        d = math.sqrt(d2)
+        lo, hi = self.reach
+        if d > hi + 1e-12 or d < lo - 1e-12:
+            raise FootUnreachable(self.name, d, self.reach)
+        l2, l3 = self.l2, self.l3
+        c3 = max(-1.0, min(1.0, (d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)))
+        t3 = self.knee * math.acos(c3)
+        t2 = math.atan2(X, D) - math.atan2(l3 * math.sin(t3), l2 + l3 * math.cos(t3))
+        return t1, t2, t3
+
+    # ------------------------------------------------------------- batched
+    def foot_position_batch(self, theta: object) -> np.ndarray:
+        """Foot centres (N, 3) in {s} for joint angles (N, 3)."""
+        th = as_array(theta, (-1, 3), "theta")
+        s1, c1 = np.sin(th[:, 0]), np.cos(th[:, 0])
+        s2, c2 = np.sin(th[:, 1]), np.cos(th[:, 1])
+        t23 = th[:, 1] + th[:, 2]
+        s23, c23 = np.sin(t23), np.cos(t23)
+        X = self.l2 * s2 + self.l3 * s23
+        r = self.l1 + self.l2 * c2 + self.l3 * c23
+        out = np.empty_like(th)
+        out[:, 0] = self.p_hip[0] + self.iota * X
+        out[:, 1] = self.p_hip[1] - self.m * s1 * r
+        out[:, 2] = self.p_hip[2] - c1 * r
+        return out
+
+    def foot_position_and_jacobian_batch(self, theta: object) -> tuple[np.ndarray, np.ndarray]:
+        """Foot centres (N, 3) and translational Jacobians (N, 3, 3) for angles (N, 3)."""
+        th = as_array(theta, (-1, 3), "theta")
+        s1, c1 = np.sin(th[:, 0]), np.cos(th[:, 0])
+        s2, c2 = np.sin(th[:, 1]), np.cos(th[:, 1])
+        t23 = th[:, 1] + th[:, 2]
+        s23, c23 = np.sin(t23), np.cos(t23)
+        l2, l3, m, io = self.l2, self.l3, self.m, self.iota
+        X = l2 * s2 + l3 * s23
+        r = self.l1 + l2 * c2 + l3 * c23
+        Xd2 = l2 * c2 + l3 * c23
+        n = th.shape[0]
+        p = np.empty((n, 3))
+        p[:, 0] = self.p_hip[0] + io * X
+        p[:, 1] = self.p_hip[1] - m * s1 * r
+        p[:, 2] = self.p_hip[2] - c1 * r
+        J = np.empty((n, 3, 3))
+        J[:, 0, 0] = 0.0
+        J[:, 0, 1] = io * Xd2
+        J[:, 0, 2] = io * l3 * c23
+        J[:, 1, 0] = -m * c1 * r
+        J[:, 1, 1] = m * s1 * X
+        J[:, 1, 2] = m * s1 * l3 * s23
+        J[:, 2, 0] = s1 * r
+        J[:, 2, 1] = c1 * X
+        J[:, 2, 2] = c1 * l3 * s23
+        return p, J
+
+    def ik_batch(self, p_foot_in_body: object, on_error: str = "raise",
+                 check_limits: bool = True, limit_tol: float = 1e-9) -> np.ndarray:
+        """Inverse kinematics of many targets (N, 3) -> (N, 3).
+
+        Args:
+            p_foot_in_body: Targets (N, 3) in {s} [m].
+            on_error: "raise" raises for the first bad target (as :meth:`ik`);
+                "nan" fills rows of unreachable or out-of-limit targets with NaN.
+        """
+        if on_error not in ("raise", "nan"):
+            raise ShapeError("on_error", "'raise' or 'nan'", repr(on_error))
+        P = as_array(p_foot_in_body, (-1, 3), "p_foot_in_body")
+        d = P - self.p_hip
+        r_yz = np.hypot(d[:, 1], d[:, 2])
+        t1 = np.arctan2(-self.m * d[:, 1], -d[:, 2])
+        D = r_yz - self.l1
+        X = self.iota * d[:, 0]
+        d2 = X * X + D * D
+        dist = np.sqrt(d2)
+        l2, l3 = self.l2, self.l3
+        c3 = np.clip((d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3), -1.0, 1.0)
+        t3 = self.knee * np.arccos(c3)
+        t2 = np.arctan2(X, D) - np.arctan2(l3 * np.sin(t3), l2 + l3 * np.cos(t3))
+        out = np.column_stack([t1, t2, t3])
+        lo, hi = self.reach
+        bad_reach = (dist > hi + 1e-12) | (dist < lo - 1e-12) | (r_yz < SINGULAR_TOL)
+        bad_lim = np.zeros(len(P), dtype=bool)
+        if check_limits:
+            lim = self.limits
+            bad_lim = np.any((out < lim[:, 0] - limit_tol) | (out > lim[:, 1] + limit_tol), axis=1)
+        if on_error == "raise":
+            if bad_reach.any():
+                k = int(np.argmax(bad_reach))
+                raise FootUnreachable(self.name, float(dist[k]), self.reach)
+            if bad_lim.any():
+                k = int(np.argmax(bad_lim))
+                self.ik(P[k], check_limits=True, limit_tol=limit_tol)
+        out[bad_reach | bad_lim] = np.nan
+        return out
+
+
+def _vec3(p: object, name: str = "p_foot_in_body") -> tuple[float, float, float]:
+    """Fast validation of a 3-vector for the per-tick paths."""
+    try:
+        if isinstance(p, np.ndarray):
+            if p.shape != (3,):
+                raise ValueError
+            p = p.tolist()
+        x, y, z = p  # type: ignore[misc]
+        x, y, z = float(x), float(y), float(z)
+    except (TypeError, ValueError):
+        arr = np.asarray(p, dtype=object)
+        raise ShapeError(name, "shape (3,)", f"shape {arr.shape}") from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise ShapeError(name, "finite values", f"{[x, y, z]}")
+    return x, y, z
+
+
+def jacobian_statics(J: object, F: object) -> np.ndarray:
+    """Joint torques tau = J^T F (eq. 18, 23, 35).
+
+    Args:
+        J: Jacobian (6, n) or (3, n), in the frame in which F is expressed.
+        F: Wrench [m; f] (6,) or force (3,) exerted by the end effector on the
+            environment, in the same frame and about the same reference point as J.
+    """
+    J = np.asarray(J, dtype=float)
+    if J.ndim != 2 or J.shape[0] not in (3, 6):
+        raise ShapeError("J", "shape (6, n) or (3, n)", f"shape {J.shape}")
+    Fv = as_array(F, (J.shape[0],), "F")
+    return J.T @ Fv
