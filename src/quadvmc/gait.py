@@ -1,0 +1,661 @@
+"""Trot gait planning: compound-cycloid swing, stance trajectory, world->body transform.
+
+Implements section 4 of the paper (eq. 42-47), with the misprints of eq. 43 and
+eq. 45 fixed (see ``/work/shared/paper/README.md``).
+
+Frames
+------
+* {w} -- inertial world frame on the ground, z up; the robot walks along +x_w.
+* {s} -- body frame at the centre of mass (CoM), x forward, y left, z up.
+* {h} -- level *walking frame*: origin at the planned CoM, z up (parallel to z_w),
+  x along the walking direction (here x_w). It moves with the planned body, so
+  in {h} the planned CoM is always at the origin; at the planned (level)
+  attitude {h} and {s} coincide.
+
+The foot trajectories of eq. 42-44 are *relative to the hip* in {h}: the
+"+ a" and "- b" terms of the paper are the hip offset, and the stance line moves
+the foot backward by S while it stands on the ground, so they cannot be
+world-frame positions (the paper's {w} label is a misprint). Here
+
+    p_foot^h = hip_position(leg) + (x_rel, 0, z_rel),
+
+with ``hip_position(leg) = (iota a, m b, -h)`` from :class:`RobotParams`, x_rel
+the trajectory along the walking direction (-S/2 at lift-off, +S/2 at
+touch-down) and z_rel = -S0 + lift (S0 the stance height from the hip joint to
+the foot centre, lift >= 0 during swing only).
+
+The body plan follows from the stance feet: a stance foot is fixed in {w}, so the
+planned CoM advances along x_w by exactly what the stance feet move backward
+relative to the hips. The planned CoM is at (x_b(t), 0, z_com) in {w}, with the
+constant height z_com = h + S0 + foot_radius (the foot centre one foot radius
+above the ground), and a foot's planned world position is (x_b, 0, z_com) + p^h.
+To express a target in the *actual* body frame {s}, map the world position
+through the measured body pose with :func:`world_to_body` (eq. 45-47).
+
+Gait timeline
+-------------
+* ``0 <= t < stand_time``: all four feet in stance under the hips, nothing moves.
+* Then half cycles of length T_m (swing_time = stance_time): in even half cycles
+  k = 0, 2, ... the diagonal pair RF+LH swings while LF+RH stand; in odd half
+  cycles the pairs swap. Exactly two feet are always down.
+* Ramp: the step length and lift height of half cycle k are
+  S_k = S sigma(t_k / ramp_time), H_k = H sigma(t_k / ramp_time), with sigma the
+  smoothstep 3x^2 - 2x^3 evaluated at the centre t_k of that half cycle (time
+  from the start of walking). They are constant within a half cycle, so every
+  trajectory stays twice continuously differentiable (the compound cycloid
+  starts and ends each segment with zero velocity and acceleration) and the
+  stance feet stay exactly fixed in the world. The first half cycle is a half
+  step: the stance pair moves from under the hip (0) to -S_0/2 and the body
+  advances S_0/2; afterwards a foot touches down at +S_k/2 and lifts off at
+  -S_k/2 of the half cycle k it stands in, and the body advances S_k.
+* Once ramped the body advances S per half cycle (S / T_m on average, 0.5 m/s
+  with the defaults).
+
+Stance profiles
+---------------
+* ``"cycloid"`` (default, eq. 44): the stance foot follows the cycloid from
+  +S/2 to -S/2, so the body speed goes from 0 to 2 S / T_m and back to 0 in
+  every half cycle; in steady state the swing is exactly eq. 42-43.
+* ``"linear"``: the stance foot moves back at constant speed (constant body
+  speed S / T_m). The swing then follows the compound cycloid *in the world*
+  (zero world velocity and acceleration at lift-off and touch-down) minus the
+  body motion, so relative to the hip it lifts off and lands with the stance
+  velocity -S / T_m; it first moves back to about -0.61 S (and overshoots to
+  +0.61 S before landing) while lifted. The body speed is piecewise constant: it
+  jumps at the start of walking and between ramp steps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TypeGuard
+
+import numpy as np
+import numpy.typing as npt
+
+from quadvmc.errors import ParameterError, as_array
+from quadvmc.params import LEG_NAMES, RobotParams
+
+STANCE_PROFILES: tuple[str, ...] = ("cycloid", "linear")
+"""Known stance profiles of :class:`GaitParams`."""
+
+SWING_PAIRS: tuple[tuple[str, str], tuple[str, str]] = (("RF", "LH"), ("LF", "RH"))
+"""Diagonal pairs: the first swings in even half cycles, the second in odd ones."""
+
+_TWO_PI = 2.0 * math.pi
+_FOUR_PI = 4.0 * math.pi
+_LINEAR_SWING_REACH = 1.0 / 3.0 + math.sqrt(3.0) / (2.0 * math.pi)
+"""max |x_rel| / S of the linear profile's swing (at r = 1/6 and 5/6)."""
+
+
+# --------------------------------------------------------------------- validation
+def _is_real(value: object) -> TypeGuard[float]:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+def _check_positive(name: str, value: object) -> float:
+    if not _is_real(value) or not math.isfinite(value) or value <= 0:
+        raise ParameterError(name, value, "expected a positive finite number")
+    return float(value)
+
+
+def _check_nonnegative(name: str, value: object) -> float:
+    if not _is_real(value) or not math.isfinite(value) or value < 0:
+        raise ParameterError(name, value, "expected a non-negative finite number")
+    return float(value)
+
+
+def _time_array(t: npt.ArrayLike, duration: float, name: str = "t") -> np.ndarray:
+    """Validate times within one segment [0, duration] and clip rounding noise."""
+    try:
+        arr = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, t, "expected a number or an array of numbers [s]") from None
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(name, t, "expected finite times [s]")
+    tol = 1e-9 * duration
+    if np.any(arr < -tol) or np.any(arr > duration + tol):
+        raise ParameterError(name, t, f"expected times within [0, {duration}] s")
+    return np.clip(arr, 0.0, duration)
+
+
+# ------------------------------------------------------------------ parameters
+@dataclass(frozen=True)
+class GaitParams:
+    """Parameters of the trot gait (section 4 and the set-up of section 5).
+
+    Attributes:
+        swing_time: Swing duration T_m [s].
+        stance_time: Stance duration T - T_m [s]; must equal ``swing_time`` for a
+            trot with two feet always down.
+        step_length: Step length S [m] (foot travel relative to the hip per
+            half cycle, and the body's advance per half cycle). Zero trots in place.
+        lift_height: Maximum foot lift H [m].
+        stance_height: S0 [m], vertical distance from the hip joint to the foot
+            centre during stance.
+        stand_time: Time [s] standing still on four feet before walking (may be 0).
+        ramp_time: Time [s] over which S and H grow from 0 to full (may be 0).
+        stance_profile: ``"cycloid"`` (eq. 44) or ``"linear"`` (constant body speed).
+
+    Raises:
+        ParameterError: For a non-positive or non-finite value, an unknown
+            profile, or swing and stance times that differ.
+    """
+
+    swing_time: float = 0.5
+    stance_time: float = 0.5
+    step_length: float = 0.25
+    lift_height: float = 0.10
+    stance_height: float = 0.62
+    stand_time: float = 1.0
+    ramp_time: float = 1.0
+    stance_profile: str = "cycloid"
+
+    def __post_init__(self) -> None:
+        for name in ("swing_time", "stance_time", "lift_height", "stance_height"):
+            _check_positive(name, getattr(self, name))
+        for name in ("step_length", "stand_time", "ramp_time"):
+            _check_nonnegative(name, getattr(self, name))
+        if self.stance_profile not in STANCE_PROFILES:
+            raise ParameterError(
+                "stance_profile", self.stance_profile, f"expected one of {STANCE_PROFILES}"
+            )
+        if not math.isclose(self.swing_time, self.stance_time, rel_tol=1e-12, abs_tol=0.0):
+            raise ParameterError(
+                "stance_time",
+                self.stance_time,
+                f"a trot with two feet always down needs stance_time == swing_time "
+                f"({self.swing_time} s)",
+            )
+
+    @property
+    def cycle_time(self) -> float:
+        """Gait cycle T = swing_time + stance_time [s]."""
+        return self.swing_time + self.stance_time
+
+    @property
+    def average_speed(self) -> float:
+        """Average body speed once ramped, S / T_m [m/s]."""
+        return self.step_length / self.swing_time
+
+    def nominal_com_height(self, robot: RobotParams) -> float:
+        """Planned CoM height above the ground, h + S0 + foot_radius [m]."""
+        return robot.h + self.stance_height + robot.foot_radius
+
+
+# ------------------------------------------------------------ trajectory formulas
+def compound_cycloid_swing(
+    t: npt.ArrayLike, T_m: float, S: float, H: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Compound-cycloid ("zero-impact") swing relative to the stance point.
+
+    Implements eq. (42) for 0 <= t <= T_m/2 and the corrected eq. (43) for
+    T_m/2 <= t <= T_m, without the hip offset and the -S0 (see the module docstring):
+
+        x = S [t/T_m - sin(2 pi t/T_m) / (2 pi)] - S/2          (whole swing)
+        z = 2H [t/T_m - sin(4 pi t/T_m) / (4 pi)]               (first half)
+        z = 2H [1 - t/T_m + sin(4 pi t/T_m) / (4 pi)]           (second half)
+
+    x runs from -S/2 to +S/2, z from 0 up to H at T_m/2 and back to 0; velocity
+    and acceleration are zero at both ends.
+
+    Args:
+        t: Time since lift-off [s], a scalar or an array, within [0, T_m].
+        T_m: Swing duration [s].
+        S: Step length [m].
+        H: Lift height [m].
+
+    Returns:
+        (x, z, x_dot, z_dot, x_ddot, z_ddot) in [m], [m/s], [m/s^2], arrays of t's
+        shape (0-d for a scalar t).
+
+    Raises:
+        ParameterError: For a bad duration, length or height, or times outside [0, T_m].
+    """
+    T_m = _check_positive("T_m", T_m)
+    S = _check_nonnegative("S", S)
+    H = _check_nonnegative("H", H)
+    r = _time_array(t, T_m) / T_m
+    w = _TWO_PI * r
+    x = S * (r - np.sin(w) / _TWO_PI) - 0.5 * S
+    x_dot = S / T_m * (1.0 - np.cos(w))
+    x_ddot = _TWO_PI * S / T_m**2 * np.sin(w)
+    s2 = np.sin(2.0 * w)
+    c2 = np.cos(2.0 * w)
+    first = r <= 0.5
+    z = np.where(first, 2.0 * H * (r - s2 / _FOUR_PI), 2.0 * H * (1.0 - r + s2 / _FOUR_PI))
+    sign = np.where(first, 1.0, -1.0)
+    z_dot = sign * 2.0 * H / T_m * (1.0 - c2)
+    z_ddot = sign * 2.0 * _FOUR_PI * H / T_m**2 * s2
+    return x, z, x_dot, z_dot, x_ddot, z_ddot
+
+
+def cycloid_stance(
+    t: npt.ArrayLike, T_st: float, S: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cycloid stance trajectory relative to the stance point.
+
+    Implements eq. (44) with t measured from touch-down (the paper's t - T_m),
+    without the hip offset and the -S0:
+
+        x = -S [t/T_st - sin(2 pi t/T_st) / (2 pi)] + S/2,   z = 0.
+
+    x runs from +S/2 to -S/2 with zero velocity and acceleration at both ends.
+
+    Args:
+        t: Time since touch-down [s], a scalar or an array, within [0, T_st].
+        T_st: Stance duration [s].
+        S: Step length [m].
+
+    Returns:
+        (x, z, x_dot, z_dot, x_ddot, z_ddot), arrays of t's shape; z and its
+        derivatives are zero.
+
+    Raises:
+        ParameterError: For a bad duration or length, or times outside [0, T_st].
+    """
+    T_st = _check_positive("T_st", T_st)
+    S = _check_nonnegative("S", S)
+    r = _time_array(t, T_st) / T_st
+    w = _TWO_PI * r
+    zero = np.zeros_like(r)
+    x = -S * (r - np.sin(w) / _TWO_PI) + 0.5 * S
+    x_dot = -S / T_st * (1.0 - np.cos(w))
+    x_ddot = -_TWO_PI * S / T_st**2 * np.sin(w)
+    return x, zero, x_dot, zero.copy(), x_ddot, zero.copy()
+
+
+def linear_stance(
+    t: npt.ArrayLike, T_st: float, S: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Constant-speed stance trajectory relative to the stance point.
+
+    The alternative to eq. (44) for a constant body speed: x = S/2 - S t/T_st, z = 0.
+
+    Args:
+        t: Time since touch-down [s], a scalar or an array, within [0, T_st].
+        T_st: Stance duration [s].
+        S: Step length [m].
+
+    Returns:
+        (x, z, x_dot, z_dot, x_ddot, z_ddot), arrays of t's shape.
+
+    Raises:
+        ParameterError: For a bad duration or length, or times outside [0, T_st].
+    """
+    T_st = _check_positive("T_st", T_st)
+    S = _check_nonnegative("S", S)
+    r = _time_array(t, T_st) / T_st
+    zero = np.zeros_like(r)
+    x = 0.5 * S - S * r
+    x_dot = np.full_like(r, -S / T_st)
+    return x, zero, x_dot, zero.copy(), zero.copy(), zero.copy()
+
+
+# ------------------------------------------------------------------- transforms
+def rotation_axis_angle(omega_hat: npt.ArrayLike, theta: float) -> np.ndarray:
+    """Rotation matrix R_ws = Rot(omega_hat, theta) (Rodrigues' formula).
+
+    Implements eq. (45), with the missing "+" of its third row restored
+    (R[2, 0] = wx wz (1 - c) - wy s).
+
+    Args:
+        omega_hat: Unit rotation axis (3,).
+        theta: Rotation angle [rad] about ``omega_hat``.
+
+    Returns:
+        The rotation matrix (3, 3).
+
+    Raises:
+        ShapeError: If ``omega_hat`` is not a finite (3,) array.
+        ParameterError: If ``omega_hat`` is not of unit length or ``theta`` is not finite.
+    """
+    w = as_array(omega_hat, (3,), "omega_hat")
+    norm = float(np.linalg.norm(w))
+    if abs(norm - 1.0) > 1e-6:
+        raise ParameterError("omega_hat", omega_hat, f"expected a unit axis (norm {norm})")
+    if not _is_real(theta) or not math.isfinite(float(theta)):
+        raise ParameterError("theta", theta, "expected a finite angle [rad]")
+    theta = float(theta)
+    wx, wy, wz = (float(v) for v in w)
+    c = math.cos(theta)
+    s = math.sin(theta)
+    v = 1.0 - c
+    return np.array(
+        [
+            [c + wx * wx * v, wx * wy * v - wz * s, wx * wz * v + wy * s],
+            [wx * wy * v + wz * s, c + wy * wy * v, wy * wz * v - wx * s],
+            [wx * wz * v - wy * s, wy * wz * v + wx * s, c + wz * wz * v],
+        ]
+    )
+
+
+def homogeneous_transform(R_ws: npt.ArrayLike, p_ws: npt.ArrayLike) -> np.ndarray:
+    """Homogeneous transform T_ws (4, 4) of {s} in {w}.
+
+    Implements eq. (46): T_ws = [[R_ws, p_ws], [0, 1]].
+
+    Args:
+        R_ws: Rotation (3, 3) of {s} in {w}.
+        p_ws: Origin of {s} in {w} (3,) [m].
+
+    Raises:
+        ShapeError: For wrong shapes or non-finite values.
+        ParameterError: If ``R_ws`` is not a rotation matrix.
+    """
+    R = as_array(R_ws, (3, 3), "R_ws")
+    p = as_array(p_ws, (3,), "p_ws")
+    _check_rotation("R_ws", R)
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+def _check_rotation(name: str, R: np.ndarray) -> None:
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0.0:
+        raise ParameterError(name, R, "expected a rotation matrix (orthonormal, det +1)")
+
+
+def world_to_body(T_ws: npt.ArrayLike, p_w: npt.ArrayLike) -> np.ndarray:
+    """Express world points in the body frame {s}.
+
+    Implements eq. (47): p_s = T_ws^-1 p_w, evaluated as R_ws^T (p_w - p_ws)
+    (no matrix inversion).
+
+    Args:
+        T_ws: Homogeneous transform (4, 4) of {s} in {w} (eq. 46).
+        p_w: A point (3,) or points (N, 3) in {w} [m].
+
+    Returns:
+        The points in {s}, of the shape of ``p_w`` [m].
+
+    Raises:
+        ShapeError: For wrong shapes or non-finite values.
+        ParameterError: If ``T_ws`` is not a rigid transform.
+    """
+    T = as_array(T_ws, (4, 4), "T_ws")
+    if not np.allclose(T[3], (0.0, 0.0, 0.0, 1.0), atol=0.0, rtol=0.0):
+        raise ParameterError("T_ws", T_ws, "expected a bottom row (0, 0, 0, 1)")
+    R = T[:3, :3]
+    _check_rotation("T_ws", R)
+    if np.ndim(p_w) == 1:
+        p = as_array(p_w, (3,), "p_w")
+    else:
+        p = as_array(p_w, (-1, 3), "p_w")
+    return (p - T[:3, 3]) @ R
+
+
+# ------------------------------------------------------------------------- gait
+def _smoothstep(x: float) -> float:
+    x = min(1.0, max(0.0, x))
+    return x * x * (3.0 - 2.0 * x)
+
+
+class TrotGait:
+    """Planned trot: foot targets in the walking frame {h} and the body plan.
+
+    All time arguments are absolute times t [s] since the start (t = 0 begins the
+    standing phase). The per-tick methods use scalar maths only (one small array
+    allocation per returned array) for a 1 kHz control loop.
+
+    Args:
+        gait: Gait parameters.
+        robot: Robot parameters (hip positions, foot radius, leg lengths).
+
+    Raises:
+        ParameterError: If the arguments have the wrong types, or the stance
+            height and step length put a foot out of the leg's reach.
+    """
+
+    def __init__(self, gait: GaitParams, robot: RobotParams) -> None:
+        if not isinstance(gait, GaitParams):
+            raise ParameterError("gait", gait, "expected a GaitParams")
+        if not isinstance(robot, RobotParams):
+            raise ParameterError("robot", robot, "expected a RobotParams")
+        self.gait = gait
+        self.robot = robot
+        _check_reach(gait, robot)
+
+        self._T_half = gait.swing_time
+        self._stand = gait.stand_time
+        self._linear = gait.stance_profile == "linear"
+        self._hips = [tuple(float(v) for v in robot.hip_position(leg)) for leg in LEG_NAMES]
+        self._z_stance = -gait.stance_height
+        self._stand_targets = (
+            np.array([(x, y, z + self._z_stance) for x, y, z in self._hips]),
+            np.zeros((4, 3)),
+            np.zeros((4, 3)),
+        )
+        idx = {leg: i for i, leg in enumerate(LEG_NAMES)}
+        self._swing_idx = tuple(
+            tuple(idx[leg] for leg in pair) for pair in SWING_PAIRS
+        )  # per parity
+        stance_even = np.ones(4, dtype=bool)
+        stance_even[list(self._swing_idx[0])] = False
+        self._stance_masks = (stance_even, ~stance_even)
+        self._all_stance = np.ones(4, dtype=bool)
+
+        # Per-half-cycle table (closed form, no integration): X_k body x at the start
+        # of half cycle k, A_k its advance in it, H_k the lift, stance_x0 the stance
+        # pair's x_rel at touch-down, swing_x_lo the swing pair's x_rel at lift-off,
+        # swing_W the swing foot's world travel (touch-down - lift-off + A_k). Beyond
+        # the table everything is steady and X_k grows by S per half cycle.
+        S, H, T = gait.step_length, gait.lift_height, self._T_half
+
+        def scale(k: int) -> float:
+            if k < 0:
+                return 0.0
+            if gait.ramp_time == 0.0:
+                return 1.0
+            return _smoothstep((k + 0.5) * T / gait.ramp_time)
+
+        n = math.ceil(gait.ramp_time / T) + 3
+        table: list[tuple[float, float, float, float, float, float]] = []
+        X = 0.0
+        for k in range(n):
+            S_prev, S_k, S_next = S * scale(k - 1), S * scale(k), S * scale(k + 1)
+            if k == 0:
+                A, x0, x_lo = 0.5 * S_k, 0.0, 0.0
+            else:
+                A, x0, x_lo = S_k, 0.5 * S_k, -0.5 * S_prev
+            x_td = 0.5 * S_next
+            table.append((X, A, H * scale(k), x0, x_lo, x_td - x_lo + A))
+            X += A
+        self._table = table
+        self._n_table = n
+        self._X_end = X  # body position at the start of half cycle n
+        self._steady = (S, H, 0.5 * S, -0.5 * S, 2.0 * S)
+        self._S = S
+
+    # ------------------------------------------------------------ internals
+    def _half(self, t: float) -> tuple[int, float] | None:
+        """Half-cycle index k and time u in it, or None while standing."""
+        if not (0.0 <= t < math.inf):
+            raise ParameterError("t", t, "expected a finite time >= 0 [s]")
+        tau = t - self._stand
+        if tau < 0.0:
+            return None
+        k = int(tau // self._T_half)
+        u = tau - k * self._T_half
+        if u < 0.0:
+            u = 0.0
+        elif u > self._T_half:
+            u = self._T_half
+        return k, u
+
+    def _row(self, k: int) -> tuple[float, float, float, float, float, float]:
+        if k < self._n_table:
+            return self._table[k]
+        A, H, x0, x_lo, W = self._steady
+        return (self._X_end + (k - self._n_table) * self._S, A, H, x0, x_lo, W)
+
+    def _body_profile(self, u: float) -> tuple[float, float, float]:
+        """Normalised body advance b(u) in [0, 1] and its derivatives."""
+        T = self._T_half
+        if self._linear:
+            return u / T, 1.0 / T, 0.0
+        w = _TWO_PI * u / T
+        return u / T - math.sin(w) / _TWO_PI, (1.0 - math.cos(w)) / T, _TWO_PI * math.sin(w) / T**2
+
+    # -------------------------------------------------------------- queries
+    @property
+    def nominal_com_height(self) -> float:
+        """Planned (constant) CoM height above the ground [m]."""
+        return self.gait.nominal_com_height(self.robot)
+
+    def phase(self, t: float) -> float:
+        """Phase in [0, 1) of the gait cycle, from t - stand_time (0 while standing).
+
+        In [0, 0.5) the pair RF+LH swings, in [0.5, 1) the pair LF+RH.
+        """
+        h = self._half(t)
+        if h is None:
+            return 0.0
+        k, u = h
+        ph = ((k % 2) * self._T_half + u) / self.gait.cycle_time
+        return ph if ph < 1.0 else 0.0
+
+    def in_stance(self, t: float) -> np.ndarray:
+        """Planned contact (4,) bool in LEG_NAMES order (all True while standing)."""
+        h = self._half(t)
+        if h is None:
+            return self._all_stance.copy()
+        return self._stance_masks[h[0] % 2].copy()
+
+    def swing_progress(self, t: float) -> np.ndarray:
+        """Swing progress (4,) in [0, 1] of swinging legs; NaN for legs in stance."""
+        out = np.full(4, np.nan)
+        h = self._half(t)
+        if h is not None:
+            k, u = h
+            out[list(self._swing_idx[k % 2])] = u / self._T_half
+        return out
+
+    def foot_targets(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Planned feet in {h}, relative to the planned CoM.
+
+        Implements eq. (42)-(44) with the hip offset and the ramp (module docstring).
+
+        Args:
+            t: Time [s], >= 0.
+
+        Returns:
+            (p, v, a): positions [m], velocities [m/s] and accelerations [m/s^2],
+            each (4, 3) in LEG_NAMES order. Velocities and accelerations are
+            relative to the planned CoM (the frame {h} does not rotate).
+
+        Raises:
+            ParameterError: For a negative or non-finite t.
+        """
+        h = self._half(t)
+        if h is None:
+            p, v, a = self._stand_targets
+            return p.copy(), v.copy(), a.copy()
+        k, u = h
+        _, A, H, x0, x_lo, W = self._row(k)
+        b, bd, bdd = self._body_profile(u)
+        T = self._T_half
+        # stance pair: x = x0 - A b(u)
+        st_x, st_v, st_a = x0 - A * b, -A * bd, -A * bdd
+        # swing pair: world compound cycloid over W minus the body advance
+        w = _TWO_PI * u / T
+        sw, cw = math.sin(w), math.cos(w)
+        c, cd, cdd = u / T - sw / _TWO_PI, (1.0 - cw) / T, _TWO_PI * sw / (T * T)
+        sw_x, sw_v, sw_a = x_lo + W * c - A * b, W * cd - A * bd, W * cdd - A * bdd
+        s2, c2 = 2.0 * sw * cw, cw * cw - sw * sw  # sin, cos of 2w
+        r = u / T
+        if r <= 0.5:
+            z, zd, zdd = (
+                2.0 * H * (r - s2 / _FOUR_PI),
+                2.0 * H / T * (1.0 - c2),
+                2.0 * _FOUR_PI * H / (T * T) * s2,
+            )
+        else:
+            z, zd, zdd = (
+                2.0 * H * (1.0 - r + s2 / _FOUR_PI),
+                -2.0 * H / T * (1.0 - c2),
+                -2.0 * _FOUR_PI * H / (T * T) * s2,
+            )
+        z0 = self._z_stance
+        swing_first = k % 2 == 0  # RF (0) and LH (2) swing in even half cycles
+        if swing_first:
+            xa, va, aa, za, zva, zaa = sw_x, sw_v, sw_a, z0 + z, zd, zdd  # RF, LH
+            xb, vb, ab, zb, zvb, zab = st_x, st_v, st_a, z0, 0.0, 0.0  # LF, RH
+        else:
+            xa, va, aa, za, zva, zaa = st_x, st_v, st_a, z0, 0.0, 0.0
+            xb, vb, ab, zb, zvb, zab = sw_x, sw_v, sw_a, z0 + z, zd, zdd
+        h0, h1, h2, h3 = self._hips
+        out = np.array(
+            (
+                h0[0] + xa, h0[1], h0[2] + za,
+                h1[0] + xb, h1[1], h1[2] + zb,
+                h2[0] + xa, h2[1], h2[2] + za,
+                h3[0] + xb, h3[1], h3[2] + zb,
+                va, 0.0, zva, vb, 0.0, zvb, va, 0.0, zva, vb, 0.0, zvb,
+                aa, 0.0, zaa, ab, 0.0, zab, aa, 0.0, zaa, ab, 0.0, zab,
+            )
+        ).reshape(3, 4, 3)  # fmt: skip
+        return out[0], out[1], out[2]
+
+    def body_position(self, t: float) -> float:
+        """Planned CoM x [m] in {w} (0 until walking starts); exact closed form."""
+        h = self._half(t)
+        if h is None:
+            return 0.0
+        k, u = h
+        X, A = self._row(k)[:2]
+        return X + A * self._body_profile(u)[0]
+
+    def body_velocity(self, t: float) -> float:
+        """Planned CoM velocity along x_w [m/s]."""
+        h = self._half(t)
+        if h is None:
+            return 0.0
+        k, u = h
+        return self._row(k)[1] * self._body_profile(u)[1]
+
+    def body_acceleration(self, t: float) -> float:
+        """Planned CoM acceleration along x_w [m/s^2]."""
+        h = self._half(t)
+        if h is None:
+            return 0.0
+        k, u = h
+        return self._row(k)[1] * self._body_profile(u)[2]
+
+    def foot_positions_world(self, t: float) -> np.ndarray:
+        """Planned foot centres (4, 3) in {w} [m]: (x_b, 0, z_com) + p^h."""
+        p = self.foot_targets(t)[0]
+        p[:, 0] += self.body_position(t)
+        p[:, 2] += self.nominal_com_height
+        return p
+
+
+def _check_reach(gait: GaitParams, robot: RobotParams) -> None:
+    """Reject stance heights and steps that leave the leg's workspace.
+
+    The thigh joint sits l1 below the hip joint (leg straight down at zero); the
+    foot must stay between |l2 - l3| and l2 + l3 from it, at the farthest point
+    (x = +-S/2, or +-0.609 S for the linear profile's swing overshoot, taken at
+    z = -S0 to be conservative) and at the highest swing point (x = 0, z = -S0 + H).
+    """
+    reach_max = robot.l2 + robot.l3
+    reach_min = abs(robot.l2 - robot.l3)
+    x_far = (_LINEAR_SWING_REACH if gait.stance_profile == "linear" else 0.5) * gait.step_length
+    far = math.hypot(x_far, gait.stance_height - robot.l1)
+    near = gait.stance_height - gait.lift_height - robot.l1
+    if far > reach_max:
+        raise ParameterError(
+            "stance_height",
+            gait.stance_height,
+            f"with step_length {gait.step_length} m the foot is {far:.4f} m from the thigh "
+            f"joint, beyond the leg's reach {reach_max:.4f} m",
+        )
+    if near < reach_min:
+        raise ParameterError(
+            "lift_height",
+            gait.lift_height,
+            f"the lifted foot comes {near:.4f} m below the thigh joint, closer than the "
+            f"leg's minimum reach {reach_min:.4f} m",
+        )
