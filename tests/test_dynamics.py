@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import random_configs
+
 from quadvmc.dynamics import LegDynamics
 from quadvmc.errors import ShapeError
 from quadvmc.params import LEG_NAMES, RobotParams
@@ -30,8 +30,9 @@ def test_inverse_dynamics_matches_modern_robotics(
         # modern_robotics' Ftip is the wrench the tip applies to the environment
         ref = mr.InverseDynamics(th, thd, thdd, G, -F, Mlist, list(leg.G), leg.S_s)
         assert np.allclose(ours, ref, atol=1e-9)
-        assert np.allclose(leg.mass_matrix(th), mr.MassMatrix(th, Mlist, list(leg.G), leg.S_s),
-                           atol=1e-9)
+        assert np.allclose(
+            leg.mass_matrix(th), mr.MassMatrix(th, Mlist, list(leg.G), leg.S_s), atol=1e-9
+        )
 
 
 def test_mass_matrix_is_symmetric_positive_definite_and_gives_kinetic_energy(

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import random_configs
+
 from quadvmc import screws
 from quadvmc.errors import FootUnreachable, JointLimitError, ShapeError
 from quadvmc.kinematics import LegKinematics, jacobian_statics
@@ -74,8 +74,9 @@ def test_jacobians_against_finite_differences(
     leg = LegKinematics(robot, leg_name)
     for th in random_configs(robot, leg_name, rng, 20):
         for frame in ("s", "c"):
-            assert np.allclose(leg.jacobian_space(th, frame), fd_twist_space(leg, th, frame),
-                               atol=FD_TOL)
+            assert np.allclose(
+                leg.jacobian_space(th, frame), fd_twist_space(leg, th, frame), atol=FD_TOL
+            )
         # body Jacobian: [V_b] = T^-1 dT/dtheta
         T = leg.fk(th)
         Jb = leg.jacobian_body(th)
@@ -85,8 +86,11 @@ def test_jacobians_against_finite_differences(
             assert np.allclose(Jb[:, i], [X[2, 1], X[0, 2], X[1, 0], *X[:3, 3]], atol=FD_TOL)
         p, Jv = leg.foot_position_and_jacobian(th)
         Jfd = np.column_stack(
-            [(leg.foot_position(th + FD_STEP * e) - leg.foot_position(th - FD_STEP * e))
-             / (2 * FD_STEP) for e in np.eye(3)]
+            [
+                (leg.foot_position(th + FD_STEP * e) - leg.foot_position(th - FD_STEP * e))
+                / (2 * FD_STEP)
+                for e in np.eye(3)
+            ]
         )
         assert np.allclose(Jv, Jfd, atol=FD_TOL)
 

@@ -106,7 +106,11 @@ class LegDynamics(LegKinematics):
         return tau, F
 
     def _args(
-        self, theta: object, theta_dot: object, theta_ddot: object, gravity: object,
+        self,
+        theta: object,
+        theta_dot: object,
+        theta_ddot: object,
+        gravity: object,
         F_foot: object,
     ) -> tuple[np.ndarray, ...]:
         th = as_array(theta, (3,), "theta")

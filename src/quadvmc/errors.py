@@ -60,9 +60,7 @@ class FootUnreachable(QuadvmcError, ValueError):
 class JointLimitError(QuadvmcError, ValueError):
     """An IK solution exists but violates a joint position limit."""
 
-    def __init__(
-        self, leg: str, joint: str, angle: float, limits: tuple[float, float]
-    ) -> None:
+    def __init__(self, leg: str, joint: str, angle: float, limits: tuple[float, float]) -> None:
         self.leg = leg
         self.joint = joint
         self.angle = float(angle)

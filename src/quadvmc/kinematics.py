@@ -84,8 +84,11 @@ class LegKinematics:
         ]
         self.joint_points_home = np.array(q)
         self.S_s = np.column_stack(
-            [screws.screw_axis(w_hip, q[0]), screws.screw_axis(w_sag, q[1]),
-             screws.screw_axis(w_sag, q[2])]
+            [
+                screws.screw_axis(w_hip, q[0]),
+                screws.screw_axis(w_sag, q[1]),
+                screws.screw_axis(w_sag, q[2]),
+            ]
         )
         self.M_sb = np.eye(4)
         self.M_sb[:3, 3] = self.p_hip + np.array([0.0, 0.0, -L])
@@ -159,6 +162,23 @@ class LegKinematics:
         px, py, pz = self._ph
         return np.array([px + self.iota * X, py - self.m * s1 * r, pz - c1 * r])
 
+    def _pj_scalar(self, t1: float, t2: float, t3: float) -> tuple[float, ...]:
+        """Foot position and translational Jacobian as 12 floats (p, then J row-major)."""
+        s1, c1 = math.sin(t1), math.cos(t1)
+        s2, c2 = math.sin(t2), math.cos(t2)
+        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
+        l2, l3, m, io = self.l2, self.l3, self.m, self.iota
+        X = l2 * s2 + l3 * s23
+        r = self.l1 + l2 * c2 + l3 * c23
+        Xd2 = l2 * c2 + l3 * c23
+        px, py, pz = self._ph
+        return (
+            px + io * X, py - m * s1 * r, pz - c1 * r,
+            0.0, io * Xd2, io * l3 * c23,
+            -m * c1 * r, m * s1 * X, m * s1 * l3 * s23,
+            s1 * r, c1 * X, c1 * l3 * s23,
+        )  # fmt: skip
+
     def foot_position_and_jacobian(self, theta: object) -> tuple[np.ndarray, np.ndarray]:
         """Foot centre (3,) in {s} and the translational Jacobian d p / d theta (3, 3).
 
@@ -178,10 +198,18 @@ class LegKinematics:
         # One allocation, two views: array construction dominates the cost here.
         buf = np.array(
             (
-                px + io * X, py - m * s1 * r, pz - c1 * r,
-                0.0, io * Xd2, io * l3 * c23,
-                -m * c1 * r, m * s1 * X, m * s1 * l3 * s23,
-                s1 * r, c1 * X, c1 * l3 * s23,
+                px + io * X,
+                py - m * s1 * r,
+                pz - c1 * r,
+                0.0,
+                io * Xd2,
+                io * l3 * c23,
+                -m * c1 * r,
+                m * s1 * X,
+                m * s1 * l3 * s23,
+                s1 * r,
+                c1 * X,
+                c1 * l3 * s23,
             )
         )
         return buf[:3], buf[3:].reshape(3, 3)
@@ -215,23 +243,48 @@ class LegKinematics:
         # w2 = w3 = R_x(-m t1)(0, -iota, 0); v = q x w.  One allocation, two views.
         buf = np.array(
             (
-                cb, 0.0, sb, px + io * X,
-                sa * sb, ca, -sa * cb, py - m * s1 * r,
-                -ca * sb, sa, ca * cb, pz - c1 * r,
-                0.0, 0.0, 0.0, 1.0,
-                -m, w2x, w2x,
-                0.0, w2y, w2y,
-                0.0, w2z, w2z,
-                0.0, q2y * w2z - q2z * w2y, q3y * w2z - q3z * w2y,
-                -pz * m, q2z * w2x - q2x * w2z, q3z * w2x - q3x * w2z,
-                py * m, q2x * w2y - q2y * w2x, q3x * w2y - q3y * w2x,
+                cb,
+                0.0,
+                sb,
+                px + io * X,
+                sa * sb,
+                ca,
+                -sa * cb,
+                py - m * s1 * r,
+                -ca * sb,
+                sa,
+                ca * cb,
+                pz - c1 * r,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+                -m,
+                w2x,
+                w2x,
+                0.0,
+                w2y,
+                w2y,
+                0.0,
+                w2z,
+                w2z,
+                0.0,
+                q2y * w2z - q2z * w2y,
+                q3y * w2z - q3z * w2y,
+                -pz * m,
+                q2z * w2x - q2x * w2z,
+                q3z * w2x - q3x * w2z,
+                py * m,
+                q2x * w2y - q2y * w2x,
+                q3x * w2y - q3y * w2x,
             )
         )
         return buf[:16].reshape(4, 4), buf[16:].reshape(6, 3)
 
     # ------------------------------------------------------------------ IK
-    def ik(self, p_foot_in_body: object, check_limits: bool = True,
-           limit_tol: float = 1e-9) -> np.ndarray:
+    def ik(
+        self, p_foot_in_body: object, check_limits: bool = True, limit_tol: float = 1e-9
+    ) -> np.ndarray:
         """Analytic inverse kinematics (eq. 9-10, corrected) of the foot centre.
 
         theta_1 = atan2(-m y, -z) of the foot relative to the hip; D = sqrt(y^2 + z^2) - l1
@@ -321,8 +374,13 @@ class LegKinematics:
         J[:, 2, 2] = c1 * l3 * s23
         return p, J
 
-    def ik_batch(self, p_foot_in_body: object, on_error: str = "raise",
-                 check_limits: bool = True, limit_tol: float = 1e-9) -> np.ndarray:
+    def ik_batch(
+        self,
+        p_foot_in_body: object,
+        on_error: str = "raise",
+        check_limits: bool = True,
+        limit_tol: float = 1e-9,
+    ) -> np.ndarray:
         """Inverse kinematics of many targets (N, 3) -> (N, 3).
 
         Args:
@@ -369,8 +427,10 @@ def _vec3(p: object, name: str = "p_foot_in_body") -> tuple[float, float, float]
             if p.shape != (3,):
                 raise ValueError
             p = p.tolist()
-        x, y, z = p  # type: ignore[misc]
-        x, y, z = float(x), float(y), float(z)
+        vals = list(p)  # type: ignore[call-overload]
+        if len(vals) != 3:
+            raise ValueError
+        x, y, z = float(vals[0]), float(vals[1]), float(vals[2])
     except (TypeError, ValueError):
         arr = np.asarray(p, dtype=object)
         raise ShapeError(name, "shape (3,)", f"shape {arr.shape}") from None

@@ -95,9 +95,7 @@ class LinkInertia:
         _positive("mass", self.mass)
         if len(self.com) != 3 or not all(math.isfinite(c) for c in self.com):
             raise ParameterError("com", self.com, "expected three finite numbers [m]")
-        if len(self.inertia) != 3 or not all(
-            math.isfinite(i) and i > 0 for i in self.inertia
-        ):
+        if len(self.inertia) != 3 or not all(math.isfinite(i) and i > 0 for i in self.inertia):
             raise ParameterError("inertia", self.inertia, "expected three positive numbers")
         ixx, iyy, izz = self.inertia
         if ixx + iyy < izz - 1e-12 or iyy + izz < ixx - 1e-12 or izz + ixx < iyy - 1e-12:
@@ -133,7 +131,11 @@ def box_link(mass: float, size: tuple[float, float, float]) -> LinkInertia:
     return LinkInertia(
         mass,
         (0.0, 0.0, 0.0),
-        (mass * (y * y + z * z) / 12.0, mass * (x * x + z * z) / 12.0, mass * (x * x + y * y) / 12.0),
+        (
+            mass * (y * y + z * z) / 12.0,
+            mass * (x * x + z * z) / 12.0,
+            mass * (x * x + y * y) / 12.0,
+        ),
     )
 
 
@@ -256,7 +258,9 @@ class RobotParams:
                     raise ParameterError(f"robot.{key}", value, "expected a table")
                 unknown = set(value) - {"mass", "com", "inertia"}
                 if unknown:
-                    raise ParameterError(f"robot.{key}.{sorted(unknown)[0]}", value, "unknown field")
+                    raise ParameterError(
+                        f"robot.{key}.{sorted(unknown)[0]}", value, "unknown field"
+                    )
                 try:
                     value = LinkInertia(
                         float(value["mass"]),
@@ -266,7 +270,9 @@ class RobotParams:
                 except KeyError as exc:
                     raise ParameterError(f"robot.{key}.{exc.args[0]}", None, "missing") from None
                 except ParameterError as exc:
-                    raise ParameterError(f"robot.{key}.{exc.field}", exc.value, exc.reason) from None
+                    raise ParameterError(
+                        f"robot.{key}.{exc.field}", exc.value, exc.reason
+                    ) from None
             elif isinstance(value, list):
                 value = tuple(value)
             kwargs[key] = value

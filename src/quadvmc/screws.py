@@ -92,12 +92,14 @@ def exp6(S_theta: np.ndarray) -> np.ndarray:
     K = skew(w)
     K2 = K @ K
     T[:3, :3] = np.eye(3) + math.sin(theta) * K + (1.0 - math.cos(theta)) * K2
-    T[:3, 3] = (np.eye(3) * theta + (1.0 - math.cos(theta)) * K + (theta - math.sin(theta)) * K2) @ v
+    T[:3, 3] = (
+        np.eye(3) * theta + (1.0 - math.cos(theta)) * K + (theta - math.sin(theta)) * K2
+    ) @ v
     return T
 
 
 def log6(T: np.ndarray) -> np.ndarray:
-    """Twist coordinate [omega; v] theta (6,) of a homogeneous transform; inverse of :func:`exp6`."""
+    """Twist coordinate [omega; v] theta (6,) of a transform; inverse of :func:`exp6`."""
     T = check_transform(T)
     R, p = T[:3, :3], T[:3, 3]
     wt = log3(R)
@@ -106,9 +108,7 @@ def log6(T: np.ndarray) -> np.ndarray:
         return np.concatenate([np.zeros(3), p])
     K = skew(wt / theta)
     G_inv = (
-        np.eye(3) / theta
-        - K / 2.0
-        + (1.0 / theta - 1.0 / math.tan(theta / 2.0) / 2.0) * (K @ K)
+        np.eye(3) / theta - K / 2.0 + (1.0 / theta - 1.0 / math.tan(theta / 2.0) / 2.0) * (K @ K)
     )
     return np.concatenate([wt, (G_inv @ p) * theta])
 

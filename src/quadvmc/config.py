@@ -1,0 +1,249 @@
+"""Experiment configuration: one object, saved beside its results as TOML.
+
+An unknown field or a bad value raises :class:`~quadvmc.errors.ParameterError`
+naming the dotted field (``gait.step_length``) and the value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from quadvmc.control import ControllerParams, VmcGains
+from quadvmc.errors import ParameterError
+from quadvmc.estimation import EstimatorParams
+from quadvmc.gait import GaitParams
+from quadvmc.params import RobotParams, paper_robot
+from quadvmc.sim.env import SensorNoise
+from quadvmc.sim.mjcf import MjcfOptions
+
+
+def _num(name: str, value: object, low: float = 0.0, strict: bool = True) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(name, value, "expected a finite number")
+    if (strict and value <= low) or (not strict and value < low):
+        raise ParameterError(name, value, f"expected a number {'>' if strict else '>='} {low}")
+
+
+@dataclass(frozen=True)
+class PushParams:
+    """An external horizontal force on the trunk's CoM.
+
+    Attributes:
+        force: Magnitude [N] (the paper: 100 N).
+        start: Start time [s].
+        duration: Duration [s]; the impulse is force * duration [N s].
+        direction_deg: Direction [deg] in the horizontal plane from +x toward +y
+            (90 = pushed to the left); None draws it from the run's seed.
+    """
+
+    force: float = 100.0
+    start: float = 5.0
+    duration: float = 0.2
+    direction_deg: float | None = None
+
+    def __post_init__(self) -> None:
+        _num("push.force", self.force, 0.0, strict=False)
+        _num("push.start", self.start, 0.0, strict=False)
+        _num("push.duration", self.duration)
+        if self.direction_deg is not None:
+            _num("push.direction_deg", self.direction_deg, -1e9, strict=False)
+
+    @property
+    def impulse(self) -> float:
+        """Impulse [N s]."""
+        return self.force * self.duration
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Simulation settings.
+
+    Attributes:
+        duration: Simulated time [s].
+        control_period: Controller period [s] (a multiple of the physics step).
+        log_period: Period [s] of the CSV log rows (a multiple of the control period);
+            metrics use every control tick.
+        fall_height: The run ends as a fall when the CoM is lower [m].
+        fall_tilt_deg: ... or when |roll| or |pitch| exceeds this [deg].
+        metrics_start: Ranges of roll, pitch and CoM are taken after this time [s]
+            (the paper: 2.3 s).
+        mjcf: MuJoCo model options (physics time step, contact, servo gains).
+        noise: Sensor noise.
+    """
+
+    duration: float = 12.0
+    control_period: float = 0.001
+    log_period: float = 0.01
+    fall_height: float = 0.45
+    fall_tilt_deg: float = 45.0
+    metrics_start: float = 2.3
+    mjcf: MjcfOptions = field(default_factory=MjcfOptions)
+    noise: SensorNoise = field(default_factory=SensorNoise)
+
+    def __post_init__(self) -> None:
+        for name in ("duration", "control_period", "log_period", "fall_height", "fall_tilt_deg"):
+            _num(f"sim.{name}", getattr(self, name))
+        _num("sim.metrics_start", self.metrics_start, 0.0, strict=False)
+        ratio = self.control_period / self.mjcf.timestep
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ParameterError(
+                "sim.control_period",
+                self.control_period,
+                f"must be a multiple of the physics step {self.mjcf.timestep}",
+            )
+        ratio = self.log_period / self.control_period
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ParameterError(
+                "sim.log_period",
+                self.log_period,
+                f"must be a multiple of the control period {self.control_period}",
+            )
+
+
+def default_gait() -> GaitParams:
+    """Section 5's gait; the ramp into the trot lasts 3 s (see docs/experiments.md)."""
+    return GaitParams(ramp_time=3.0)
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything one run needs; saved as ``config.toml`` in the run directory.
+
+    Attributes:
+        robot: Robot parameters.
+        gait: Gait parameters.
+        controller: Controller settings (its ``name`` picks none / paper-vmc).
+        sim: Simulation settings.
+        push: External push, or None.
+        seed: Seed of the push direction and the sensor noise.
+    """
+
+    robot: RobotParams = field(default_factory=paper_robot)
+    gait: GaitParams = field(default_factory=default_gait)
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    sim: SimParams = field(default_factory=SimParams)
+    push: PushParams | None = None
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError("seed", self.seed, "expected a non-negative integer")
+
+    def replace(self, **changes: Any) -> ExperimentConfig:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (None values dropped) for TOML."""
+        return _drop_none(dataclasses.asdict(self))
+
+    def to_toml(self) -> str:
+        """The configuration as TOML text."""
+        return dumps_toml(self.to_dict())
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ExperimentConfig:
+        """Build from plain data; unknown fields and bad values raise ParameterError."""
+        return _build(cls, data, "")
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> ExperimentConfig:
+        """Read a TOML file (fields not given keep their defaults)."""
+        try:
+            with open(path, "rb") as fh:
+                data = tomllib.load(fh)
+        except FileNotFoundError:
+            raise ParameterError("config", str(path), "file not found") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError("config", str(path), f"not valid TOML: {exc}") from None
+        return cls.from_dict(data)
+
+
+_NESTED: dict[type, dict[str, type]] = {
+    ExperimentConfig: {
+        "robot": RobotParams,
+        "gait": GaitParams,
+        "controller": ControllerParams,
+        "sim": SimParams,
+        "push": PushParams,
+    },
+    ControllerParams: {"vmc": VmcGains, "estimator": EstimatorParams},
+    SimParams: {"mjcf": MjcfOptions, "noise": SensorNoise},
+}
+
+
+def _build(cls: type, data: object, prefix: str) -> Any:
+    where = prefix.rstrip(".") or "config"
+    if not isinstance(data, dict):
+        raise ParameterError(where, data, "expected a table")
+    if cls is RobotParams:
+        return RobotParams.from_dict(data)
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    nested = _NESTED.get(cls, {})
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in names:
+            raise ParameterError(
+                f"{prefix}{key}", value, f"unknown field (known: {', '.join(sorted(names))})"
+            )
+        if key in nested:
+            kwargs[key] = _build(nested[key], value, f"{prefix}{key}.")
+        else:
+            kwargs[key] = tuple(value) if isinstance(value, list) else value
+    try:
+        return cls(**kwargs)
+    except ParameterError as exc:
+        fieldname = (
+            exc.field
+            if exc.field.startswith(prefix) or "." in exc.field
+            else f"{prefix}{exc.field}"
+        )
+        raise ParameterError(fieldname, exc.value, exc.reason) from None
+    except TypeError as exc:
+        raise ParameterError(where, data, f"bad value type: {exc}") from None
+
+
+def _drop_none(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _drop_none(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, (list, tuple)):
+        return [_drop_none(v) for v in obj]
+    return obj
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf") if v == v else "nan"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps_toml(data: dict[str, Any], prefix: str = "") -> str:
+    """A small TOML writer for nested tables of numbers, strings, booleans and lists."""
+    lines: list[str] = []
+    tables: list[tuple[str, dict[str, Any]]] = []
+    for k, v in data.items():
+        if isinstance(v, dict):
+            tables.append((k, v))
+        else:
+            lines.append(f"{k} = {_toml_value(v)}")
+    out = ""
+    if prefix and lines:
+        out += f"[{prefix}]\n"
+    if lines:
+        out += "\n".join(lines) + "\n\n"
+    for k, v in tables:
+        out += dumps_toml(v, f"{prefix}.{k}" if prefix else k)
+    return out

@@ -1,0 +1,352 @@
+"""Controllers: joint position control of the planned trot, and the paper's
+virtual spring-damping model (section 3.3, eq. 35-41).
+
+A controller is a plain object: :meth:`TrotController.step` takes an
+:class:`~quadvmc.estimation.Observation` and returns a :class:`JointCommand`
+(servo set-points and feedforward torques). It never sees the simulator.
+
+The hydraulic robot is position controlled (section 1): each joint's servo
+applies ``kp (q_des - q) + kd (qd_des - qd) + tau_ff``, clipped at the torque
+limit. ``none`` sends tau_ff = 0 (the paper's "before optimization");
+``paper-vmc`` adds the stance legs' share of the virtual wrench.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quadvmc.errors import FootUnreachable, ParameterError
+from quadvmc.estimation import BodyState, EstimatorParams, LegOdometryEstimator, Observation
+from quadvmc.gait import GaitParams, TrotGait
+from quadvmc.kinematics import LegKinematics
+from quadvmc.params import LEG_NAMES, RobotParams
+
+CONTROLLERS: tuple[str, ...] = ("none", "paper-vmc")
+"""Names accepted by :func:`make_controller`."""
+
+
+def _nonneg(name: str, value: object) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise ParameterError(name, value, "expected a non-negative number")
+
+
+@dataclass(frozen=True)
+class VmcGains:
+    """Gains of the virtual spring-damper at the CoM (eq. 40).
+
+    The paper's two elements (spring k_cph, damper k_cdh, inclined at theta_x,
+    theta_z) reduce to four gains; :meth:`from_paper` does the mapping.
+
+    Defaults: for the 90 kg robot, kp_z = 5000 N/m gives a 1.2 Hz vertical mode
+    (stiffness added to what the joint servos already give), kd_z = 1340 N s/m
+    makes it critically damped (2 sqrt(k m)); kd_x = kd_y = 450 N s/m is a
+    0.2 s velocity time constant (m / kd), slower than a gait half cycle so the
+    damper does not fight the planned speed changes of each step.
+
+    Attributes:
+        kd_x: Forward velocity damping [N s/m].
+        kd_y: Lateral velocity damping [N s/m].
+        kp_z: Height stiffness [N/m].
+        kd_z: Vertical velocity damping [N s/m].
+        max_force: Saturation of each force component [N].
+    """
+
+    kd_x: float = 450.0
+    kd_y: float = 450.0
+    kp_z: float = 5000.0
+    kd_z: float = 1340.0
+    max_force: float = 900.0
+
+    def __post_init__(self) -> None:
+        for name in ("kd_x", "kd_y", "kp_z", "kd_z", "max_force"):
+            _nonneg(f"vmc.{name}", getattr(self, name))
+
+    @classmethod
+    def from_paper(
+        cls, k_cph: float, k_cdh: float, theta_x: float, theta_z: float, max_force: float = 900.0
+    ) -> VmcGains:
+        """Gains from eq. (40)'s parameters.
+
+        f_x = cos(theta_x) k_cdh (...), f_y = sin(theta_x) k_cdh (...),
+        f_z = cos(theta_z) k_cph (...) + sin(theta_x) / tan(theta_z) k_cdh (...).
+
+        Args:
+            k_cph: Spring coefficient [N/m].
+            k_cdh: Damping coefficient [N s/m].
+            theta_x: Angle [rad] of the virtual element to the x axis of {b}.
+            theta_z: Angle [rad] of the virtual element to the z axis of {b}.
+        """
+        return cls(
+            kd_x=abs(math.cos(theta_x)) * k_cdh,
+            kd_y=abs(math.sin(theta_x)) * k_cdh,
+            kp_z=abs(math.cos(theta_z)) * k_cph,
+            kd_z=abs(math.sin(theta_x) / math.tan(theta_z)) * k_cdh,
+            max_force=max_force,
+        )
+
+
+FOOT_FRAMES = ("planned", "measured-attitude")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Settings of :class:`TrotController`.
+
+    Attributes:
+        name: "none" or "paper-vmc".
+        vmc: Virtual spring-damper gains (used by paper-vmc).
+        foot_frame: How planned feet in the walking frame {h} become targets in
+            {s} (eq. 45-47): "planned" uses the planned body pose (level, at
+            the planned height), so p_s = p_h and the position servos hold the
+            body's attitude through the legs; "measured-attitude" uses the
+            measured roll and pitch, p_s = R_ws^T p_h, so the feet stay level
+            in the world and attitude errors are not resisted by the servos.
+        state_source: "estimator" (IMU + leg odometry) or "ground-truth".
+        estimator: Estimator settings.
+        servo_kd: Joint servo damping [N m s/rad] used to check commands (informational).
+    """
+
+    name: str = "none"
+    vmc: VmcGains = field(default_factory=VmcGains)
+    foot_frame: str = "planned"
+    state_source: str = "estimator"
+    estimator: EstimatorParams = field(default_factory=EstimatorParams)
+
+    def __post_init__(self) -> None:
+        if self.name not in CONTROLLERS:
+            raise ParameterError("controller", self.name, f"expected one of {CONTROLLERS}")
+        if self.foot_frame not in FOOT_FRAMES:
+            raise ParameterError(
+                "controller.foot_frame", self.foot_frame, f"expected one of {FOOT_FRAMES}"
+            )
+        if self.state_source not in ("estimator", "ground-truth"):
+            raise ParameterError(
+                "controller.state_source",
+                self.state_source,
+                "expected 'estimator' or 'ground-truth'",
+            )
+
+
+@dataclass
+class JointCommand:
+    """Joint servo set-points and feedforward torques, (4, 3) each, legs in LEG_NAMES order.
+
+    Attributes:
+        q_des: Desired joint angles [rad].
+        qd_des: Desired joint velocities [rad/s].
+        tau_ff: Feedforward torques [N m] added to the servo's PD output.
+    """
+
+    q_des: np.ndarray
+    qd_des: np.ndarray
+    tau_ff: np.ndarray
+
+
+class VirtualSpringDamper:
+    """The paper's virtual model at the CoM (eq. 36-41, signs corrected).
+
+    The wrench opposes the error (negative feedback)::
+
+        f_x = -kd_x (xd - xd_des)      (velocity control, eq. 40 row 4)
+        f_y = -kd_y (yd - yd_des)      (row 5; the printed y is the velocity yd)
+        f_z = -kp_z (z - z_des) - kd_z (zd - zd_des)
+        m   = r x f,  r = (0, 0, z - z_des)
+
+    x and y are velocity controlled and have no position reference, so the
+    lever arm r of the printed moment rows (which are not a cross product as
+    printed) keeps only the height error; the moment is second order and small.
+
+    The wrench is split equally over the n stance legs (eq. 37, 41: 1/2 each in
+    a trot). A point foot transmits a force, not a moment, so each leg's share
+    of the force is applied at its foot, tau_i = -J_v,i^T f / n, and its share
+    of the moment through the foot's angular Jacobian, -J_w,i^T m / n
+    (eq. 23 and 38-39 with the wrench the leg exerts on the body; the minus
+    sign: the leg pushes the ground with -f so that the ground pushes the body
+    with +f).
+    """
+
+    def __init__(self, gains: VmcGains) -> None:
+        self.gains = gains
+
+    def wrench(self, v: np.ndarray, z: float, v_des: np.ndarray, z_des: float) -> np.ndarray:
+        """Control wrench F_control = [m; f] (6,) on the body, in the world frame (eq. 40).
+
+        Args:
+            v: CoM velocity (3,) [m/s] in {w}.
+            z: CoM height [m].
+            v_des: Desired CoM velocity (3,) [m/s].
+            z_des: Desired CoM height [m].
+        """
+        g = self.gains
+        lim = g.max_force
+        fx = -g.kd_x * (float(v[0]) - float(v_des[0]))
+        fy = -g.kd_y * (float(v[1]) - float(v_des[1]))
+        dz = z - z_des
+        fz = -g.kp_z * dz - g.kd_z * (float(v[2]) - float(v_des[2]))
+        fx, fy, fz = (max(-lim, min(lim, f)) for f in (fx, fy, fz))
+        # m = r x f with r = (0, 0, dz)
+        return np.array((-dz * fy, dz * fx, 0.0, fx, fy, fz))
+
+    def leg_torques(
+        self,
+        F_w: np.ndarray,
+        R_ws: np.ndarray,
+        legs: list[LegKinematics],
+        q: np.ndarray,
+        stance: np.ndarray,
+    ) -> np.ndarray:
+        """Stance-leg joint torques (4, 3) [N m] realising F_w; zero for swing legs (eq. 41).
+
+        Args:
+            F_w: Wrench [m; f] (6,) on the body in the world frame.
+            R_ws: Body orientation.
+            legs: Leg models in LEG_NAMES order.
+            q: Joint angles (4, 3) [rad].
+            stance: (4,) bool.
+        """
+        tau = np.zeros((4, 3))
+        n = int(np.count_nonzero(stance))
+        if n == 0:
+            return tau
+        m_s = (R_ws.T @ F_w[:3] / n).tolist()
+        fx, fy, fz = (R_ws.T @ F_w[3:] / n).tolist()
+        qq = np.asarray(q, dtype=float).tolist()
+        for i, leg in enumerate(legs):
+            if not stance[i]:
+                continue
+            _, _, _, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg._pj_scalar(*qq[i])
+            c1, s1 = math.cos(qq[i][0]), math.sin(qq[i][0])
+            # angular Jacobian in {s}: hip (-m, 0, 0); thigh, calf R_x(-m t1)(0, -iota, 0)
+            w2y, w2z = -leg.iota * c1, leg.iota * leg.m * s1
+            m_w2 = w2y * m_s[1] + w2z * m_s[2]
+            tau[i, 0] = -(j00 * fx + j10 * fy + j20 * fz) + leg.m * m_s[0]
+            tau[i, 1] = -(j01 * fx + j11 * fy + j21 * fz) - m_w2
+            tau[i, 2] = -(j02 * fx + j12 * fy + j22 * fz) - m_w2
+        return tau
+        m_s = R_ws.T @ F_w[:3] / n
+        f_s = R_ws.T @ F_w[3:] / n
+        for i, leg in enumerate(legs):
+            if not stance[i]:
+                continue
+            _, Jv = leg.foot_position_and_jacobian(q[i])
+            c1, s1 = math.cos(q[i][0]), math.sin(q[i][0])
+            # angular Jacobian in {s}: hip (-m, 0, 0); thigh, calf R_x(-m t1)(0, -iota, 0)
+            w2 = np.array((0.0, -leg.iota * c1, leg.iota * leg.m * s1))
+            Jw = np.column_stack((np.array((-leg.m, 0.0, 0.0)), w2, w2))
+            tau[i] = -(Jv.T @ f_s) - (Jw.T @ m_s)
+        return tau
+
+
+class TrotController:
+    """Trot gait tracking by joint position control, optionally with the virtual
+    spring-damper (see the module docstring).
+
+    Args:
+        robot: Robot parameters.
+        gait: Gait parameters.
+        params: Controller settings.
+    """
+
+    def __init__(
+        self, robot: RobotParams, gait: GaitParams, params: ControllerParams | None = None
+    ) -> None:
+        self.robot = robot
+        self.params = params if params is not None else ControllerParams()
+        self.name = self.params.name
+        self.gait = TrotGait(gait, robot)
+        self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
+        self.vmc = VirtualSpringDamper(self.params.vmc) if self.name == "paper-vmc" else None
+        self.estimator = LegOdometryEstimator(robot, self.params.estimator)
+        self.z_des = self.gait.nominal_com_height
+        self._q_prev: np.ndarray | None = None
+        self._t_prev = 0.0
+        self.last_state: BodyState | None = None
+        self.last_wrench = np.zeros(6)
+
+    def reset(self, p0: np.ndarray | None = None) -> None:
+        """Forget the previous tick (call before a new run)."""
+        self.estimator = LegOdometryEstimator(self.robot, self.params.estimator, p0)
+        self._q_prev = None
+        self.last_state = None
+        self.last_wrench = np.zeros(6)
+
+    def needs_state(self) -> bool:
+        """Whether the body state is used (to skip the estimator otherwise)."""
+        return self.vmc is not None or self.params.foot_frame == "measured-attitude"
+
+    def _trusted_stance(self, t: float, stance: np.ndarray) -> np.ndarray:
+        """Stance feet trusted for leg odometry: not too close to touch-down or lift-off."""
+        if t < self.gait.gait.stand_time:
+            return stance
+        lo, hi = self.params.estimator.stance_window
+        u = (self.gait.phase(t) % 0.5) / 0.5
+        if lo <= u <= hi:
+            return stance
+        return np.zeros(4, dtype=bool)
+
+    def body_state(self, obs: Observation, stance: np.ndarray) -> BodyState:
+        """The body state the controller acts on: estimated, or ground truth if configured."""
+        est = self.estimator.update(obs, stance)
+        if self.params.state_source == "ground-truth":
+            if obs.truth is None:
+                raise ParameterError(
+                    "observation.truth",
+                    None,
+                    "state_source 'ground-truth' needs a ground-truth state",
+                )
+            return obs.truth
+        return est
+
+    def step(self, obs: Observation) -> JointCommand:
+        """One control tick: observation in, servo set-points and feedforward torques out."""
+        t = obs.t
+        p_h, _, _ = self.gait.foot_targets(t)
+        stance = self.gait.in_stance(t)
+        state = (
+            self.body_state(obs, self._trusted_stance(t, stance)) if self.needs_state() else None
+        )
+        self.last_state = state
+        if state is not None and self.params.foot_frame == "measured-attitude":
+            roll, pitch, _ = state.rpy
+            cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+            # R = Ry(pitch) Rx(roll); targets p_s = R^T p_h (eq. 47, yaw-free)
+            R = np.array(((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)))
+            p_s = p_h @ R
+        else:
+            p_s = p_h
+        q_des = np.empty((4, 3))
+        for i, leg in enumerate(self.legs):
+            try:
+                q_des[i] = leg._ik_scalar(*p_s[i].tolist())
+            except FootUnreachable:
+                # keep the last reachable set-point rather than stopping the robot
+                q_des[i] = self._q_prev[i] if self._q_prev is not None else obs.q[i]
+        dt = t - self._t_prev
+        if self._q_prev is None or dt <= 0:
+            qd_des = np.zeros((4, 3))
+        else:
+            qd_des = (q_des - self._q_prev) / dt
+        self._q_prev = q_des
+        self._t_prev = t
+        tau = np.zeros((4, 3))
+        if self.vmc is not None and state is not None:
+            v_des = np.array((self.gait.body_velocity(t), 0.0, 0.0))
+            F = self.vmc.wrench(state.v, float(state.p[2]), v_des, self.z_des)
+            self.last_wrench = F
+            tau = self.vmc.leg_torques(F, state.R, self.legs, obs.q, stance)
+        return JointCommand(q_des, qd_des, tau)
+
+
+def make_controller(
+    name: str, robot: RobotParams, gait: GaitParams, params: ControllerParams | None = None
+) -> TrotController:
+    """A controller by name ("none" or "paper-vmc"), other settings from params."""
+    if name not in CONTROLLERS:
+        raise ParameterError("controller", name, f"expected one of {CONTROLLERS}")
+    base = params if params is not None else ControllerParams()
+    import dataclasses
+
+    return TrotController(robot, gait, dataclasses.replace(base, name=name))

@@ -1,0 +1,204 @@
+"""Body state from the sensors a real robot has: an IMU and joint encoders.
+
+The paper says the IMU gives the CoM's displacement and velocity. An IMU alone
+cannot: integrating the accelerometer drifts without bound (a 0.01 m/s^2 bias
+is 0.5 m after 10 s). :class:`LegOdometryEstimator` therefore fuses
+
+* orientation and angular rate from the IMU (its attitude filter output, as
+  on any AHRS; the simulated IMU's quaternion sensor stands for it),
+* linear velocity from the stance legs' kinematics (each stance foot is assumed
+  still on the ground: v = -R (omega x p_foot + J theta_dot)), blended with the
+  integrated accelerometer by a complementary filter that removes the
+  kinematic estimate's step-to-step noise,
+* height from the stance feet (flat ground at z = 0),
+* horizontal position by integrating the fused velocity (it drifts slowly,
+  which the controllers here tolerate: they use horizontal velocity only).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadvmc.errors import ParameterError
+from quadvmc.kinematics import LegKinematics
+from quadvmc.params import LEG_NAMES, RobotParams
+
+
+@dataclass
+class Observation:
+    """What the controller sees at one control tick.
+
+    Attributes:
+        t: Time [s].
+        quat: IMU orientation quaternion [w, x, y, z] of the trunk in {w}.
+        gyro: Angular velocity (3,) of the trunk in {s} [rad/s].
+        acc: Specific force (3,) in {s} [m/s^2] (accelerometer: a - g).
+        q: Joint angles (4, 3) [rad], legs in LEG_NAMES order.
+        qd: Joint velocities (4, 3) [rad/s].
+        truth: Optional ground-truth body state (simulation only).
+    """
+
+    t: float
+    quat: np.ndarray
+    gyro: np.ndarray
+    acc: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    truth: BodyState | None = None
+
+
+@dataclass
+class BodyState:
+    """Body (trunk CoM) state.
+
+    Attributes:
+        p: Position (3,) in {w} [m].
+        v: Linear velocity (3,) in {w} [m/s].
+        R: Orientation R_ws (3, 3).
+        omega: Angular velocity (3,) in {s} [rad/s].
+    """
+
+    p: np.ndarray
+    v: np.ndarray
+    R: np.ndarray
+    omega: np.ndarray
+
+    @property
+    def rpy(self) -> tuple[float, float, float]:
+        """Roll, pitch, yaw [rad] (Z-Y-X Euler angles of R)."""
+        return rpy_from_matrix(self.R)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion [w, x, y, z] (MuJoCo's order)."""
+    w, x, y, z = (float(v) for v in q)
+    n = w * w + x * x + y * y + z * z
+    if not math.isfinite(n) or n < 1e-12:
+        raise ParameterError("quat", q, "expected a non-zero finite quaternion [w, x, y, z]")
+    s = 2.0 / n
+    return np.array(
+        (
+            (1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)),
+            (s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)),
+            (s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)),
+        )
+    )
+
+
+def rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch, yaw [rad] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    roll = math.atan2(float(R[2, 1]), float(R[2, 2]))
+    pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
+    yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
+    return roll, pitch, yaw
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    """Settings of :class:`LegOdometryEstimator`.
+
+    Attributes:
+        velocity_time_constant: Complementary filter time constant [s]: below
+            it the accelerometer integral dominates, above it leg odometry.
+        stance_window: Part (low, high) of each stance phase, as fractions of it,
+            in which the feet are trusted to be still (touch-down and lift-off,
+            where feet scuff and slip, are left out); the controller applies it.
+        gravity: Gravitational acceleration [m/s^2].
+    """
+
+    velocity_time_constant: float = 0.3
+    stance_window: tuple[float, float] = (0.15, 0.85)
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        for name in ("velocity_time_constant", "gravity"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ParameterError(f"estimator.{name}", v, "expected a positive number")
+        w = self.stance_window
+        if len(w) != 2 or not (0.0 <= w[0] < w[1] <= 1.0):
+            raise ParameterError(
+                "estimator.stance_window", w, "expected (low, high) with 0 <= low < high <= 1"
+            )
+
+
+class LegOdometryEstimator:
+    """IMU + leg-kinematics body state estimator (see the module docstring).
+
+    Args:
+        robot: Robot parameters.
+        params: Filter settings.
+        p0: Initial CoM position (3,) in {w} [m].
+    """
+
+    def __init__(
+        self,
+        robot: RobotParams,
+        params: EstimatorParams | None = None,
+        p0: np.ndarray | None = None,
+    ) -> None:
+        self.robot = robot
+        self.params = params if params is not None else EstimatorParams()
+        self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
+        self.p = np.zeros(3) if p0 is None else np.asarray(p0, dtype=float).copy()
+        self.v = np.zeros(3)
+        self._t_prev: float | None = None
+
+    def update(self, obs: Observation, stance: np.ndarray) -> BodyState:
+        """Advance the estimate to the observation's time.
+
+        Args:
+            obs: Sensor readings.
+            stance: (4,) bool, which feet are taken to be still on the ground.
+        """
+        R = quat_to_matrix(obs.quat)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.ravel().tolist()
+        wx, wy, wz = (float(v) for v in obs.gyro)
+        dt = 0.0 if self._t_prev is None else obs.t - self._t_prev
+        self._t_prev = obs.t
+        q = obs.q.tolist()
+        qd = obs.qd.tolist()
+        vx = vy = vz = 0.0
+        z_sum = 0.0
+        n = 0
+        for i, leg in enumerate(self.legs):
+            if not stance[i]:
+                continue
+            px, py, pz, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg._pj_scalar(*q[i])
+            a, b, c = qd[i]
+            # foot velocity relative to the trunk, in {s}: omega x p + J qd
+            ux = wy * pz - wz * py + j00 * a + j01 * b + j02 * c
+            uy = wz * px - wx * pz + j10 * a + j11 * b + j12 * c
+            uz = wx * py - wy * px + j20 * a + j21 * b + j22 * c
+            # the foot is still in {w}: v_body = -R u
+            vx -= r00 * ux + r01 * uy + r02 * uz
+            vy -= r10 * ux + r11 * uy + r12 * uz
+            vz -= r20 * ux + r21 * uy + r22 * uz
+            z_sum -= r20 * px + r21 * py + r22 * pz
+            n += 1
+        ax, ay, az = (float(v) for v in obs.acc)
+        a_w = (
+            r00 * ax + r01 * ay + r02 * az,
+            r10 * ax + r11 * ay + r12 * az,
+            r20 * ax + r21 * ay + r22 * az - self.params.gravity,
+        )
+        v = self.v
+        if n > 0:
+            v_kin = (vx / n, vy / n, vz / n)
+            if dt > 0:
+                alpha = min(1.0, dt / self.params.velocity_time_constant)
+                v = np.array(
+                    [(1.0 - alpha) * (v[k] + a_w[k] * dt) + alpha * v_kin[k] for k in range(3)]
+                )
+            else:
+                v = np.array(v_kin)
+        elif dt > 0:
+            v = v + np.array(a_w) * dt
+        self.v = v
+        self.p = self.p + v * dt
+        if n > 0:
+            self.p[2] = z_sum / n + self.robot.foot_radius
+        return BodyState(self.p.copy(), v.copy(), R, np.array((wx, wy, wz)))

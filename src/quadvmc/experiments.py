@@ -1,0 +1,476 @@
+"""Runs and experiments: one closed-loop run, and the paper's section 5 experiments.
+
+:func:`run` simulates one :class:`~quadvmc.config.ExperimentConfig` and writes
+its directory (config.toml, log.csv, metrics.json, figures). A run that falls
+or diverges still writes everything it has, and its metrics say when and why.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from quadvmc.config import ExperimentConfig, PushParams
+from quadvmc.control import TrotController
+from quadvmc.errors import ParameterError, QuadvmcError, SimulationError
+from quadvmc.logs import COLUMNS, write_csv
+from quadvmc.metrics import compute_metrics
+from quadvmc.params import LEG_NAMES
+from quadvmc.quadruped import Quadruped
+from quadvmc.sim.env import MujocoSim
+
+Progress = Callable[[str], None]
+
+
+@dataclass
+class RunResult:
+    """What a run produced.
+
+    Attributes:
+        metrics: The metrics (also in metrics.json).
+        log: The logged rows (N, len(COLUMNS)).
+        series: Full-rate series used for the metrics.
+        out_dir: Where it was written, or None.
+        wall_s: Wall time [s].
+    """
+
+    metrics: dict[str, Any]
+    log: np.ndarray
+    series: dict[str, np.ndarray]
+    out_dir: Path | None
+    wall_s: float
+
+
+def push_direction(config: ExperimentConfig) -> float:
+    """The push direction [deg]: the configured one, else drawn from the seed."""
+    if config.push is None:
+        raise ParameterError("push", None, "no push configured")
+    if config.push.direction_deg is not None:
+        return float(config.push.direction_deg)
+    rng = np.random.default_rng([config.seed, 7919])
+    return float(rng.uniform(0.0, 360.0))
+
+
+def prepare_out_dir(out_dir: str | Path, force: bool) -> Path:
+    """Create a run directory; an existing non-empty one needs ``force``."""
+    path = Path(out_dir)
+    if path.exists() and any(path.iterdir()):
+        if not force:
+            raise ParameterError(
+                "out", str(path), "directory exists and is not empty (use --force to overwrite)"
+            )
+        shutil.rmtree(path)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def run(
+    config: ExperimentConfig,
+    out_dir: str | Path | None = None,
+    *,
+    force: bool = False,
+    figures: bool = True,
+    progress: Progress | None = None,
+) -> RunResult:
+    """Simulate one run and (optionally) write its directory.
+
+    Args:
+        config: The experiment configuration (controller name inside).
+        out_dir: Run directory; None keeps everything in memory.
+        force: Overwrite a non-empty run directory.
+        figures: Write attitude.png and com.png.
+        progress: Called with short progress messages.
+    """
+    path = prepare_out_dir(out_dir, force) if out_dir is not None else None
+    if path is not None:
+        (path / "config.toml").write_text(config.to_toml())
+    t_wall = time.perf_counter()
+    robot, gait, sim_p = config.robot, config.gait, config.sim
+    sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=config.seed)
+    ctrl = TrotController(robot, gait, config.controller)
+    quad = Quadruped(robot)
+    q0 = quad.ik(quad.nominal_feet(gait.stance_height))
+    z0 = ctrl.z_des
+    sim.reset(q0, z0)
+    ctrl.reset(np.array([0.0, 0.0, z0]))
+
+    n_sub = int(round(sim_p.control_period / sim.timestep))
+    n_ticks = int(round(sim_p.duration / sim_p.control_period))
+    log_every = int(round(sim_p.log_period / sim_p.control_period))
+    ncol = len(COLUMNS)
+    log = np.empty((n_ticks // log_every + 2, ncol))
+    series = np.empty((n_ticks + 1, 7))
+    n_log = 0
+    n_ser = 0
+
+    push_info: dict[str, Any] | None = None
+    f_push = np.zeros(3)
+    t_push0 = t_push1 = math.inf
+    if config.push is not None:
+        p: PushParams = config.push
+        ang = push_direction(config)
+        f_push = p.force * np.array([math.cos(math.radians(ang)), math.sin(math.radians(ang)), 0.0])
+        t_push0, t_push1 = p.start, p.start + p.duration
+        push_info = {
+            "force_N": p.force,
+            "duration_s": p.duration,
+            "impulse_Ns": p.impulse,
+            "direction_deg": ang,
+            "start_s": p.start,
+        }
+
+    fall_tilt = math.radians(sim_p.fall_tilt_deg)
+    fell, fall_time, fall_reason = False, None, None
+    pushing = False
+    next_report = 1.0
+    try:
+        for k in range(n_ticks + 1):
+            t = sim.time
+            want_push = t_push0 <= t < t_push1
+            if want_push != pushing:
+                sim.set_external_force(f_push if want_push else np.zeros(3))
+                pushing = want_push
+            obs = sim.observe()
+            truth = obs.truth
+            assert truth is not None
+            roll, pitch, yaw = truth.rpy
+            x_plan = ctrl.gait.body_position(t)
+            series[n_ser] = (t, truth.p[0], truth.p[1], truth.p[2], roll, pitch, x_plan)
+            n_ser += 1
+            cmd = ctrl.step(obs)
+            if k % log_every == 0:
+                log[n_log] = _row(sim, obs, ctrl, roll, pitch, yaw, x_plan, z0)
+                n_log += 1
+            if truth.p[2] < sim_p.fall_height:
+                fell, fall_time = True, t
+                fall_reason = f"trunk height {truth.p[2]:.3f} m below {sim_p.fall_height} m"
+                break
+            if abs(roll) > fall_tilt or abs(pitch) > fall_tilt:
+                fell, fall_time = True, t
+                fall_reason = (
+                    f"tilt roll {math.degrees(roll):.1f} deg, pitch "
+                    f"{math.degrees(pitch):.1f} deg beyond {sim_p.fall_tilt_deg} deg"
+                )
+                break
+            if k == n_ticks:
+                break
+            sim.apply(cmd)
+            sim.step(n_sub)
+            if progress is not None and t >= next_report:
+                progress(f"t = {t:.0f} / {sim_p.duration:.0f} s")
+                next_report += 1.0
+    except SimulationError as exc:
+        fell, fall_time, fall_reason = True, sim.time, f"divergence: {exc}"
+    finally:
+        # Whatever happened, keep what was recorded.
+        log = log[:n_log]
+        ser = series[:n_ser]
+        s = {
+            "t": ser[:, 0],
+            "x": ser[:, 1],
+            "y": ser[:, 2],
+            "z": ser[:, 3],
+            "roll": ser[:, 4],
+            "pitch": ser[:, 5],
+            "x_plan": ser[:, 6],
+            "y_plan": np.zeros(n_ser),
+            "z_plan": np.full(n_ser, z0),
+        }
+        if path is not None:
+            write_csv(path / "log.csv", log)
+    metrics = compute_metrics(
+        s,
+        metrics_start=sim_p.metrics_start,
+        cycle_time=gait.cycle_time,
+        push=push_info,
+        fell=fell,
+        fall_time=fall_time,
+        fall_reason=fall_reason,
+    )
+    metrics["controller"] = config.controller.name
+    metrics["seed"] = config.seed
+    wall = time.perf_counter() - t_wall
+    metrics["wall_s"] = wall
+    metrics["real_time_factor"] = (float(s["t"][-1]) / wall) if wall > 0 else None
+    if path is not None:
+        (path / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
+        if figures and len(log) > 1:
+            try:
+                from quadvmc.logs import COLUMN_INDEX
+                from quadvmc.plotting import save_run_figures
+
+                cols = {name: log[:, i] for name, i in COLUMN_INDEX.items()}
+                save_run_figures(cols, path, config.controller.name)
+            except ImportError:  # pragma: no cover - matplotlib is a dependency
+                pass
+    return RunResult(metrics, log, s, path, wall)
+
+
+def _row(
+    sim: MujocoSim,
+    obs: Any,
+    ctrl: TrotController,
+    roll: float,
+    pitch: float,
+    yaw: float,
+    x_plan: float,
+    z_plan: float,
+) -> list[float]:
+    d = sim.data
+    a, v = sim._root_q, sim._root_v
+    q, qd, tau = sim.joint_state()
+    t = float(d.time)
+    est = ctrl.last_state
+    est_v = est.v.tolist() if est is not None else [math.nan] * 3
+    est_z = float(est.p[2]) if est is not None else math.nan
+    W = ctrl.last_wrench
+    return [
+        t,
+        *d.qpos[a : a + 7].tolist(),
+        roll,
+        pitch,
+        yaw,
+        *d.qvel[v : v + 6].tolist(),
+        x_plan,
+        0.0,
+        z_plan,
+        ctrl.gait.body_velocity(t),
+        *sim.external_force.tolist(),
+        *q.tolist(),
+        *qd.tolist(),
+        *tau.tolist(),
+        *sim.contacts().astype(float).tolist(),
+        *ctrl.gait.in_stance(t).astype(float).tolist(),
+        *est_v,
+        est_z,
+        float(W[3]),
+        float(W[4]),
+        float(W[5]),
+    ]
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+__all__ = ["LEG_NAMES", "QuadvmcError", "RunResult", "prepare_out_dir", "push_direction", "run"]
+
+
+# ---------------------------------------------------------------- section 5
+PHASES = 8
+"""Number of evenly spaced gait phases at which the push is repeated."""
+
+LATERAL_DIRECTION_DEG = 90.0
+"""Direction of the purely lateral push variant (to the left) [deg]."""
+
+
+def experiment_configs(base: ExperimentConfig) -> dict[str, dict[str, ExperimentConfig]]:
+    """The runs of ``reproduce``: {experiment: {controller: config}}.
+
+    Experiments: ``trot`` (no push), ``push`` (random direction from the seed),
+    ``push_lateral`` (90 deg), and ``push_phase_k`` for k = 0..7 (the push started
+    k/8 of a gait cycle later, lateral, each run ending 4 s after the push).
+    """
+    push = base.push if base.push is not None else PushParams()
+    out: dict[str, dict[str, ExperimentConfig]] = {}
+    for ctrl in ("none", "paper-vmc"):
+        c = base.replace(controller=_named(base, ctrl))
+        out.setdefault("trot", {})[ctrl] = c.replace(push=None)
+        out.setdefault("push", {})[ctrl] = c.replace(push=push)
+        lateral = PushParams(push.force, push.start, push.duration, LATERAL_DIRECTION_DEG)
+        out.setdefault("push_lateral", {})[ctrl] = c.replace(push=lateral)
+        for k in range(PHASES):
+            start = push.start + k * base.gait.cycle_time / PHASES
+            pk = PushParams(push.force, start, push.duration, LATERAL_DIRECTION_DEG)
+            sim = _replace_sim(base, duration=min(base.sim.duration, start + push.duration + 4.0))
+            out.setdefault(f"push_phase_{k}", {})[ctrl] = c.replace(push=pk, sim=sim)
+    return out
+
+
+def _named(base: ExperimentConfig, name: str) -> Any:
+    import dataclasses
+
+    return dataclasses.replace(base.controller, name=name)
+
+
+def _replace_sim(base: ExperimentConfig, **changes: Any) -> Any:
+    import dataclasses
+
+    return dataclasses.replace(base.sim, **changes)
+
+
+def _run_task(args: tuple[ExperimentConfig, str, bool]) -> dict[str, Any]:
+    config, out_dir, figures = args
+    return run(config, out_dir, force=True, figures=figures).metrics
+
+
+def reproduce(
+    out_dir: str | Path,
+    base: ExperimentConfig | None = None,
+    *,
+    force: bool = False,
+    workers: int | None = None,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """Both experiments of section 5 with both controllers; writes report.md and figures.
+
+    Layout: ``DIR/<experiment>/<controller>/`` (config.toml, log.csv,
+    metrics.json, figures), ``DIR/figures/`` (figures 5-8), ``DIR/results.json``
+    and ``DIR/report.md``.
+
+    Args:
+        out_dir: Output directory (must be empty or absent unless ``force``).
+        base: Base configuration (default: the paper's set-up).
+        force: Overwrite a non-empty output directory.
+        workers: Processes to use (default: the machine's CPU count).
+        progress: Called with progress messages.
+    """
+    import os
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    t0 = time.perf_counter()
+    base = base if base is not None else ExperimentConfig()
+    root = prepare_out_dir(out_dir, force)
+    (root / "config.toml").write_text(base.to_toml())
+    configs = experiment_configs(base)
+    tasks: dict[tuple[str, str], tuple[ExperimentConfig, str, bool]] = {}
+    for exp, by_ctrl in configs.items():
+        for ctrl, cfg in by_ctrl.items():
+            if exp.startswith("push_phase_"):
+                d = root / "push" / "phases" / ctrl / exp.removeprefix("push_")
+            else:
+                d = root / exp / ctrl
+            tasks[(exp, ctrl)] = (cfg, str(d), not exp.startswith("push_phase_"))
+    n_workers = workers if workers is not None else max(1, os.cpu_count() or 1)
+    results: dict[tuple[str, str], dict[str, Any]] = {}
+    say = progress or (lambda _m: None)
+    say(f"running {len(tasks)} simulations on {n_workers} process(es)")
+    if n_workers == 1:
+        for i, (key, task) in enumerate(tasks.items()):
+            results[key] = _run_task(task)
+            say(f"[{i + 1}/{len(tasks)}] {key[0]} / {key[1]} done")
+    else:
+        with ProcessPoolExecutor(max_workers=n_workers) as pool:
+            futs = {pool.submit(_run_task, task): key for key, task in tasks.items()}
+            for i, fut in enumerate(as_completed(futs)):
+                key = futs[fut]
+                results[key] = fut.result()
+                m = results[key]
+                state = f"fell at {m['fall_time_s']:.2f} s" if m["fell"] else "ok"
+                say(f"[{i + 1}/{len(tasks)}] {key[0]} / {key[1]}: {state}")
+    summary: dict[str, Any] = {}
+    for exp in ("trot", "push", "push_lateral"):
+        summary[exp] = {ctrl: results[(exp, ctrl)] for ctrl in ("none", "paper-vmc")}
+    phases: dict[str, Any] = {}
+    for ctrl in ("none", "paper-vmc"):
+        fell = [bool(results[(f"push_phase_{k}", ctrl)]["fell"]) for k in range(PHASES)]
+        phases[ctrl] = {
+            "survived": PHASES - sum(fell),
+            "total": PHASES,
+            "phases": [k / PHASES for k in range(PHASES)],
+            "start_s": [
+                configs[f"push_phase_{k}"][ctrl].push.start  # type: ignore[union-attr]
+                for k in range(PHASES)
+            ],
+            "fell": fell,
+        }
+    summary["push_phases"] = phases
+    summary["config"] = base.to_dict()
+    summary["timing"] = {"wall_s": time.perf_counter() - t0, "workers": n_workers}
+    say("writing figures and report")
+    _figures_and_report(root, summary)
+    summary["timing"]["wall_s"] = time.perf_counter() - t0
+    (root / "results.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+    return summary
+
+
+def _figures_and_report(root: Path, summary: dict[str, Any]) -> None:
+    from quadvmc.logs import read_csv
+    from quadvmc.plotting import save_figure_5, save_figure_6, save_figure_7, save_figure_8
+    from quadvmc.report import build_report
+
+    figs = root / "figures"
+    figs.mkdir(exist_ok=True)
+    trot = {c: read_csv(root / "trot" / c / "log.csv") for c in ("none", "paper-vmc")}
+    push = {c: read_csv(root / "push" / c / "log.csv") for c in ("none", "paper-vmc")}
+    p = summary["push"]["none"]["push"] or {}
+    window = (p.get("start_s", 0.0), p.get("start_s", 0.0) + p.get("duration_s", 0.0))
+    save_figure_5(trot, figs / "fig5_attitude_trot.png")
+    save_figure_6(trot, figs / "fig6_com_trot.png")
+    save_figure_7(push, figs / "fig7_attitude_push.png", window)
+    save_figure_8(push, figs / "fig8_com_push.png", window)
+    (root / "report.md").write_text(build_report(summary, notes=report_notes(summary)))
+
+
+def _span(r: list[float] | None) -> float | None:
+    return None if r is None else r[1] - r[0]
+
+
+def report_notes(summary: dict[str, Any]) -> list[str]:
+    """The 'what differs and why' paragraphs of the report, from the measured numbers."""
+    notes: list[str] = []
+    tn, tv = summary["trot"]["none"], summary["trot"]["paper-vmc"]
+    rn, rv = _span(tn["roll_range_deg"]), _span(tv["roll_range_deg"])
+    if rn and rv:
+        verdict = "smaller" if rv < rn else "larger"
+        notes.append(
+            f"Undisturbed trot: the roll range with the virtual spring-damper is {rv:.1f} deg "
+            f"against {rn:.1f} deg without it ({verdict}). The paper's model has no roll or "
+            "pitch element (eq. 40): it damps CoM velocity in x and y and holds the height. "
+            "A trot stands on two diagonal point feet, which cannot make a moment about the "
+            "line joining them; the lateral damping force is applied at the feet, 0.75 m "
+            "below the CoM, so it also rolls the body. The paper's claim that roll and "
+            "pitch shrink is therefore not reproduced by the model as written."
+        )
+    ln, lv = tn["lateral_range_mm"], tv["lateral_range_mm"]
+    if ln and lv:
+        notes.append(
+            f"Lateral CoM deviation: [{ln[0]:.0f}, {ln[1]:.0f}] mm without, "
+            f"[{lv[0]:.0f}, {lv[1]:.0f}] mm with the controller, against the paper's "
+            "7.0 ... 10.2 mm. Our robot drifts sideways by tens to hundreds of mm over 12 s: "
+            "x and y are velocity controlled, nothing pulls the position back, and a small "
+            "roll of the body moves the swing feet's landing points sideways (the feet are "
+            "placed in the body frame)."
+        )
+    dn, dv = tn["distance_m"], tv["distance_m"]
+    notes.append(
+        f"Forward distance: {dn:.2f} m without, {dv:.2f} m with the controller "
+        f"({(dv - dn) * 1000:+.0f} mm; the paper: +500 mm). The plan covers "
+        "0.25 m per half cycle once ramped; the difference is lost to foot slip."
+    )
+    notes.append(
+        "Set-up differences that matter: MuJoCo has one friction coefficient (0.6 used); "
+        "Adams' dynamic coefficient 0.1 would let sliding feet slide much further. The "
+        "paper gives no masses: ours are a HyQ-like 90 kg model. The cycloid stance "
+        "trajectory (eq. 44) commands the body from 0 to 1 m/s and back every half cycle, "
+        "a peak acceleration of about 6 m/s^2, above mu g = 5.9 m/s^2, so stance feet slip. "
+        "The ramp into the trot takes 3 s (1 s fell over in our model)."
+    )
+    pp = summary.get("push_phases", {})
+    if pp:
+        notes.append(
+            "One push at one instant is chaotic: survival depends on the gait phase at "
+            "which it starts. Over 8 evenly spaced phases of a lateral push: "
+            + ", ".join(f"{c} survived {v['survived']} of {v['total']}" for c, v in pp.items())
+            + "."
+        )
+    return notes

@@ -1,0 +1,237 @@
+"""The simulator behind a small interface: reset, observe, command, step.
+
+:class:`MujocoSim` owns the MuJoCo model and data; controllers never see it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadvmc.control import JointCommand
+from quadvmc.errors import ParameterError, SimulationError
+from quadvmc.estimation import BodyState, Observation, quat_to_matrix
+from quadvmc.params import RobotParams
+from quadvmc.sim.mjcf import MjcfOptions, ModelIndex, build_mjcf
+
+
+def _nonneg(name: str, value: object) -> float:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise ParameterError(name, value, "expected a non-negative number")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Standard deviations of white sensor noise (0 = ideal sensors).
+
+    Attributes:
+        gyro: Gyro noise [rad/s].
+        acc: Accelerometer noise [m/s^2].
+        orientation: Attitude noise [rad] (a small random rotation of the IMU quaternion).
+        joint_pos: Encoder noise [rad].
+        joint_vel: Joint velocity noise [rad/s].
+    """
+
+    gyro: float = 0.0
+    acc: float = 0.0
+    orientation: float = 0.0
+    joint_pos: float = 0.0
+    joint_vel: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("gyro", "acc", "orientation", "joint_pos", "joint_vel"):
+            _nonneg(f"noise.{name}", getattr(self, name))
+
+    @property
+    def any(self) -> bool:
+        """Whether any noise is configured."""
+        return any(
+            v > 0 for v in (self.gyro, self.acc, self.orientation, self.joint_pos, self.joint_vel)
+        )
+
+
+class MujocoSim:
+    """MuJoCo simulation of a robot built from its parameters.
+
+    Args:
+        robot: Robot parameters.
+        options: Model options (time step, contact, servo gains).
+        noise: Sensor noise.
+        seed: Seed of the noise generator.
+    """
+
+    def __init__(
+        self,
+        robot: RobotParams,
+        options: MjcfOptions | None = None,
+        noise: SensorNoise | None = None,
+        seed: int = 0,
+    ) -> None:
+        import mujoco
+
+        self._mj = mujoco
+        self.robot = robot
+        self.options = options if options is not None else MjcfOptions()
+        self.noise = noise if noise is not None else SensorNoise()
+        self.rng = np.random.default_rng(seed)
+        self.xml = build_mjcf(robot, self.options)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        self.index = ModelIndex.from_model(self.model)
+        ix = self.index
+        if ix.root_qpos_adr is None or ix.root_dof_adr is None:
+            raise ParameterError("options.fixed_base", True, "the simulation needs a free base")
+        self._qadr = ix.qpos_adr.reshape(-1)
+        self._dadr = ix.dof_adr.reshape(-1)
+        self._aid = ix.actuator_id.reshape(-1)
+        self._root_q = ix.root_qpos_adr
+        self._root_v = ix.root_dof_adr
+        self._trunk = ix.trunk_body_id
+        sa = ix.sensor_adr
+        self._s_quat = sa["imu_quat"][0]
+        self._s_gyro = sa["imu_gyro"][0]
+        self._s_acc = sa["imu_acc"][0]
+        self._s_qpos = np.array([sa[f"{n}_pos"][0] for n in _joint_list()])
+        self._s_qvel = np.array([sa[f"{n}_vel"][0] for n in _joint_list()])
+        self._foot_geoms = {int(g): i for i, g in enumerate(ix.foot_geom_id)}
+        self._floor = ix.floor_geom_id
+        self._kp = self.options.servo_kp
+        self._kd = self.options.servo_kd
+        self.external_force = np.zeros(3)
+        W = mujoco.mjtWarning
+        self._warnings = [
+            (int(k), k.name)
+            for k in (
+                W.mjWARN_BADQACC,
+                W.mjWARN_BADQVEL,
+                W.mjWARN_BADQPOS,
+                W.mjWARN_CONTACTFULL,
+                W.mjWARN_CNSTRFULL,
+            )
+        ]
+
+    @property
+    def time(self) -> float:
+        """Simulation time [s]."""
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        """Physics time step [s]."""
+        return float(self.model.opt.timestep)
+
+    def reset(self, q: np.ndarray, trunk_height: float) -> None:
+        """Trunk level at (0, 0, trunk_height), joints at q (4, 3), everything at rest."""
+        mj = self._mj
+        mj.mj_resetData(self.model, self.data)
+        d = self.data
+        d.qpos[self._root_q : self._root_q + 7] = (0.0, 0.0, trunk_height, 1.0, 0.0, 0.0, 0.0)
+        d.qpos[self._qadr] = np.asarray(q, dtype=float).reshape(-1)
+        d.ctrl[self._aid] = d.qpos[self._qadr]
+        self.external_force = np.zeros(3)
+        mj.mj_forward(self.model, d)
+
+    def set_external_force(self, force_in_world: np.ndarray) -> None:
+        """A force (3,) [N] on the trunk's CoM, in {w}, until changed."""
+        f = np.asarray(force_in_world, dtype=float)
+        self.external_force = f
+        self.data.xfrc_applied[self._trunk, :3] = f
+
+    def apply(self, cmd: JointCommand) -> None:
+        """Write servo set-points: ctrl = q_des + (tau_ff + kd qd_des) / kp."""
+        ctrl = cmd.q_des + (cmd.tau_ff + self._kd * cmd.qd_des) / self._kp
+        self.data.ctrl[self._aid] = ctrl.reshape(-1)
+
+    def step(self, n: int = 1) -> None:
+        """Advance n physics steps; raise SimulationError on divergence."""
+        self._mj.mj_step(self.model, self.data, nstep=n)
+        self.check()
+
+    def check(self) -> None:
+        """Raise :class:`SimulationError` on NaN state or a MuJoCo instability warning."""
+        d = self.data
+        w = d.warning
+        for kind, name in self._warnings:
+            if w[kind].number > 0:
+                raise SimulationError(f"MuJoCo warning {name} at t = {d.time:.3f} s (divergence)")
+        if not math.isfinite(float(d.qpos[self._root_q + 2])) or not np.all(
+            np.isfinite(d.qvel[: self._root_v + 6])
+        ):
+            raise SimulationError(f"non-finite state at t = {d.time:.3f} s")
+
+    def observe(self) -> Observation:
+        """Sensor readings (with noise if configured) and the ground truth."""
+        sd = self.data.sensordata
+        quat = np.array(sd[self._s_quat : self._s_quat + 4])
+        gyro = np.array(sd[self._s_gyro : self._s_gyro + 3])
+        acc = np.array(sd[self._s_acc : self._s_acc + 3])
+        q = sd[self._s_qpos].reshape(4, 3)
+        qd = sd[self._s_qvel].reshape(4, 3)
+        nz = self.noise
+        if nz.any:
+            r = self.rng
+            gyro = gyro + r.normal(0.0, nz.gyro, 3)
+            acc = acc + r.normal(0.0, nz.acc, 3)
+            q = q + r.normal(0.0, nz.joint_pos, (4, 3))
+            qd = qd + r.normal(0.0, nz.joint_vel, (4, 3))
+            if nz.orientation > 0:
+                half = r.normal(0.0, nz.orientation, 3) / 2.0
+                dq = np.array((1.0, *half))
+                quat = _quat_mul(quat, dq / np.linalg.norm(dq))
+        return Observation(self.time, quat, gyro, acc, q, qd, self.truth())
+
+    def truth(self) -> BodyState:
+        """Ground-truth trunk state from the free joint.
+
+        MuJoCo's free joint: qvel[0:3] is the linear velocity in the world frame,
+        qvel[3:6] the angular velocity in the body frame (checked in the tests).
+        """
+        d = self.data
+        a, v = self._root_q, self._root_v
+        p = np.array(d.qpos[a : a + 3])
+        R = quat_to_matrix(d.qpos[a + 3 : a + 7])
+        return BodyState(p, np.array(d.qvel[v : v + 3]), R, np.array(d.qvel[v + 3 : v + 6]))
+
+    def contacts(self) -> np.ndarray:
+        """(4,) bool: which feet touch the floor now."""
+        out = np.zeros(4, dtype=bool)
+        d = self.data
+        for k in range(d.ncon):
+            c = d.contact[k]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 == self._floor and g2 in self._foot_geoms:
+                out[self._foot_geoms[g2]] = True
+            elif g2 == self._floor and g1 in self._foot_geoms:
+                out[self._foot_geoms[g1]] = True
+        return out
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """True joint angles, velocities and actuator torques, (12,) each."""
+        d = self.data
+        return (
+            np.array(d.qpos[self._qadr]),
+            np.array(d.qvel[self._dadr]),
+            np.array(d.actuator_force[self._aid]),
+        )
+
+
+def _joint_list() -> list[str]:
+    from quadvmc.sim.mjcf import all_joint_names
+
+    return list(all_joint_names())
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array(
+        (
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        )
+    )
