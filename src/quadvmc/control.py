@@ -182,11 +182,15 @@ class VirtualSpringDamper:
         """
         g = self.gains
         lim = g.max_force
-        fx = -g.kd_x * (float(v[0]) - float(v_des[0]))
-        fy = -g.kd_y * (float(v[1]) - float(v_des[1]))
+        vx, vy, vz = v.tolist()
+        vdx, vdy, vdz = v_des.tolist()
+        fx = -g.kd_x * (vx - vdx)
+        fy = -g.kd_y * (vy - vdy)
         dz = z - z_des
-        fz = -g.kp_z * dz - g.kd_z * (float(v[2]) - float(v_des[2]))
-        fx, fy, fz = (max(-lim, min(lim, f)) for f in (fx, fy, fz))
+        fz = -g.kp_z * dz - g.kd_z * (vz - vdz)
+        fx = lim if fx > lim else (-lim if fx < -lim else fx)
+        fy = lim if fy > lim else (-lim if fy < -lim else fy)
+        fz = lim if fz > lim else (-lim if fz < -lim else fz)
         # m = r x f with r = (0, 0, dz)
         return np.array((-dz * fy, dz * fx, 0.0, fx, fy, fz))
 
@@ -207,10 +211,37 @@ class VirtualSpringDamper:
             q: Joint angles (4, 3) [rad].
             stance: (4,) bool.
         """
-        tau = np.zeros((4, 3))
-        n = int(np.count_nonzero(stance))
+        flags = stance.tolist() if isinstance(stance, np.ndarray) else list(stance)
+        n = sum(1 for f in flags if f)
         if n == 0:
-            return tau
+            return np.zeros((4, 3))
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R_ws.ravel().tolist()
+        inv_n = 1.0 / n
+        mx, my, mz, fxw, fyw, fzw = (v * inv_n for v in F_w.tolist())
+        # the wrench in {s}: R^T [m; f]
+        m0 = r00 * mx + r10 * my + r20 * mz
+        m1 = r01 * mx + r11 * my + r21 * mz
+        m2 = r02 * mx + r12 * my + r22 * mz
+        fx = r00 * fxw + r10 * fyw + r20 * fzw
+        fy = r01 * fxw + r11 * fyw + r21 * fzw
+        fz = r02 * fxw + r12 * fyw + r22 * fzw
+        qq = q.tolist() if isinstance(q, np.ndarray) else np.asarray(q, dtype=float).tolist()
+        out: list[float] = []
+        for i, leg in enumerate(legs):
+            if not flags[i]:
+                out += (0.0, 0.0, 0.0)
+                continue
+            t1, t2, t3 = qq[i]
+            _, _, _, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg._pj_scalar(t1, t2, t3)
+            c1, s1 = math.cos(t1), math.sin(t1)
+            # angular Jacobian in {s}: hip (-m, 0, 0); thigh, calf R_x(-m t1)(0, -iota, 0)
+            m_w2 = -leg.iota * c1 * m1 + leg.iota * leg.m * s1 * m2
+            out += (
+                -(j00 * fx + j10 * fy + j20 * fz) + leg.m * m0,
+                -(j01 * fx + j11 * fy + j21 * fz) - m_w2,
+                -(j02 * fx + j12 * fy + j22 * fz) - m_w2,
+            )
+        return np.array(out).reshape(4, 3)
         m_s = (R_ws.T @ F_w[:3] / n).tolist()
         fx, fy, fz = (R_ws.T @ F_w[3:] / n).tolist()
         qq = np.asarray(q, dtype=float).tolist()
@@ -317,13 +348,16 @@ class TrotController:
             p_s = p_h @ R
         else:
             p_s = p_h
-        q_des = np.empty((4, 3))
+        targets = p_s.tolist()
+        rows: list[tuple[float, float, float]] = []
         for i, leg in enumerate(self.legs):
             try:
-                q_des[i] = leg._ik_scalar(*p_s[i].tolist())
+                rows.append(leg._ik_scalar(*targets[i]))
             except FootUnreachable:
                 # keep the last reachable set-point rather than stopping the robot
-                q_des[i] = self._q_prev[i] if self._q_prev is not None else obs.q[i]
+                prev = self._q_prev[i] if self._q_prev is not None else obs.q[i]
+                rows.append(tuple(prev.tolist()))
+        q_des = np.array(rows)
         dt = t - self._t_prev
         if self._q_prev is None or dt <= 0:
             qd_des = np.zeros((4, 3))
@@ -331,12 +365,13 @@ class TrotController:
             qd_des = (q_des - self._q_prev) / dt
         self._q_prev = q_des
         self._t_prev = t
-        tau = np.zeros((4, 3))
         if self.vmc is not None and state is not None:
             v_des = np.array((self.gait.body_velocity(t), 0.0, 0.0))
             F = self.vmc.wrench(state.v, float(state.p[2]), v_des, self.z_des)
             self.last_wrench = F
             tau = self.vmc.leg_torques(F, state.R, self.legs, obs.q, stance)
+        else:
+            tau = np.zeros((4, 3))
         return JointCommand(q_des, qd_des, tau)
 
 

@@ -74,7 +74,8 @@ class BodyState:
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of a unit quaternion [w, x, y, z] (MuJoCo's order)."""
-    w, x, y, z = (float(v) for v in q)
+    vals = q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q]
+    w, x, y, z = vals
     n = w * w + x * x + y * y + z * z
     if not math.isfinite(n) or n < 1e-12:
         raise ParameterError("quat", q, "expected a non-zero finite quaternion [w, x, y, z]")
@@ -143,8 +144,9 @@ class LegOdometryEstimator:
         self.robot = robot
         self.params = params if params is not None else EstimatorParams()
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
-        self.p = np.zeros(3) if p0 is None else np.asarray(p0, dtype=float).copy()
-        self.v = np.zeros(3)
+        p = (0.0, 0.0, 0.0) if p0 is None else tuple(float(v) for v in p0)
+        self.p_list: tuple[float, float, float] = (p[0], p[1], p[2])
+        self.v_list: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._t_prev: float | None = None
 
     def update(self, obs: Observation, stance: np.ndarray) -> BodyState:
@@ -156,7 +158,7 @@ class LegOdometryEstimator:
         """
         R = quat_to_matrix(obs.quat)
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.ravel().tolist()
-        wx, wy, wz = (float(v) for v in obs.gyro)
+        wx, wy, wz = obs.gyro.tolist()
         dt = 0.0 if self._t_prev is None else obs.t - self._t_prev
         self._t_prev = obs.t
         q = obs.q.tolist()
@@ -164,8 +166,9 @@ class LegOdometryEstimator:
         vx = vy = vz = 0.0
         z_sum = 0.0
         n = 0
+        flags = stance.tolist() if isinstance(stance, np.ndarray) else list(stance)
         for i, leg in enumerate(self.legs):
-            if not stance[i]:
+            if not flags[i]:
                 continue
             px, py, pz, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg._pj_scalar(*q[i])
             a, b, c = qd[i]
@@ -179,26 +182,39 @@ class LegOdometryEstimator:
             vz -= r20 * ux + r21 * uy + r22 * uz
             z_sum -= r20 * px + r21 * py + r22 * pz
             n += 1
-        ax, ay, az = (float(v) for v in obs.acc)
+        ax, ay, az = obs.acc.tolist()
         a_w = (
             r00 * ax + r01 * ay + r02 * az,
             r10 * ax + r11 * ay + r12 * az,
             r20 * ax + r21 * ay + r22 * az - self.params.gravity,
         )
-        v = self.v
+        v0, v1, v2 = self.v_list
         if n > 0:
-            v_kin = (vx / n, vy / n, vz / n)
+            k = 1.0 / n
             if dt > 0:
                 alpha = min(1.0, dt / self.params.velocity_time_constant)
-                v = np.array(
-                    [(1.0 - alpha) * (v[k] + a_w[k] * dt) + alpha * v_kin[k] for k in range(3)]
-                )
+                beta = 1.0 - alpha
+                v0 = beta * (v0 + a_w[0] * dt) + alpha * vx * k
+                v1 = beta * (v1 + a_w[1] * dt) + alpha * vy * k
+                v2 = beta * (v2 + a_w[2] * dt) + alpha * vz * k
             else:
-                v = np.array(v_kin)
+                v0, v1, v2 = vx * k, vy * k, vz * k
         elif dt > 0:
-            v = v + np.array(a_w) * dt
-        self.v = v
-        self.p = self.p + v * dt
+            v0, v1, v2 = v0 + a_w[0] * dt, v1 + a_w[1] * dt, v2 + a_w[2] * dt
+        self.v_list = (v0, v1, v2)
+        x, y, z = self.p_list
+        x, y, z = x + v0 * dt, y + v1 * dt, z + v2 * dt
         if n > 0:
-            self.p[2] = z_sum / n + self.robot.foot_radius
-        return BodyState(self.p.copy(), v.copy(), R, np.array((wx, wy, wz)))
+            z = z_sum / n + self.robot.foot_radius
+        self.p_list = (x, y, z)
+        return BodyState(np.array(self.p_list), np.array(self.v_list), R, obs.gyro)
+
+    @property
+    def p(self) -> np.ndarray:
+        """Estimated CoM position (3,) in {w} [m]."""
+        return np.array(self.p_list)
+
+    @property
+    def v(self) -> np.ndarray:
+        """Estimated CoM velocity (3,) in {w} [m/s]."""
+        return np.array(self.v_list)
