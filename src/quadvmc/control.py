@@ -242,33 +242,6 @@ class VirtualSpringDamper:
                 -(j02 * fx + j12 * fy + j22 * fz) - m_w2,
             )
         return np.array(out).reshape(4, 3)
-        m_s = (R_ws.T @ F_w[:3] / n).tolist()
-        fx, fy, fz = (R_ws.T @ F_w[3:] / n).tolist()
-        qq = np.asarray(q, dtype=float).tolist()
-        for i, leg in enumerate(legs):
-            if not stance[i]:
-                continue
-            _, _, _, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg._pj_scalar(*qq[i])
-            c1, s1 = math.cos(qq[i][0]), math.sin(qq[i][0])
-            # angular Jacobian in {s}: hip (-m, 0, 0); thigh, calf R_x(-m t1)(0, -iota, 0)
-            w2y, w2z = -leg.iota * c1, leg.iota * leg.m * s1
-            m_w2 = w2y * m_s[1] + w2z * m_s[2]
-            tau[i, 0] = -(j00 * fx + j10 * fy + j20 * fz) + leg.m * m_s[0]
-            tau[i, 1] = -(j01 * fx + j11 * fy + j21 * fz) - m_w2
-            tau[i, 2] = -(j02 * fx + j12 * fy + j22 * fz) - m_w2
-        return tau
-        m_s = R_ws.T @ F_w[:3] / n
-        f_s = R_ws.T @ F_w[3:] / n
-        for i, leg in enumerate(legs):
-            if not stance[i]:
-                continue
-            _, Jv = leg.foot_position_and_jacobian(q[i])
-            c1, s1 = math.cos(q[i][0]), math.sin(q[i][0])
-            # angular Jacobian in {s}: hip (-m, 0, 0); thigh, calf R_x(-m t1)(0, -iota, 0)
-            w2 = np.array((0.0, -leg.iota * c1, leg.iota * leg.m * s1))
-            Jw = np.column_stack((np.array((-leg.m, 0.0, 0.0)), w2, w2))
-            tau[i] = -(Jv.T @ f_s) - (Jw.T @ m_s)
-        return tau
 
 
 class TrotController:
