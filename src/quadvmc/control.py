@@ -339,10 +339,21 @@ class TrotController:
         self._q_prev = q_des
         self._t_prev = t
         if self.vmc is not None and state is not None:
+            # Errors in the heading frame (the body's x and y axes projected on the
+            # ground, section 4.3): the plan walks along the body's own heading.
+            R = state.R
+            yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
+            cy, sy = math.cos(yaw), math.sin(yaw)
+            vx, vy, vz = state.v.tolist()
+            v_h = np.array((cy * vx + sy * vy, -sy * vx + cy * vy, vz))
             v_des = np.array((self.gait.body_velocity(t), 0.0, 0.0))
-            F = self.vmc.wrench(state.v, float(state.p[2]), v_des, self.z_des)
+            F_h = self.vmc.wrench(v_h, float(state.p[2]), v_des, self.z_des)
+            m0, m1, m2, f0, f1, f2 = F_h.tolist()
+            F = np.array(
+                (cy * m0 - sy * m1, sy * m0 + cy * m1, m2, cy * f0 - sy * f1, sy * f0 + cy * f1, f2)
+            )
             self.last_wrench = F
-            tau = self.vmc.leg_torques(F, state.R, self.legs, obs.q, stance)
+            tau = self.vmc.leg_torques(F, R, self.legs, obs.q, stance)
         else:
             tau = np.zeros((4, 3))
         return JointCommand(q_des, qd_des, tau)

@@ -7,13 +7,18 @@ Definitions (also in docs/experiments.md):
 * ``lateral_range_mm``, ``vertical_range_mm``: [min, max] of the CoM's deviation
   from its planned path (y - y_plan, z - z_plan) over the same window.
 * ``distance_m``: forward CoM displacement x(end) - x(0).
-* ``recovery_lateral_s``, ``recovery_vertical_s`` (push runs): the deviation is
-  averaged over one gait cycle (a moving mean, which removes the gait's own
-  oscillation); the band is the mean of that signal over the two cycles before
-  the push +/- max(``band_min``, 3 standard deviations); recovery time is the
-  time from the push's start until the averaged signal enters the band for good.
-  None if it never does before the end of the run (e.g. the body settled at a
-  lateral offset: x and y are velocity controlled, nothing pulls the position back).
+* ``recovery_lateral_s``, ``recovery_vertical_s`` (push runs): each signal is
+  averaged over one gait cycle (a centred moving mean, which removes the gait's
+  own oscillation); the band is the mean of that average over the two cycles
+  before the push +/- max(a floor, 3 standard deviations); the recovery time
+  is the time from the push's start until the average enters the band for good
+  (0 if it never left it; None if it is still outside at the end of the run).
+  The lateral signal is the lateral CoM *velocity* (floor 0.02 m/s): x and y
+  are velocity controlled (eq. 40), so after a push the body keeps a lateral
+  offset that nothing pulls back, and a position band would never be re-entered.
+  The position-based figure is reported too, as ``recovery_lateral_position_s``
+  (floor 5 mm), with the final offset ``lateral_offset_mm``. The vertical signal
+  is z - z_plan (floor 2 mm): height is position controlled.
 """
 
 from __future__ import annotations
@@ -23,8 +28,14 @@ from typing import Any
 
 import numpy as np
 
-BAND_MIN_MM = 5.0
-"""Smallest half-width [mm] of the recovery band."""
+BAND_MIN_LATERAL_MM = 5.0
+"""Smallest half-width [mm] of the lateral position recovery band."""
+
+BAND_MIN_LATERAL_VELOCITY = 0.02
+"""Smallest half-width [m/s] of the lateral velocity recovery band."""
+
+BAND_MIN_VERTICAL_MM = 2.0
+"""Smallest half-width [mm] of the vertical recovery band."""
 
 
 def _range(x: np.ndarray, scale: float) -> list[float] | None:
@@ -34,17 +45,19 @@ def _range(x: np.ndarray, scale: float) -> list[float] | None:
 
 
 def moving_mean(t: np.ndarray, x: np.ndarray, window: float) -> np.ndarray:
-    """Trailing moving average of x over ``window`` seconds (uniform sampling)."""
+    """Centred moving average of x over ``window`` seconds (uniform sampling).
+
+    Near the ends the window shrinks to the samples available.
+    """
     if len(t) < 2:
         return x.copy()
     dt = float(t[1] - t[0])
-    n = max(1, int(round(window / dt)))
-    c = np.cumsum(np.concatenate([[0.0], x]))
-    out = np.empty_like(x)
+    half = max(0, int(round(window / dt / 2.0)))
+    c = np.concatenate([[0.0], np.cumsum(x)])
     idx = np.arange(len(x))
-    lo = np.maximum(0, idx + 1 - n)
-    out[:] = (c[idx + 1] - c[lo]) / (idx + 1 - lo)
-    return out
+    lo = np.maximum(0, idx - half)
+    hi = np.minimum(len(x), idx + half + 1)
+    return (c[hi] - c[lo]) / (hi - lo)
 
 
 def recovery_time(
@@ -100,12 +113,16 @@ def compute_metrics(
     }
     if push is not None and not fell:
         t0 = float(push["start_s"])
-        rl, il = recovery_time(t, dy * 1000.0, t0, cycle_time, BAND_MIN_MM)
-        rv, iv = recovery_time(t, dz * 1000.0, t0, cycle_time, BAND_MIN_MM)
+        vy = np.gradient(series["y"], t) if len(t) > 2 else np.zeros_like(t)
+        rl, il = recovery_time(t, vy, t0, cycle_time, BAND_MIN_LATERAL_VELOCITY)
+        rp, ip = recovery_time(t, dy * 1000.0, t0, cycle_time, BAND_MIN_LATERAL_MM)
+        rv, iv = recovery_time(t, dz * 1000.0, t0, cycle_time, BAND_MIN_VERTICAL_MM)
         out["recovery_lateral_s"] = rl
+        out["recovery_lateral_position_s"] = rp
         out["recovery_vertical_s"] = rv
-        out["recovery_lateral_band_mm"] = il
+        out["recovery_lateral_band_m_s"] = il
         out["recovery_vertical_band_mm"] = iv
+        out["lateral_offset_mm"] = ip.get("final_offset")
         after = t >= t0
         out["push_lateral_range_mm"] = _range(dy[after], 1000.0)
         out["push_vertical_range_mm"] = _range(dz[after], 1000.0)
