@@ -117,10 +117,14 @@ class LegKinematics:
         """
         th = as_array(theta, (3,), "theta")
         S, M = self._frame_axes(frame)
-        T = np.eye(4)
+        R, p = np.eye(3), np.zeros(3)
         for i in range(3):
-            T = T @ screws.exp6(S[:, i] * th[i])
-        return T @ M
+            Ri, pi = screws._exp6_raw(S[:, i], float(th[i]))
+            R, p = R @ Ri, R @ pi + p
+        T = np.eye(4)
+        T[:3, :3] = R @ M[:3, :3]
+        T[:3, 3] = R @ M[:3, 3] + p
+        return T
 
     def jacobian_space(self, theta: object, frame: str = "s") -> np.ndarray:
         """Space Jacobian (6, 3), columns Ad(e^{[S1]t1} ... e^{[S(i-1)]t(i-1)}) S_i.
@@ -132,10 +136,11 @@ class LegKinematics:
         th = as_array(theta, (3,), "theta")
         S, _ = self._frame_axes(frame)
         J = np.zeros((6, 3))
-        T = np.eye(4)
+        R, p = np.eye(3), np.zeros(3)
         for i in range(3):
-            J[:, i] = screws.adjoint(T) @ S[:, i]
-            T = T @ screws.exp6(S[:, i] * th[i])
+            J[:, i] = screws._adjoint_raw(R, p) @ S[:, i]
+            Ri, pi = screws._exp6_raw(S[:, i], float(th[i]))
+            R, p = R @ Ri, R @ pi + p
         return J
 
     def jacobian_body(self, theta: object) -> np.ndarray:
