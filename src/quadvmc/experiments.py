@@ -190,6 +190,7 @@ def run(
         s,
         metrics_start=sim_p.metrics_start,
         cycle_time=gait.cycle_time,
+        steady_start=gait.stand_time + gait.ramp_time + gait.cycle_time,
         push=push_info,
         fell=fell,
         fall_time=fall_time,

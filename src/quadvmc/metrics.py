@@ -6,6 +6,8 @@ Definitions (also in docs/experiments.md):
   ``metrics_start`` (the paper: 2.3 s), up to the end or the fall.
 * ``lateral_range_mm``, ``vertical_range_mm``: [min, max] of the CoM's deviation
   from its planned path (y - y_plan, z - z_plan) over the same window.
+* ``steady_*_range_*``: the same four ranges from ``steady_start`` (the end of
+  the ramp plus one gait cycle) on: the steady trot, without the start-up transient.
 * ``distance_m``: forward CoM displacement x(end) - x(0).
 * ``recovery_lateral_s``, ``recovery_vertical_s`` (push runs): each signal is
   averaged over one gait cycle (a centred moving mean, which removes the gait's
@@ -86,6 +88,7 @@ def compute_metrics(
     *,
     metrics_start: float,
     cycle_time: float,
+    steady_start: float | None = None,
     push: dict[str, Any] | None,
     fell: bool,
     fall_time: float | None,
@@ -102,6 +105,7 @@ def compute_metrics(
         "lateral_range_mm": _range(dy[w], 1000.0),
         "vertical_range_mm": _range(dz[w], 1000.0),
         "distance_m": float(series["x"][-1] - series["x"][0]) if len(t) else 0.0,
+        "steady_start_s": steady_start,
         "duration_s": float(t[-1]) if len(t) else 0.0,
         "metrics_start_s": metrics_start,
         "fell": bool(fell),
@@ -111,6 +115,12 @@ def compute_metrics(
         "recovery_lateral_s": None,
         "recovery_vertical_s": None,
     }
+    if steady_start is not None:
+        ws = t >= steady_start
+        out["steady_roll_range_deg"] = _range(series["roll"][ws], 180.0 / math.pi)
+        out["steady_pitch_range_deg"] = _range(series["pitch"][ws], 180.0 / math.pi)
+        out["steady_lateral_range_mm"] = _range(dy[ws], 1000.0)
+        out["steady_vertical_range_mm"] = _range(dz[ws], 1000.0)
     if push is not None and not fell:
         t0 = float(push["start_s"])
         vy = np.gradient(series["y"], t) if len(t) > 2 else np.zeros_like(t)

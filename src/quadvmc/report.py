@@ -92,8 +92,15 @@ _RANGE_ROWS = (
     _Row("lateral_range_mm", "lateral CoM range [mm]", "range"),
     _Row("vertical_range_mm", "vertical CoM range [mm]", "range"),
 )
+_STEADY_ROWS = (
+    _Row("steady_roll_range_deg", "roll range, steady trot [deg]", "range"),
+    _Row("steady_pitch_range_deg", "pitch range, steady trot [deg]", "range"),
+    _Row("steady_lateral_range_mm", "lateral CoM range, steady trot [mm]", "range"),
+    _Row("steady_vertical_range_mm", "vertical CoM range, steady trot [mm]", "range"),
+)
 _TROT_ROWS = (
     *_RANGE_ROWS,
+    *_STEADY_ROWS,
     _Row("distance_m", "forward distance [m]", "distance", 3),
     _Row("fell", "outcome", "outcome"),
 )
