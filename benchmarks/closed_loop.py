@@ -75,22 +75,31 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     p.add_argument("--json", action="store_true", help="last line: the figures as JSON")
     args = p.parse_args(argv)
     out: dict[str, object] = {
-        "machine": {"platform": platform.platform(), "python": sys.version.split()[0],
-                    "cpu_count": os.cpu_count()},
+        "machine": {
+            "platform": platform.platform(),
+            "python": sys.version.split()[0],
+            "cpu_count": os.cpu_count(),
+        },
         "duration_s": args.duration,
     }
-    print(f"closed loop, {args.duration:.1f} s per controller; targets: tick <= "
-          f"{TICK_TARGET_US:.0f} us, real-time factor >= {RTF_TARGET:.0f}")
-    print(f"{'controller':<12}{'mj_step [us]':>14}{'observe [us]':>14}{'tick [us]':>11}"
-          f"{'tick p99':>10}{'RTF':>8}  targets")
+    print(
+        f"closed loop, {args.duration:.1f} s per controller; targets: tick <= "
+        f"{TICK_TARGET_US:.0f} us, real-time factor >= {RTF_TARGET:.0f}"
+    )
+    print(
+        f"{'controller':<12}{'mj_step [us]':>14}{'observe [us]':>14}{'tick [us]':>11}"
+        f"{'tick p99':>10}{'RTF':>8}  targets"
+    )
     for name in ("none", "paper-vmc"):
         m = measure(name, args.duration)
         out[name] = m
         ok_tick = "PASS" if m["tick_us"] <= TICK_TARGET_US else "MISS"
         ok_rtf = "PASS" if m["real_time_factor"] >= RTF_TARGET else "MISS"
-        print(f"{name:<12}{m['mj_step_us']:>14.1f}{m['observe_us']:>14.1f}{m['tick_us']:>11.1f}"
-              f"{m['tick_p99_us']:>10.1f}{m['real_time_factor']:>8.1f}  tick {ok_tick}, "
-              f"RTF {ok_rtf}")
+        print(
+            f"{name:<12}{m['mj_step_us']:>14.1f}{m['observe_us']:>14.1f}{m['tick_us']:>11.1f}"
+            f"{m['tick_p99_us']:>10.1f}{m['real_time_factor']:>8.1f}  tick {ok_tick}, "
+            f"RTF {ok_rtf}"
+        )
     if args.json:
         print(json.dumps(out))
     return out
