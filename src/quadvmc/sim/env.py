@@ -96,6 +96,9 @@ class MujocoSim:
         self._s_acc = sa["imu_acc"][0]
         self._s_qpos = np.array([sa[f"{n}_pos"][0] for n in _joint_list()])
         self._s_qvel = np.array([sa[f"{n}_vel"][0] for n in _joint_list()])
+        # contiguous sensor blocks read as slices (faster than fancy indexing)
+        self._qsl = _as_slice(self._s_qpos)
+        self._vsl = _as_slice(self._s_qvel)
         self._foot_geoms = {int(g): i for i, g in enumerate(ix.foot_geom_id)}
         self._floor = ix.floor_geom_id
         self._kp = self.options.servo_kp
@@ -164,12 +167,14 @@ class MujocoSim:
 
     def observe(self) -> Observation:
         """Sensor readings (with noise if configured) and the ground truth."""
-        sd = self.data.sensordata
-        quat = np.array(sd[self._s_quat : self._s_quat + 4])
-        gyro = np.array(sd[self._s_gyro : self._s_gyro + 3])
-        acc = np.array(sd[self._s_acc : self._s_acc + 3])
-        q = sd[self._s_qpos].reshape(4, 3)
-        qd = sd[self._s_qvel].reshape(4, 3)
+        sd = self.data.sensordata.copy()  # one copy; the readings below are views of it
+        quat = sd[self._s_quat : self._s_quat + 4]
+        gyro = sd[self._s_gyro : self._s_gyro + 3]
+        acc = sd[self._s_acc : self._s_acc + 3]
+        q = sd[self._qsl].reshape(4, 3) if self._qsl is not None else sd[self._s_qpos].reshape(4, 3)
+        qd = (
+            sd[self._vsl].reshape(4, 3) if self._vsl is not None else sd[self._s_qvel].reshape(4, 3)
+        )
         nz = self.noise
         if nz.any:
             r = self.rng
@@ -191,9 +196,9 @@ class MujocoSim:
         """
         d = self.data
         a, v = self._root_q, self._root_v
-        p = np.array(d.qpos[a : a + 3])
-        R = quat_to_matrix(d.qpos[a + 3 : a + 7])
-        return BodyState(p, np.array(d.qvel[v : v + 3]), R, np.array(d.qvel[v + 3 : v + 6]))
+        qp = d.qpos[a : a + 7].copy()
+        qv = d.qvel[v : v + 6].copy()
+        return BodyState(qp[:3], qv[:3], quat_to_matrix(qp[3:]), qv[3:])
 
     def contacts(self) -> np.ndarray:
         """(4,) bool: which feet touch the floor now."""
@@ -216,6 +221,13 @@ class MujocoSim:
             np.array(d.qvel[self._dadr]),
             np.array(d.actuator_force[self._aid]),
         )
+
+
+def _as_slice(idx: np.ndarray) -> slice | None:
+    """A slice equal to a run of consecutive indices, else None."""
+    if len(idx) and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return None
 
 
 def _joint_list() -> list[str]:
