@@ -297,8 +297,8 @@ def linear_stance(
 def rotation_axis_angle(omega_hat: npt.ArrayLike, theta: float) -> np.ndarray:
     """Rotation matrix R_ws = Rot(omega_hat, theta) (Rodrigues' formula).
 
-    Implements eq. (45), with the missing "+" of its third row restored
-    (R[2, 0] = wx wz (1 - c) - wy s).
+    Implements eq. (45), with the operator missing from its third row restored: it is a
+    minus, R[2, 0] = wx wz (1 - c) - wy s (the paper notes call it a missing "+").
 
     Args:
         omega_hat: Unit rotation axis (3,).
