@@ -126,17 +126,18 @@ def test_statics_by_virtual_work(robot: RobotParams, rng: np.random.Generator) -
 def test_ik_inverts_fk_over_the_workspace(
     robot: RobotParams, leg_name: str, rng: np.random.Generator
 ) -> None:
+    """IK(FK(theta)) = theta over the whole joint-limit box on the leg's knee side,
+    including poses folded above the hip axis (the other hip branch)."""
     leg = LegKinematics(robot, leg_name)
-    n_checked = 0
-    for th in random_configs(robot, leg_name, rng, 300):
-        # the analytic branch: theta_3 on the leg's knee side, the leg below the hip plane
+    ths = random_configs(robot, leg_name, rng, 400, margin=0.01)
+    folded = 0
+    for th in ths:
         r = robot.l1 + robot.l2 * np.cos(th[1]) + robot.l3 * np.cos(th[1] + th[2])
-        if r <= 0.05:
-            continue
-        n_checked += 1
-        sol = leg.ik(leg.foot_position(th))
-        assert np.allclose(sol, th, atol=1e-9)
-    assert n_checked > 100
+        folded += r < 0
+        assert np.allclose(leg.ik(leg.foot_position(th)), th, atol=1e-9)
+    assert folded > 0  # the sample did cover the folded branch
+    batch = leg.ik_batch(leg.foot_position_batch(ths))
+    assert np.allclose(batch, ths, atol=1e-9)
 
 
 def test_ik_batch_matches_scalar(robot: RobotParams, rng: np.random.Generator) -> None:

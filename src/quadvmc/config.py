@@ -177,7 +177,9 @@ _NESTED: dict[type, dict[str, type]] = {
 }
 
 
-def _build(cls: type, data: object, prefix: str) -> Any:
+def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
+    """Build ``cls`` from a table; fields not given keep those of ``default``
+    (the enclosing configuration's default), else the class defaults."""
     where = prefix.rstrip(".") or "config"
     if not isinstance(data, dict):
         raise ParameterError(where, data, "expected a table")
@@ -185,6 +187,7 @@ def _build(cls: type, data: object, prefix: str) -> Any:
         return RobotParams.from_dict(data)
     names = {f.name: f for f in dataclasses.fields(cls)}
     nested = _NESTED.get(cls, {})
+    base = default if default is not None else _default_of(cls)
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         if key not in names:
@@ -192,20 +195,33 @@ def _build(cls: type, data: object, prefix: str) -> Any:
                 f"{prefix}{key}", value, f"unknown field (known: {', '.join(sorted(names))})"
             )
         if key in nested:
-            kwargs[key] = _build(nested[key], value, f"{prefix}{key}.")
+            child_default = getattr(base, key) if base is not None else None
+            kwargs[key] = _build(nested[key], value, f"{prefix}{key}.", child_default)
         else:
             kwargs[key] = tuple(value) if isinstance(value, list) else value
     try:
+        if base is not None:
+            return dataclasses.replace(base, **kwargs)
         return cls(**kwargs)
     except ParameterError as exc:
-        fieldname = (
-            exc.field
-            if exc.field.startswith(prefix) or "." in exc.field
-            else f"{prefix}{exc.field}"
-        )
+        last = exc.field.rsplit(".", 1)[-1]
+        if last in names:
+            fieldname = f"{prefix}{last}"
+        elif exc.field.startswith(prefix) and prefix:
+            fieldname = exc.field
+        else:
+            fieldname = f"{prefix}{exc.field}"
         raise ParameterError(fieldname, exc.value, exc.reason) from None
     except TypeError as exc:
         raise ParameterError(where, data, f"bad value type: {exc}") from None
+
+
+def _default_of(cls: type) -> Any:
+    """The default instance of a configuration class (None if it needs arguments)."""
+    try:
+        return cls()
+    except TypeError:
+        return None
 
 
 def _drop_none(obj: Any) -> Any:

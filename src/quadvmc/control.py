@@ -79,6 +79,18 @@ class VmcGains:
             theta_x: Angle [rad] of the virtual element to the x axis of {b}.
             theta_z: Angle [rad] of the virtual element to the z axis of {b}.
         """
+        for name, v in (
+            ("k_cph", k_cph),
+            ("k_cdh", k_cdh),
+            ("theta_x", theta_x),
+            ("theta_z", theta_z),
+        ):
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ParameterError(f"vmc.{name}", v, "expected a finite number")
+        if abs(math.tan(theta_z)) < 1e-9:
+            raise ParameterError(
+                "vmc.theta_z", theta_z, "tan(theta_z) = 0: the damping term of f_z divides by it"
+            )
         return cls(
             kd_x=abs(math.cos(theta_x)) * k_cdh,
             kd_y=abs(math.sin(theta_x)) * k_cdh,
@@ -117,7 +129,7 @@ class ControllerParams:
 
     def __post_init__(self) -> None:
         if self.name not in CONTROLLERS:
-            raise ParameterError("controller", self.name, f"expected one of {CONTROLLERS}")
+            raise ParameterError("controller.name", self.name, f"expected one of {CONTROLLERS}")
         if self.foot_frame not in FOOT_FRAMES:
             raise ParameterError(
                 "controller.foot_frame", self.foot_frame, f"expected one of {FOOT_FRAMES}"

@@ -151,7 +151,7 @@ def run(
                 n_log += 1
             if truth.p[2] < sim_p.fall_height:
                 fell, fall_time = True, t
-                fall_reason = f"trunk height {truth.p[2]:.3f} m below {sim_p.fall_height} m"
+                fall_reason = f"trunk height {truth.p[2]:.4f} m below {sim_p.fall_height:.4f} m"
                 break
             if abs(roll) > fall_tilt or abs(pitch) > fall_tilt:
                 fell, fall_time = True, t

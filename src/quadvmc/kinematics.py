@@ -307,22 +307,55 @@ class LegKinematics:
             JointLimitError: Reachable only outside the joint limits.
         """
         x, y, z = _vec3(p_foot_in_body)
-        t1, t2, t3 = self._ik_scalar(x, y, z)
+        try:
+            sol = self._ik_scalar(x, y, z)
+        except FootUnreachable as exc:
+            # The other hip branch (theta_1 + pi, the leg folded above the hip axis)
+            # has its thigh joint elsewhere; it may reach the point.
+            try:
+                alt = self._ik_scalar(x, y, z, flip=True)
+            except FootUnreachable:
+                raise exc from None
+            if check_limits and self._limit_violation(alt, limit_tol) is not None:
+                raise exc from None
+            return np.array(alt)
         if check_limits:
-            for j, t in enumerate((t1, t2, t3)):
-                lo, hi = self._limits[j]
-                if t < lo - limit_tol or t > hi + limit_tol:
-                    raise JointLimitError(self.name, JOINT_NAMES[j], t, (lo, hi))
-        return np.array((t1, t2, t3))
+            bad = self._limit_violation(sol, limit_tol)
+            if bad is not None:
+                other: tuple[float, float, float] | None
+                try:
+                    other = self._ik_scalar(x, y, z, flip=True)
+                except FootUnreachable:
+                    other = None
+                if other is None or self._limit_violation(other, limit_tol) is not None:
+                    lo, hi = self._limits[bad]
+                    raise JointLimitError(self.name, JOINT_NAMES[bad], sol[bad], (lo, hi))
+                sol = other
+        return np.array(sol)
 
-    def _ik_scalar(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+    def _limit_violation(self, sol: tuple[float, float, float], tol: float) -> int | None:
+        """Index of the first joint outside its limits, or None."""
+        for j, t in enumerate(sol):
+            lo, hi = self._limits[j]
+            if t < lo - tol or t > hi + tol:
+                return j
+        return None
+
+    def _ik_scalar(
+        self, x: float, y: float, z: float, flip: bool = False
+    ) -> tuple[float, float, float]:
+        """IK of one target; ``flip`` takes the hip branch theta_1 + pi (D = -r - l1)."""
         px, py, pz = self._ph
         dx, dy, dz = x - px, y - py, z - pz
         r_yz = math.hypot(dy, dz)
         if r_yz < SINGULAR_TOL:
             raise FootUnreachable(self.name, 0.0, self.reach)
-        t1 = math.atan2(-self.m * dy, -dz)
-        D = r_yz - self.l1
+        if flip:
+            t1 = math.atan2(self.m * dy, dz)
+            D = -r_yz - self.l1
+        else:
+            t1 = math.atan2(-self.m * dy, -dz)
+            D = r_yz - self.l1
         X = self.iota * dx
         d2 = X * X + D * D
         d = math.sqrt(d2)
@@ -333,6 +366,10 @@ class LegKinematics:
         c3 = max(-1.0, min(1.0, (d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)))
         t3 = self.knee * math.acos(c3)
         t2 = math.atan2(X, D) - math.atan2(l3 * math.sin(t3), l2 + l3 * math.cos(t3))
+        if t2 <= -math.pi:  # wrap into (-pi, pi]
+            t2 += 2.0 * math.pi
+        elif t2 > math.pi:
+            t2 -= 2.0 * math.pi
         return t1, t2, t3
 
     # ------------------------------------------------------------- batched
@@ -396,24 +433,13 @@ class LegKinematics:
         if on_error not in ("raise", "nan"):
             raise ShapeError("on_error", "'raise' or 'nan'", repr(on_error))
         P = as_array(p_foot_in_body, (-1, 3), "p_foot_in_body")
-        d = P - self.p_hip
-        r_yz = np.hypot(d[:, 1], d[:, 2])
-        t1 = np.arctan2(-self.m * d[:, 1], -d[:, 2])
-        D = r_yz - self.l1
-        X = self.iota * d[:, 0]
-        d2 = X * X + D * D
-        dist = np.sqrt(d2)
-        l2, l3 = self.l2, self.l3
-        c3 = np.clip((d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3), -1.0, 1.0)
-        t3 = self.knee * np.arccos(c3)
-        t2 = np.arctan2(X, D) - np.arctan2(l3 * np.sin(t3), l2 + l3 * np.cos(t3))
-        out = np.column_stack([t1, t2, t3])
-        lo, hi = self.reach
-        bad_reach = (dist > hi + 1e-12) | (dist < lo - 1e-12) | (r_yz < SINGULAR_TOL)
-        bad_lim = np.zeros(len(P), dtype=bool)
-        if check_limits:
-            lim = self.limits
-            bad_lim = np.any((out < lim[:, 0] - limit_tol) | (out > lim[:, 1] + limit_tol), axis=1)
+        out, bad_reach, bad_lim, dist = self._ik_branch(P, False, check_limits, limit_tol)
+        alt, alt_reach, alt_lim, _ = self._ik_branch(P, True, check_limits, limit_tol)
+        # the other hip branch where the first fails and it does not (see ik)
+        use_alt = (bad_reach | bad_lim) & ~(alt_reach | alt_lim)
+        out[use_alt] = alt[use_alt]
+        bad_reach &= ~use_alt
+        bad_lim &= ~use_alt
         if on_error == "raise":
             if bad_reach.any():
                 k = int(np.argmax(bad_reach))
@@ -423,6 +449,35 @@ class LegKinematics:
                 self.ik(P[k], check_limits=True, limit_tol=limit_tol)
         out[bad_reach | bad_lim] = np.nan
         return out
+
+    def _ik_branch(
+        self, P: np.ndarray, flip: bool, check_limits: bool, limit_tol: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Vectorised IK of one hip branch: (angles, unreachable, out of limits, distance)."""
+        d = P - self.p_hip
+        r_yz = np.hypot(d[:, 1], d[:, 2])
+        if flip:
+            t1 = np.arctan2(self.m * d[:, 1], d[:, 2])
+            D = -r_yz - self.l1
+        else:
+            t1 = np.arctan2(-self.m * d[:, 1], -d[:, 2])
+            D = r_yz - self.l1
+        X = self.iota * d[:, 0]
+        d2 = X * X + D * D
+        dist = np.sqrt(d2)
+        l2, l3 = self.l2, self.l3
+        c3 = np.clip((d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3), -1.0, 1.0)
+        t3 = self.knee * np.arccos(c3)
+        t2 = np.arctan2(X, D) - np.arctan2(l3 * np.sin(t3), l2 + l3 * np.cos(t3))
+        t2 = np.where(t2 <= -np.pi, t2 + 2 * np.pi, np.where(t2 > np.pi, t2 - 2 * np.pi, t2))
+        out = np.column_stack([t1, t2, t3])
+        lo, hi = self.reach
+        bad_reach = (dist > hi + 1e-12) | (dist < lo - 1e-12) | (r_yz < SINGULAR_TOL)
+        bad_lim = np.zeros(len(P), dtype=bool)
+        if check_limits:
+            lim = self.limits
+            bad_lim = np.any((out < lim[:, 0] - limit_tol) | (out > lim[:, 1] + limit_tol), axis=1)
+        return out, bad_reach, bad_lim, dist
 
 
 def _vec3(p: object, name: str = "p_foot_in_body") -> tuple[float, float, float]:

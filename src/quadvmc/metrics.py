@@ -11,10 +11,11 @@ Definitions (also in docs/experiments.md):
 * ``distance_m``: forward CoM displacement x(end) - x(0).
 * ``recovery_lateral_s``, ``recovery_vertical_s`` (push runs): each signal is
   averaged over one gait cycle (a centred moving mean, which removes the gait's
-  own oscillation); the band is the mean of that average over the two cycles
-  before the push +/- max(a floor, 3 standard deviations); the recovery time
-  is the time from the push's start until the average enters the band for good
-  (0 if it never left it; None if it is still outside at the end of the run).
+  own oscillation); the band is the mean of that average over two cycles
+  ending half a cycle before the push (so the centred mean has not yet seen it),
+  +/- max(a floor, 3 standard deviations); the recovery time is the time from
+  the push's start until the average enters the band for good (0 if it never
+  left it; None if it is still outside at the end of the run).
   The lateral signal is the lateral CoM *velocity* (floor 0.02 m/s): x and y
   are velocity controlled (eq. 40), so after a push the body keeps a lateral
   offset that nothing pulls back, and a position band would never be re-entered.
@@ -67,7 +68,8 @@ def recovery_time(
 ) -> tuple[float | None, dict[str, float]]:
     """Recovery time [s] of a deviation signal after a push (see the module docstring)."""
     avg = moving_mean(t, dev, cycle)
-    pre = (t >= t_push - 2 * cycle) & (t < t_push)
+    # pre-push window, ending half a cycle early so the centred mean has not seen the push
+    pre = (t >= t_push - 2.5 * cycle) & (t < t_push - 0.5 * cycle)
     if not pre.any() or t[-1] <= t_push:
         return None, {}
     mu = float(np.mean(avg[pre]))

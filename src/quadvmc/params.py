@@ -261,18 +261,19 @@ class RobotParams:
                     raise ParameterError(
                         f"robot.{key}.{sorted(unknown)[0]}", value, "unknown field"
                     )
+                link: LinkInertia = getattr(cls(), key)  # fields not given keep the defaults
                 try:
                     value = LinkInertia(
-                        float(value["mass"]),
-                        tuple(float(v) for v in value["com"]),  # type: ignore[arg-type]
-                        tuple(float(v) for v in value["inertia"]),  # type: ignore[arg-type]
+                        float(value.get("mass", link.mass)),
+                        tuple(float(v) for v in value.get("com", link.com)),  # type: ignore[arg-type]
+                        tuple(float(v) for v in value.get("inertia", link.inertia)),  # type: ignore[arg-type]
                     )
-                except KeyError as exc:
-                    raise ParameterError(f"robot.{key}.{exc.args[0]}", None, "missing") from None
                 except ParameterError as exc:
                     raise ParameterError(
                         f"robot.{key}.{exc.field}", exc.value, exc.reason
                     ) from None
+                except (TypeError, ValueError) as exc:
+                    raise ParameterError(f"robot.{key}", value, f"bad value: {exc}") from None
             elif isinstance(value, list):
                 value = tuple(value)
             kwargs[key] = value

@@ -108,6 +108,7 @@ class MujocoSim:
         self._warnings = [
             (int(k), k.name)
             for k in (
+                W.mjWARN_BADCTRL,
                 W.mjWARN_BADQACC,
                 W.mjWARN_BADQVEL,
                 W.mjWARN_BADQPOS,
@@ -146,6 +147,10 @@ class MujocoSim:
     def apply(self, cmd: JointCommand) -> None:
         """Write servo set-points: ctrl = q_des + (tau_ff + kd qd_des) / kp."""
         ctrl = cmd.q_des + (cmd.tau_ff + self._kd * cmd.qd_des) / self._kp
+        if not np.all(np.isfinite(ctrl)):
+            raise SimulationError(
+                f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}"
+            )
         self.data.ctrl[self._aid] = ctrl.reshape(-1)
 
     def step(self, n: int = 1) -> None:

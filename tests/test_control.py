@@ -1,0 +1,290 @@
+"""Controllers: the virtual spring-damper's wrench and torques, gains, the trot controller.
+
+No MuJoCo here: the controller is driven with synthetic observations.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quadvmc.control import (
+    ControllerParams,
+    TrotController,
+    VirtualSpringDamper,
+    VmcGains,
+    make_controller,
+)
+from quadvmc.errors import ParameterError
+from quadvmc.estimation import BodyState, Observation
+from quadvmc.gait import GaitParams
+from quadvmc.kinematics import LegKinematics
+from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.quadruped import Quadruped
+
+STANCE_HEIGHT = 0.62  # [m] the default gait's S0
+TAU_TOL = 1e-9  # [N m] agreement of two computations of the same torques
+
+
+def rot_zyx(yaw: float, pitch: float, roll: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cz, sz = math.cos(yaw), math.sin(yaw)
+    cy, sy = math.cos(pitch), math.sin(pitch)
+    cx, sx = math.cos(roll), math.sin(roll)
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    return Rz @ Ry @ Rx
+
+
+def nominal_q(robot: RobotParams) -> np.ndarray:
+    quad = Quadruped(robot)
+    return quad.ik(quad.nominal_feet(STANCE_HEIGHT))
+
+
+def legs_of(robot: RobotParams) -> list[LegKinematics]:
+    return [LegKinematics(robot, n) for n in LEG_NAMES]
+
+
+# --------------------------------------------------------------- the wrench
+@pytest.fixture
+def vsd() -> VirtualSpringDamper:
+    return VirtualSpringDamper(VmcGains(kd_x=400.0, kd_y=500.0, kp_z=5000.0, kd_z=1000.0))
+
+
+def test_wrench_opposes_a_lateral_drift(vsd: VirtualSpringDamper) -> None:
+    # moving left (+y) while the plan says 0: pushed to the right, -kd_y * v_y
+    F = vsd.wrench(np.array([0.0, 0.2, 0.0]), 0.7, np.zeros(3), 0.7)
+    assert F[4] == pytest.approx(-500.0 * 0.2)
+    assert F[3] == 0.0 and F[5] == 0.0
+    F = vsd.wrench(np.array([0.0, -0.2, 0.0]), 0.7, np.zeros(3), 0.7)
+    assert F[4] > 0.0
+
+
+def test_wrench_brakes_a_body_faster_than_planned(vsd: VirtualSpringDamper) -> None:
+    F = vsd.wrench(np.array([0.8, 0.0, 0.0]), 0.7, np.array([0.5, 0.0, 0.0]), 0.7)
+    assert F[3] == pytest.approx(-400.0 * 0.3)
+    F = vsd.wrench(np.array([0.2, 0.0, 0.0]), 0.7, np.array([0.5, 0.0, 0.0]), 0.7)
+    assert F[3] > 0.0
+
+
+def test_wrench_lifts_a_body_that_is_too_low(vsd: VirtualSpringDamper) -> None:
+    F = vsd.wrench(np.zeros(3), 0.68, np.zeros(3), 0.70)
+    assert F[5] == pytest.approx(5000.0 * 0.02)
+    # sinking: the damper adds to the spring
+    F2 = vsd.wrench(np.array([0.0, 0.0, -0.1]), 0.68, np.zeros(3), 0.70)
+    assert F2[5] == pytest.approx(5000.0 * 0.02 + 1000.0 * 0.1)
+    # too high: pulled down
+    assert vsd.wrench(np.zeros(3), 0.72, np.zeros(3), 0.70)[5] < 0.0
+
+
+def test_wrench_saturates_each_component_at_max_force() -> None:
+    v = VirtualSpringDamper(VmcGains(kd_x=1e4, kd_y=1e4, kp_z=1e5, kd_z=1e4, max_force=300.0))
+    F = v.wrench(np.array([5.0, -5.0, 0.0]), 0.0, np.zeros(3), 0.7)
+    assert F[3:] == pytest.approx([-300.0, 300.0, 300.0])
+    F = v.wrench(np.array([-5.0, 5.0, 0.0]), 2.0, np.zeros(3), 0.7)
+    assert F[3:] == pytest.approx([300.0, -300.0, -300.0])
+
+
+def test_wrench_moment_is_r_cross_f_with_the_height_error(vsd: VirtualSpringDamper) -> None:
+    z, z_des = 0.66, 0.70
+    F = vsd.wrench(np.array([0.9, -0.3, 0.05]), z, np.array([0.5, 0.0, 0.0]), z_des)
+    r = np.array([0.0, 0.0, z - z_des])
+    assert F[:3] == pytest.approx(np.cross(r, F[3:]), abs=1e-12)
+    # no height error, no moment
+    F0 = vsd.wrench(np.array([0.9, -0.3, 0.0]), z_des, np.zeros(3), z_des)
+    assert np.all(F0[:3] == 0.0)
+
+
+# --------------------------------------------------------------- leg torques
+def test_leg_torques_are_the_stance_legs_share_through_the_jacobians(
+    robot: RobotParams, rng: np.random.Generator
+) -> None:
+    legs = legs_of(robot)
+    q = nominal_q(robot) + rng.uniform(-0.1, 0.1, (4, 3))
+    R = rot_zyx(0.4, -0.1, 0.15)
+    F = np.array([12.0, -7.0, 3.0, 150.0, -80.0, 400.0])  # [m; f] in {w}
+    stance = np.array([False, True, False, True])  # LF and RH on the ground
+    tau = VirtualSpringDamper(VmcGains()).leg_torques(F, R, legs, q, stance)
+    n = 2
+    m_s, f_s = R.T @ F[:3], R.T @ F[3:]
+    for i, leg in enumerate(legs):
+        if not stance[i]:
+            assert np.all(tau[i] == 0.0)
+            continue
+        # independent Jacobians: PoE space Jacobian's angular rows, closed-form J_v
+        J_w = leg.jacobian_space(q[i])[:3]
+        _, J_v = leg.foot_position_and_jacobian(q[i])
+        expected = -J_v.T @ f_s / n - J_w.T @ m_s / n
+        assert tau[i] == pytest.approx(expected, abs=TAU_TOL)
+
+
+def test_leg_torques_push_the_ground_with_minus_f_over_n(robot: RobotParams) -> None:
+    """Virtual work: the force the foot exerts, inv(J_v^T) tau, is -f/n (the ground
+    then pushes the body with +f/n per leg)."""
+    legs = legs_of(robot)
+    q = nominal_q(robot)
+    R = rot_zyx(0.3, 0.05, -0.08)
+    f_w = np.array([100.0, -60.0, 500.0])
+    F = np.concatenate([np.zeros(3), f_w])
+    for stance in ([True, True, True, True], [True, False, True, False]):
+        st = np.array(stance)
+        n = int(st.sum())
+        tau = VirtualSpringDamper(VmcGains()).leg_torques(F, R, legs, q, st)
+        for i, leg in enumerate(legs):
+            if not st[i]:
+                continue
+            _, J_v = leg.foot_position_and_jacobian(q[i])
+            g_s = np.linalg.solve(J_v.T, tau[i])  # force of the foot on the ground, in {s}
+            assert R @ g_s == pytest.approx(-f_w / n, abs=1e-9)
+
+
+def test_leg_torques_without_stance_legs_are_zero(robot: RobotParams) -> None:
+    tau = VirtualSpringDamper(VmcGains()).leg_torques(
+        np.ones(6), np.eye(3), legs_of(robot), nominal_q(robot), np.zeros(4, dtype=bool)
+    )
+    assert np.all(tau == 0.0)
+
+
+# --------------------------------------------------------------- gains
+def test_from_paper_maps_eq_40_parameters() -> None:
+    k_cph, k_cdh = 6000.0, 800.0
+    theta_x, theta_z = math.pi / 4, math.pi / 3
+    g = VmcGains.from_paper(k_cph, k_cdh, theta_x, theta_z, max_force=700.0)
+    assert g.kd_x == pytest.approx(k_cdh / math.sqrt(2))
+    assert g.kd_y == pytest.approx(k_cdh / math.sqrt(2))
+    assert g.kp_z == pytest.approx(k_cph * 0.5)
+    assert g.kd_z == pytest.approx(k_cdh * (1 / math.sqrt(2)) / math.sqrt(3))
+    assert g.max_force == 700.0
+    # an element along x damps only x
+    g = VmcGains.from_paper(k_cph, k_cdh, 0.0, math.pi / 3)
+    assert g.kd_y == pytest.approx(0.0) and g.kd_z == pytest.approx(0.0)
+
+
+def test_from_paper_rejects_a_vertical_element_with_a_parameter_error() -> None:
+    with pytest.raises(ParameterError):
+        VmcGains.from_paper(6000.0, 800.0, math.pi / 4, 0.0)
+
+
+@pytest.mark.parametrize("name", ["kd_x", "kd_y", "kp_z", "kd_z", "max_force"])
+@pytest.mark.parametrize("value", [-1.0, math.nan, math.inf])
+def test_gains_reject_bad_values_naming_the_field(name: str, value: float) -> None:
+    with pytest.raises(ParameterError) as exc:
+        VmcGains(**{name: value})
+    assert exc.value.field == f"vmc.{name}"
+    assert f"vmc.{name}" in str(exc.value)
+
+
+def test_controller_params_validate_their_fields() -> None:
+    with pytest.raises(ParameterError) as exc:
+        ControllerParams(foot_frame="body")
+    assert exc.value.field == "controller.foot_frame" and exc.value.value == "body"
+    with pytest.raises(ParameterError) as exc:
+        ControllerParams(state_source="oracle")
+    assert exc.value.field == "controller.state_source" and "oracle" in str(exc.value)
+    with pytest.raises(ParameterError) as exc:
+        ControllerParams(name="mpc")
+    assert "mpc" in str(exc.value)
+
+
+def test_make_controller_rejects_an_unknown_name(robot: RobotParams) -> None:
+    with pytest.raises(ParameterError) as exc:
+        make_controller("pid", robot, GaitParams())
+    assert exc.value.field == "controller"
+    assert "pid" in str(exc.value)
+
+
+def test_make_controller_overrides_the_name_only(robot: RobotParams) -> None:
+    params = ControllerParams(name="none", foot_frame="measured-attitude")
+    c = make_controller("paper-vmc", robot, GaitParams(), params)
+    assert c.name == "paper-vmc" and c.vmc is not None
+    assert c.params.foot_frame == "measured-attitude"
+
+
+# --------------------------------------------------------------- trot controller
+def synthetic_obs(robot: RobotParams, t: float, truth: BodyState | None = None) -> Observation:
+    """A level, still trunk with the legs at the nominal stance."""
+    return Observation(
+        t=t,
+        quat=np.array([1.0, 0.0, 0.0, 0.0]),
+        gyro=np.zeros(3),
+        acc=np.array([0.0, 0.0, 9.81]),
+        q=nominal_q(robot),
+        qd=np.zeros((4, 3)),
+        truth=truth,
+    )
+
+
+def planned_q(ctrl: TrotController, t: float) -> np.ndarray:
+    p_h = ctrl.gait.foot_targets(t)[0]
+    return np.array([leg.ik(p_h[i], check_limits=False) for i, leg in enumerate(ctrl.legs)])
+
+
+def test_position_control_tracks_the_planned_feet(robot: RobotParams) -> None:
+    gait = GaitParams()
+    ctrl = make_controller("none", robot, gait)
+    t_walk = gait.stand_time + 0.25
+    for t in (0.0, 0.5, t_walk, t_walk + 0.001):
+        cmd = ctrl.step(synthetic_obs(robot, t))
+        assert np.all(cmd.tau_ff == 0.0)
+        assert cmd.q_des == pytest.approx(planned_q(ctrl, t), abs=1e-12)
+    # standing: the planned feet are the nominal stance
+    assert planned_q(ctrl, 0.0) == pytest.approx(nominal_q(robot), abs=1e-12)
+    # the velocity set-point is the finite difference of the last two set-points
+    q1, q2 = planned_q(ctrl, t_walk), planned_q(ctrl, t_walk + 0.001)
+    assert cmd.qd_des == pytest.approx((q2 - q1) / 0.001, rel=1e-9, abs=1e-9)
+    assert np.any(np.abs(cmd.qd_des) > 0.01)
+
+
+def test_paper_vmc_pushes_back_with_the_stance_legs_only(robot: RobotParams) -> None:
+    gait = GaitParams()
+    params = ControllerParams(name="paper-vmc", state_source="ground-truth")
+    ctrl = TrotController(robot, gait, params)
+    t = gait.stand_time + 0.25  # middle of the first half cycle
+    stance = ctrl.gait.in_stance(t)
+    assert stance.tolist() == [False, True, False, True]  # RF + LH swing
+    truth = BodyState(
+        p=np.array([0.0, 0.0, ctrl.z_des]),
+        v=np.array([ctrl.gait.body_velocity(t), 0.3, 0.0]),  # drifting left
+        R=np.eye(3),
+        omega=np.zeros(3),
+    )
+    cmd = ctrl.step(synthetic_obs(robot, t, truth))
+    assert np.all(cmd.tau_ff[~stance] == 0.0)
+    assert np.all(np.abs(cmd.tau_ff[stance]).max(axis=1) > 1.0)
+    # the wrench pushes the body right; the stance feet push the ground left (+y)
+    assert ctrl.last_wrench[4] == pytest.approx(-ctrl.params.vmc.kd_y * 0.3)
+    q = nominal_q(robot)
+    for i in np.nonzero(stance)[0]:
+        _, J_v = ctrl.legs[i].foot_position_and_jacobian(q[i])
+        g = np.linalg.solve(J_v.T, cmd.tau_ff[i])
+        assert g[1] == pytest.approx(-ctrl.last_wrench[4] / 2, rel=1e-9)
+    # the set-points are still the plan's
+    assert cmd.q_des == pytest.approx(planned_q(ctrl, t), abs=1e-12)
+
+
+def test_paper_vmc_with_ground_truth_needs_the_truth(robot: RobotParams) -> None:
+    ctrl = TrotController(
+        robot, GaitParams(), ControllerParams(name="paper-vmc", state_source="ground-truth")
+    )
+    with pytest.raises(ParameterError) as exc:
+        ctrl.step(synthetic_obs(robot, 0.1, truth=None))
+    assert exc.value.field == "observation.truth"
+
+
+def test_paper_vmc_at_the_planned_state_adds_no_torque(robot: RobotParams) -> None:
+    gait = GaitParams()
+    ctrl = TrotController(
+        robot, gait, ControllerParams(name="paper-vmc", state_source="ground-truth")
+    )
+    t = gait.stand_time + 0.1
+    truth = BodyState(
+        np.array([0.0, 0.0, ctrl.z_des]),
+        np.array([ctrl.gait.body_velocity(t), 0.0, 0.0]),
+        np.eye(3),
+        np.zeros(3),
+    )
+    cmd = ctrl.step(synthetic_obs(robot, t, truth))
+    assert cmd.tau_ff == pytest.approx(np.zeros((4, 3)), abs=1e-9)

@@ -1,0 +1,274 @@
+"""The simulator interface (quadvmc.sim.env): reset, conventions, sensors, commands, errors."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from quadvmc.control import JointCommand
+from quadvmc.errors import ParameterError, SimulationError
+from quadvmc.params import RobotParams
+from quadvmc.quadruped import Quadruped
+from quadvmc.sim.env import MujocoSim, SensorNoise
+from quadvmc.sim.mjcf import MjcfOptions
+
+STANCE_HEIGHT = 0.62  # [m]
+
+
+def stance(robot: RobotParams) -> tuple[np.ndarray, float]:
+    """Nominal joint angles (4, 3) and the CoM height [m] at which the feet touch."""
+    quad = Quadruped(robot)
+    return quad.ik(quad.nominal_feet(STANCE_HEIGHT)), robot.h + STANCE_HEIGHT + robot.foot_radius
+
+
+def warnings_of(data: mujoco.MjData) -> dict[str, int]:
+    return {
+        mujoco.mjtWarning(i).name: int(data.warning[i].number)
+        for i in range(int(mujoco.mjtWarning.mjNWARNING))
+        if data.warning[i].number
+    }
+
+
+def floating(robot: RobotParams) -> MujocoSim:
+    """No gravity, no floor: the robot floats as a free rigid body."""
+    return MujocoSim(robot, MjcfOptions(gravity=0.0, floor=False))
+
+
+def test_reset_puts_the_trunk_level_at_the_height(robot: RobotParams) -> None:
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0 + 0.01)
+    truth = sim.truth()
+    assert truth.p == pytest.approx([0.0, 0.0, z0 + 0.01])
+    assert truth.R == pytest.approx(np.eye(3))
+    assert np.all(truth.v == 0.0) and np.all(truth.omega == 0.0)
+    q, qd, _ = sim.joint_state()
+    assert q == pytest.approx(q0.ravel())
+    assert np.all(qd == 0.0)
+    assert sim.time == 0.0 and sim.timestep == pytest.approx(0.001)
+
+
+def test_standing_holds_all_four_feet_on_the_floor_without_warnings(
+    robot: RobotParams,
+) -> None:
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0)
+    sim.step(300)  # 0.3 s holding the stance
+    assert sim.time == pytest.approx(0.3)
+    assert sim.contacts().tolist() == [True, True, True, True]
+    assert warnings_of(sim.data) == {}
+    truth = sim.truth()
+    assert truth.p[2] == pytest.approx(z0, abs=0.01)  # sags less than 1 cm
+    assert abs(truth.rpy[0]) < 1e-3 and abs(truth.rpy[1]) < 1e-3
+
+
+def test_no_contacts_when_lifted(robot: RobotParams) -> None:
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0 + 0.2)
+    sim.step(10)
+    assert not sim.contacts().any()
+
+
+def test_free_joint_velocity_convention(robot: RobotParams) -> None:
+    """qvel[0:3] is the linear velocity in {w}, qvel[3:6] the angular velocity in {s}:
+    checked against finite differences of qpos over one step of a floating robot."""
+    sim = floating(robot)
+    q0, _ = stance(robot)
+    sim.reset(q0, 1.0)
+    d = sim.data
+    R0 = Rotation.from_euler("ZYX", [0.9, -0.4, 0.3])
+    v_w = np.array([0.3, -0.2, 0.4])  # [m/s]
+    w_s = np.array([0.5, 0.8, -0.6])  # [rad/s]
+    a, v = sim._root_q, sim._root_v
+    d.qpos[a + 3 : a + 7] = np.roll(R0.as_quat(), 1)
+    d.qvel[v : v + 3] = v_w
+    d.qvel[v + 3 : v + 6] = w_s
+    mujoco.mj_forward(sim.model, d)
+    truth0 = sim.truth()
+    assert truth0.v == pytest.approx(v_w) and truth0.omega == pytest.approx(w_s)
+    # MuJoCo's own object velocity in the trunk frame, [rot; lin]
+    res = np.zeros(6)
+    mujoco.mj_objectVelocity(sim.model, d, mujoco.mjtObj.mjOBJ_BODY, sim._trunk, res, 1)
+    assert res[:3] == pytest.approx(w_s, abs=1e-9)
+    assert res[3:] == pytest.approx(R0.as_matrix().T @ v_w, abs=1e-9)
+    # the IMU's gyro reads the same body-frame rate
+    assert sim.observe().gyro == pytest.approx(w_s, abs=1e-9)
+
+    p0 = truth0.p.copy()
+    dt = sim.timestep
+    sim.step()
+    truth1 = sim.truth()
+    assert (truth1.p - p0) / dt == pytest.approx(v_w, abs=1e-3)
+    rotvec = Rotation.from_matrix(truth0.R.T @ truth1.R).as_rotvec()  # R1 = R0 exp([w_s] dt)
+    assert rotvec / dt == pytest.approx(w_s, abs=2e-3)
+    # the world-frame reading would be far off
+    assert np.linalg.norm(R0.as_matrix() @ w_s - w_s) > 0.5
+
+
+def test_ideal_sensors_read_the_truth(robot: RobotParams) -> None:
+    sim = floating(robot)
+    q0, _ = stance(robot)
+    sim.reset(q0 + 0.05, 1.0)
+    d = sim.data
+    d.qpos[sim._root_q + 3 : sim._root_q + 7] = np.roll(
+        Rotation.from_euler("ZYX", [0.2, 0.1, -0.3]).as_quat(), 1
+    )
+    d.qvel[sim._root_v + 3 : sim._root_v + 6] = (0.2, -0.1, 0.3)
+    d.qvel[sim._dadr] = np.linspace(-1.0, 1.0, 12)
+    mujoco.mj_forward(sim.model, d)
+    obs = sim.observe()
+    truth = sim.truth()
+    assert obs.truth is not None
+    q, qd, _ = sim.joint_state()
+    assert obs.quat == pytest.approx(np.array(d.qpos[sim._root_q + 3 : sim._root_q + 7]))
+    assert obs.gyro == pytest.approx(truth.omega, abs=1e-12)
+    assert obs.q.ravel() == pytest.approx(q, abs=1e-12)
+    assert obs.qd.ravel() == pytest.approx(qd, abs=1e-12)
+    # standing on the floor under gravity it reads +g up, in {s}
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0)
+    sim.step(300)
+    mujoco.mj_forward(sim.model, sim.data)
+    assert sim.observe().acc == pytest.approx([0.0, 0.0, 9.81], abs=0.05)
+
+
+NOISE = SensorNoise(gyro=0.02, acc=0.1, orientation=0.01, joint_pos=0.002, joint_vel=0.05)
+
+
+def test_noisy_sensors_are_seeded_and_have_the_configured_spread(robot: RobotParams) -> None:
+    q0, z0 = stance(robot)
+    sims = [MujocoSim(robot, noise=NOISE, seed=s) for s in (7, 7, 8)]
+    for s in sims:
+        s.reset(q0, z0)
+    obs = [[s.observe() for _ in range(2000)] for s in sims]
+    same = all(
+        np.array_equal(a.gyro, b.gyro)
+        and np.array_equal(a.q, b.q)
+        and np.array_equal(a.quat, b.quat)
+        for a, b in zip(obs[0], obs[1], strict=True)
+    )
+    assert same
+    assert not np.array_equal(obs[0][0].gyro, obs[2][0].gyro)
+
+    ideal = MujocoSim(robot)  # the same state read by ideal sensors
+    ideal.reset(q0, z0)
+    ref = ideal.observe()
+    truth = sims[0].truth()
+    gyro = np.array([o.gyro for o in obs[0]]) - truth.omega
+    acc = np.array([o.acc for o in obs[0]]) - ref.acc
+    q = np.array([o.q for o in obs[0]]).reshape(-1, 12) - q0.ravel()
+    qd = np.array([o.qd for o in obs[0]]).reshape(-1, 12)
+    att = np.array(
+        [
+            (
+                Rotation.from_quat(np.roll(o.quat, -1)) * Rotation.from_matrix(truth.R).inv()
+            ).as_rotvec()
+            for o in obs[0]
+        ]
+    )
+    n = len(obs[0])
+    for err, sigma in (
+        (gyro, NOISE.gyro),
+        (q, NOISE.joint_pos),
+        (qd, NOISE.joint_vel),
+        (att, NOISE.orientation),
+    ):
+        assert np.all(np.abs(err.mean(axis=0)) < 5 * sigma / math.sqrt(n))
+        assert err.std(axis=0) == pytest.approx(np.full(err.shape[1], sigma), rel=0.1)
+    assert acc.std(axis=0) == pytest.approx(np.full(3, NOISE.acc), rel=0.1)
+    assert np.all(np.abs(acc.mean(axis=0)) < 5 * NOISE.acc / math.sqrt(n))
+    for o in obs[0][:10]:  # the noisy attitude is still a unit quaternion
+        assert np.linalg.norm(o.quat) == pytest.approx(1.0)
+
+
+def test_sensor_noise_rejects_negative_values() -> None:
+    with pytest.raises(ParameterError) as exc:
+        SensorNoise(gyro=-0.1)
+    assert exc.value.field == "noise.gyro"
+    assert not SensorNoise().any and SensorNoise(acc=0.1).any
+
+
+def test_apply_realises_the_servo_law(robot: RobotParams, rng: np.random.Generator) -> None:
+    """actuator torque = kp (q_des - q) + kd (qd_des - qd) + tau_ff below the limit."""
+    sim = floating(robot)
+    q0, _ = stance(robot)
+    sim.reset(q0, 1.0)
+    qd = rng.uniform(-0.5, 0.5, 12)
+    sim.data.qvel[sim._dadr] = qd
+    q_des = q0 + rng.uniform(-0.02, 0.02, (4, 3))
+    qd_des = rng.uniform(-0.5, 0.5, (4, 3))
+    tau_ff = rng.uniform(-40.0, 40.0, (4, 3))
+    sim.apply(JointCommand(q_des, qd_des, tau_ff))
+    mujoco.mj_forward(sim.model, sim.data)
+    _, _, tau = sim.joint_state()
+    kp, kd = sim.options.servo_kp, sim.options.servo_kd
+    expected = kp * (q_des.ravel() - q0.ravel()) + kd * (qd_des.ravel() - qd) + tau_ff.ravel()
+    assert np.abs(expected).max() < min(robot.torque_limits)  # not saturated
+    assert tau == pytest.approx(expected, abs=1e-6)
+
+
+def test_servo_torque_saturates_at_the_limit(robot: RobotParams) -> None:
+    sim = floating(robot)
+    q0, _ = stance(robot)
+    sim.reset(q0, 1.0)
+    sim.apply(JointCommand(q0, np.zeros((4, 3)), np.full((4, 3), 1e4)))
+    mujoco.mj_forward(sim.model, sim.data)
+    _, _, tau = sim.joint_state()
+    assert tau == pytest.approx(np.tile(robot.torque_limits, 4))
+
+
+def test_external_force_acts_on_the_trunk_in_the_world_frame(robot: RobotParams) -> None:
+    sim = floating(robot)
+    q0, _ = stance(robot)
+    sim.reset(q0, 1.0)
+    d = sim.data
+    d.qpos[sim._root_q + 3 : sim._root_q + 7] = np.roll(
+        Rotation.from_euler("z", 90, degrees=True).as_quat(), 1
+    )  # yawed: a body-frame force would go along world y
+    mujoco.mj_forward(sim.model, d)
+    F = np.array([90.0, 0.0, 45.0])  # [N] in {w}
+    sim.set_external_force(F)
+    assert np.array_equal(d.xfrc_applied[sim._trunk], [*F, 0.0, 0.0, 0.0])
+    assert np.array_equal(sim.external_force, F)
+    steps = 100
+    sim.step(steps)
+    # momentum of the whole floating robot grows by F t
+    mujoco.mj_forward(sim.model, d)
+    mujoco.mj_subtreeVel(sim.model, d)
+    momentum = sim.model.body_subtreemass[0] * d.subtree_linvel[0]
+    assert momentum == pytest.approx(F * steps * sim.timestep, rel=0.01, abs=0.01)
+    sim.set_external_force(np.zeros(3))
+    assert np.all(d.xfrc_applied[sim._trunk] == 0.0)
+
+
+def test_a_diverging_state_raises_simulation_error(robot: RobotParams) -> None:
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0)
+    sim.data.qvel[sim._root_v] = 1e12
+    with pytest.raises(SimulationError, match="t = "):
+        sim.step()
+
+
+def test_a_nan_command_raises_simulation_error(robot: RobotParams) -> None:
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0)
+    bad = q0.copy()
+    bad[0, 0] = math.nan
+    with pytest.raises(SimulationError):
+        sim.apply(JointCommand(bad, np.zeros((4, 3)), np.zeros((4, 3))))
+        sim.step()
+
+
+def test_a_fixed_base_model_is_refused(robot: RobotParams) -> None:
+    with pytest.raises(ParameterError) as exc:
+        MujocoSim(robot, MjcfOptions(fixed_base=True))
+    assert exc.value.field == "options.fixed_base"

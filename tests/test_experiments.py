@@ -1,0 +1,227 @@
+"""Closed-loop runs: the run directory, overwrite protection, reproducibility, falls,
+pushes, and the section 5 experiment set."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadvmc.config import ExperimentConfig, PushParams
+from quadvmc.errors import ParameterError
+from quadvmc.experiments import (
+    LATERAL_DIRECTION_DEG,
+    PHASES,
+    experiment_configs,
+    prepare_out_dir,
+    push_direction,
+    run,
+)
+from quadvmc.logs import COLUMNS, read_csv
+from quadvmc.sim.env import SensorNoise
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+REQUIRED_METRICS = (
+    "roll_range_deg",
+    "pitch_range_deg",
+    "lateral_range_mm",
+    "vertical_range_mm",
+    "distance_m",
+    "recovery_lateral_s",
+    "recovery_vertical_s",
+    "fell",
+    "fall_time_s",
+    "fall_reason",
+)
+HAS_PLOTTING = importlib.util.find_spec("quadvmc.plotting") is not None
+
+
+def short(base: ExperimentConfig | None = None, **sim: object) -> ExperimentConfig:
+    """A short run: the metrics window starts at 1 s so that 2 s runs have ranges."""
+    base = base if base is not None else ExperimentConfig()
+    changes: dict[str, object] = {"metrics_start": 1.0}
+    changes.update(sim)
+    return base.replace(sim=dataclasses.replace(base.sim, **changes))
+
+
+def with_controller(cfg: ExperimentConfig, name: str, **kw: object) -> ExperimentConfig:
+    return cfg.replace(controller=dataclasses.replace(cfg.controller, name=name, **kw))
+
+
+@pytest.mark.parametrize("controller", ["none", "paper-vmc"])
+def test_a_short_run_writes_its_directory(tmp_path: Path, controller: str) -> None:
+    cfg = with_controller(short(duration=2.0), controller)
+    out = tmp_path / "run"
+    result = run(cfg, out, figures=HAS_PLOTTING)
+    assert result.out_dir == out
+    # the configuration saved beside the results is the one that ran
+    assert ExperimentConfig.from_toml(out / "config.toml") == cfg
+    # the log: header and one row per log period, first at 0, last at the end
+    header = (out / "log.csv").read_text().splitlines()[0]
+    assert tuple(header.split(",")) == COLUMNS
+    log = read_csv(out / "log.csv")
+    n_rows = round(cfg.sim.duration / cfg.sim.log_period) + 1
+    assert log["time"].size == n_rows == 201
+    assert log["time"][0] == 0.0 and log["time"][-1] == pytest.approx(cfg.sim.duration)
+    assert np.diff(log["time"]) == pytest.approx(np.full(n_rows - 1, cfg.sim.log_period))
+    # written exactly: the file holds the run's numbers to the last bit
+    assert np.array_equal(result.log, np.column_stack([log[c] for c in COLUMNS]), equal_nan=True)
+    # metrics: the required keys, a run that stood and walked
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(REQUIRED_METRICS) <= set(metrics)
+    assert metrics["fell"] is False
+    assert metrics["fall_time_s"] is None and metrics["fall_reason"] is None
+    assert metrics["controller"] == controller
+    # walking started at 1 s (the ramp's first steps are short: 42 mm planned by 2 s)
+    assert metrics["distance_m"] == pytest.approx(log["x"][-1] - log["x"][0], abs=1e-3)
+    assert metrics["distance_m"] > 0.01
+    assert log["x_plan"][-1] == pytest.approx(0.0415, abs=1e-3)
+    for key in ("roll_range_deg", "pitch_range_deg", "lateral_range_mm", "vertical_range_mm"):
+        lo, hi = metrics[key]
+        assert lo <= hi
+    assert metrics["recovery_lateral_s"] is None  # no push
+    # the robot stands: four feet down in the first second (after touching down at
+    # t = 0), on the planned height
+    for leg in ("RF", "LF", "LH", "RH"):
+        assert np.all(log[f"contact_{leg}"][1:100] == 1.0)
+    assert np.all(np.abs(log["z"] - log["z_plan"]) < 0.05)
+    if controller == "none":
+        assert np.all(log["vmc_fx"] == 0.0) and np.all(np.isnan(log["est_vx"]))
+    else:
+        assert np.any(log["vmc_fy"] != 0.0) and np.all(np.isfinite(log["est_vx"]))
+    if HAS_PLOTTING:
+        for name in ("attitude.png", "com.png"):
+            assert (out / name).read_bytes()[:8] == PNG_SIGNATURE
+
+
+def test_an_existing_run_directory_needs_force(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "old.txt").write_text("keep me")
+    cfg = short(duration=0.1)
+    with pytest.raises(ParameterError) as exc:
+        run(cfg, out, figures=False)
+    assert exc.value.field == "out" and str(out) in str(exc.value)
+    assert (out / "old.txt").read_text() == "keep me"  # untouched
+    run(cfg, out, force=True, figures=False)
+    assert not (out / "old.txt").exists()
+    assert {p.name for p in out.iterdir()} >= {"config.toml", "log.csv", "metrics.json"}
+
+
+def test_an_empty_existing_directory_is_used(tmp_path: Path) -> None:
+    out = tmp_path / "empty"
+    out.mkdir()
+    assert prepare_out_dir(out, force=False) == out
+    nested = prepare_out_dir(tmp_path / "a" / "b", force=False)
+    assert nested.is_dir()
+
+
+NOISY = SensorNoise(gyro=0.01, acc=0.05, orientation=0.002, joint_pos=0.0005, joint_vel=0.01)
+
+
+def test_a_seed_makes_the_run_bit_identical(tmp_path: Path) -> None:
+    base = with_controller(short(duration=1.5, noise=NOISY), "paper-vmc")
+    runs = {}
+    for name, seed in (("a", 11), ("b", 11), ("c", 12)):
+        run(base.replace(seed=seed), tmp_path / name, figures=False)
+        runs[name] = (tmp_path / name / "log.csv").read_bytes()
+    assert runs["a"] == runs["b"]
+    assert runs["a"] != runs["c"]
+
+
+def test_a_run_that_falls_still_writes_its_results(tmp_path: Path) -> None:
+    # the fall height 1 mm below the start: it 'falls' as soon as it settles
+    cfg = short(duration=2.0, fall_height=0.744)
+    out = tmp_path / "fall"
+    result = run(cfg, out, figures=HAS_PLOTTING)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["fell"] is True
+    assert 0.0 < metrics["fall_time_s"] < 0.5
+    assert isinstance(metrics["fall_reason"], str) and "height" in metrics["fall_reason"]
+    log = read_csv(out / "log.csv")
+    assert 1 <= log["time"].size < 201
+    assert log["time"][-1] <= metrics["fall_time_s"]
+    assert result.metrics["fell"] is True
+    assert metrics["roll_range_deg"] is None  # it fell before metrics_start
+
+
+def test_a_huge_push_knocks_it_over_and_the_run_says_so(tmp_path: Path) -> None:
+    push = PushParams(force=5000.0, start=0.5, duration=0.3, direction_deg=90.0)
+    cfg = short(duration=2.0).replace(push=push)
+    out = tmp_path / "push"
+    run(cfg, out, figures=False)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["fell"] is True
+    assert push.start < metrics["fall_time_s"] < 2.0
+    assert "tilt" in metrics["fall_reason"] or "height" in metrics["fall_reason"]
+    log = read_csv(out / "log.csv")
+    assert log["y"][-1] > 0.05  # pushed to the left (+y)
+    assert metrics["recovery_lateral_s"] is None
+
+
+def test_the_push_direction_comes_from_the_seed(tmp_path: Path) -> None:
+    push = PushParams(force=80.0, start=0.5, duration=0.2, direction_deg=None)
+    cfg = short(duration=1.0).replace(push=push, seed=5)
+    angle = push_direction(cfg)
+    assert 0.0 <= angle < 360.0
+    assert push_direction(cfg) == angle
+    others = {push_direction(cfg.replace(seed=s)) for s in range(6, 12)}
+    assert len(others) == 6 and angle not in others
+    # a configured direction wins
+    fixed = cfg.replace(push=dataclasses.replace(push, direction_deg=30.0))
+    assert push_direction(fixed) == 30.0
+    with pytest.raises(ParameterError):
+        push_direction(cfg.replace(push=None))
+
+    out = tmp_path / "push"
+    run(cfg, out, figures=False)
+    logged = json.loads((out / "metrics.json").read_text())["push"]
+    assert logged["direction_deg"] == pytest.approx(angle)
+    assert logged["impulse_Ns"] == pytest.approx(80.0 * 0.2)
+    assert logged["force_N"] == 80.0 and logged["start_s"] == 0.5
+    assert logged["duration_s"] == 0.2
+    # the logged external force: that direction and magnitude, during the push only
+    log = read_csv(out / "log.csv")
+    t = log["time"]
+    on = (t >= 0.5 + 1e-9) & (t < 0.7 - 1e-9)
+    a = math.radians(angle)
+    assert log["push_fx"][on] == pytest.approx(np.full(on.sum(), 80.0 * math.cos(a)))
+    assert log["push_fy"][on] == pytest.approx(np.full(on.sum(), 80.0 * math.sin(a)))
+    off = (t < 0.5 - 1e-9) | (t > 0.7 + 1e-9)
+    assert np.all(log["push_fx"][off] == 0.0) and np.all(log["push_fz"] == 0.0)
+
+
+def test_experiment_configs_cover_section_5(tmp_path: Path) -> None:
+    base = ExperimentConfig(push=PushParams(force=100.0, start=5.0, duration=0.2), seed=3)
+    configs = experiment_configs(base)
+    expected = {"trot", "push", "push_lateral"} | {f"push_phase_{k}" for k in range(PHASES)}
+    assert set(configs) == expected and PHASES == 8
+    for by_ctrl in configs.values():
+        assert set(by_ctrl) == {"none", "paper-vmc"}
+        for ctrl, cfg in by_ctrl.items():
+            assert cfg.controller.name == ctrl
+            assert cfg.seed == 3 and cfg.robot == base.robot and cfg.gait == base.gait
+    assert configs["trot"]["none"].push is None
+    assert configs["push"]["paper-vmc"].push == base.push
+    assert configs["push_lateral"]["none"].push.direction_deg == LATERAL_DIRECTION_DEG == 90.0
+    cycle = base.gait.cycle_time
+    starts = [configs[f"push_phase_{k}"]["none"].push.start for k in range(PHASES)]
+    assert np.diff(starts) == pytest.approx(np.full(PHASES - 1, cycle / PHASES))
+    assert starts[0] == base.push.start
+    for k in range(PHASES):
+        for ctrl in ("none", "paper-vmc"):
+            cfg = configs[f"push_phase_{k}"][ctrl]
+            assert cfg.push.direction_deg == 90.0
+            assert cfg.push.force == 100.0 and cfg.push.duration == 0.2
+            # each phase run ends 4 s after its push (or at the base duration)
+            end = min(base.sim.duration, cfg.push.start + cfg.push.duration + 4.0)
+            assert cfg.sim.duration == pytest.approx(end)
+    # the configs are valid: they round-trip through TOML
+    path = tmp_path / "c.toml"
+    path.write_text(configs["push_phase_3"]["paper-vmc"].to_toml())
+    assert ExperimentConfig.from_toml(path) == configs["push_phase_3"]["paper-vmc"]
