@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quadvmc.errors import FootUnreachable, ParameterError
+from quadvmc.errors import FootUnreachable, ParameterError, check_nonnegative
 from quadvmc.estimation import BodyState, EstimatorParams, LegOdometryEstimator, Observation
 from quadvmc.gait import GaitParams, TrotGait
 from quadvmc.kinematics import LegKinematics
@@ -26,11 +26,6 @@ from quadvmc.params import LEG_NAMES, RobotParams
 
 CONTROLLERS: tuple[str, ...] = ("none", "paper-vmc")
 """Names accepted by :func:`make_controller`."""
-
-
-def _nonneg(name: str, value: object) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-        raise ParameterError(name, value, "expected a non-negative number")
 
 
 @dataclass(frozen=True)
@@ -62,7 +57,7 @@ class VmcGains:
 
     def __post_init__(self) -> None:
         for name in ("kd_x", "kd_y", "kp_z", "kd_z", "max_force"):
-            _nonneg(f"vmc.{name}", getattr(self, name))
+            check_nonnegative(f"vmc.{name}", getattr(self, name))
 
     @classmethod
     def from_paper(

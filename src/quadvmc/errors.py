@@ -6,6 +6,8 @@ value instead of parsing a message.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -97,3 +99,33 @@ def as_array(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ShapeError(name, "finite values", f"non-finite values in {arr!r}")
     return arr
+
+
+def check_finite(name: str, value: object) -> float:
+    """``value`` as a float; :class:`ParameterError` unless it is a finite real number.
+
+    Booleans are refused (``True`` is not a gain).
+    """
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not math.isfinite(float(value))
+    ):
+        raise ParameterError(name, value, "expected a finite number")
+    return float(value)
+
+
+def check_positive(name: str, value: object) -> float:
+    """``value`` as a float; :class:`ParameterError` unless finite and > 0."""
+    v = check_finite(name, value)
+    if v <= 0.0:
+        raise ParameterError(name, value, "expected a positive finite number")
+    return v
+
+
+def check_nonnegative(name: str, value: object) -> float:
+    """``value`` as a float; :class:`ParameterError` unless finite and >= 0."""
+    v = check_finite(name, value)
+    if v < 0.0:
+        raise ParameterError(name, value, "expected a non-negative finite number")
+    return v

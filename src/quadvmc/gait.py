@@ -74,7 +74,7 @@ from typing import TypeGuard
 import numpy as np
 import numpy.typing as npt
 
-from quadvmc.errors import ParameterError, as_array
+from quadvmc.errors import ParameterError, as_array, check_nonnegative, check_positive
 from quadvmc.params import LEG_NAMES, RobotParams
 
 STANCE_PROFILES: tuple[str, ...] = ("cycloid", "linear")
@@ -92,18 +92,6 @@ _LINEAR_SWING_REACH = 1.0 / 3.0 + math.sqrt(3.0) / (2.0 * math.pi)
 # --------------------------------------------------------------------- validation
 def _is_real(value: object) -> TypeGuard[float]:
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-
-
-def _check_positive(name: str, value: object) -> float:
-    if not _is_real(value) or not math.isfinite(value) or value <= 0:
-        raise ParameterError(name, value, "expected a positive finite number")
-    return float(value)
-
-
-def _check_nonnegative(name: str, value: object) -> float:
-    if not _is_real(value) or not math.isfinite(value) or value < 0:
-        raise ParameterError(name, value, "expected a non-negative finite number")
-    return float(value)
 
 
 def _time_array(t: npt.ArrayLike, duration: float, name: str = "t") -> np.ndarray:
@@ -154,9 +142,9 @@ class GaitParams:
 
     def __post_init__(self) -> None:
         for name in ("swing_time", "stance_time", "lift_height", "stance_height"):
-            _check_positive(name, getattr(self, name))
+            check_positive(name, getattr(self, name))
         for name in ("step_length", "stand_time", "ramp_time"):
-            _check_nonnegative(name, getattr(self, name))
+            check_nonnegative(name, getattr(self, name))
         if self.stance_profile not in STANCE_PROFILES:
             raise ParameterError(
                 "stance_profile", self.stance_profile, f"expected one of {STANCE_PROFILES}"
@@ -213,9 +201,9 @@ def compound_cycloid_swing(
     Raises:
         ParameterError: For a bad duration, length or height, or times outside [0, T_m].
     """
-    T_m = _check_positive("T_m", T_m)
-    S = _check_nonnegative("S", S)
-    H = _check_nonnegative("H", H)
+    T_m = check_positive("T_m", T_m)
+    S = check_nonnegative("S", S)
+    H = check_nonnegative("H", H)
     r = _time_array(t, T_m) / T_m
     w = _TWO_PI * r
     x = S * (r - np.sin(w) / _TWO_PI) - 0.5 * S
@@ -255,8 +243,8 @@ def cycloid_stance(
     Raises:
         ParameterError: For a bad duration or length, or times outside [0, T_st].
     """
-    T_st = _check_positive("T_st", T_st)
-    S = _check_nonnegative("S", S)
+    T_st = check_positive("T_st", T_st)
+    S = check_nonnegative("S", S)
     r = _time_array(t, T_st) / T_st
     w = _TWO_PI * r
     zero = np.zeros_like(r)
@@ -284,8 +272,8 @@ def linear_stance(
     Raises:
         ParameterError: For a bad duration or length, or times outside [0, T_st].
     """
-    T_st = _check_positive("T_st", T_st)
-    S = _check_nonnegative("S", S)
+    T_st = check_positive("T_st", T_st)
+    S = check_nonnegative("S", S)
     r = _time_array(t, T_st) / T_st
     zero = np.zeros_like(r)
     x = 0.5 * S - S * r

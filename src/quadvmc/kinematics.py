@@ -191,32 +191,8 @@ class LegKinematics:
         i.e. the velocity of the foot point in {s}. Statics for a foot force f
         exerted on the environment: tau = J^T f (eq. 23 with the wrench at the foot).
         """
-        t1, t2, t3 = _theta3(theta)
-        s1, c1 = math.sin(t1), math.cos(t1)
-        s2, c2 = math.sin(t2), math.cos(t2)
-        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
-        l2, l3, m, io = self.l2, self.l3, self.m, self.iota
-        X = l2 * s2 + l3 * s23
-        r = self.l1 + l2 * c2 + l3 * c23
-        Xd2 = l2 * c2 + l3 * c23
-        px, py, pz = self._ph
         # One allocation, two views: array construction dominates the cost here.
-        buf = np.array(
-            (
-                px + io * X,
-                py - m * s1 * r,
-                pz - c1 * r,
-                0.0,
-                io * Xd2,
-                io * l3 * c23,
-                -m * c1 * r,
-                m * s1 * X,
-                m * s1 * l3 * s23,
-                s1 * r,
-                c1 * X,
-                c1 * l3 * s23,
-            )
-        )
+        buf = np.array(self._pj_scalar(*_theta3(theta)))
         return buf[:3], buf[3:].reshape(3, 3)
 
     def jacobian_foot(self, theta: object) -> np.ndarray:

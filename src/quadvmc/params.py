@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quadvmc.errors import ParameterError
+from quadvmc.errors import ParameterError, check_positive
 
 LEG_NAMES: tuple[str, ...] = ("RF", "LF", "LH", "RH")
 """The paper's leg order, i = 1..4."""
@@ -92,7 +92,7 @@ class LinkInertia:
     inertia: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        _positive("mass", self.mass)
+        check_positive("mass", self.mass)
         if len(self.com) != 3 or not all(math.isfinite(c) for c in self.com):
             raise ParameterError("com", self.com, "expected three finite numbers [m]")
         if len(self.inertia) != 3 or not all(math.isfinite(i) and i > 0 for i in self.inertia):
@@ -137,11 +137,6 @@ def box_link(mass: float, size: tuple[float, float, float]) -> LinkInertia:
             mass * (x * x + y * y) / 12.0,
         ),
     )
-
-
-def _positive(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ParameterError(name, value, "expected a positive finite number")
 
 
 def _interval(name: str, value: tuple[float, float]) -> None:
@@ -202,7 +197,7 @@ class RobotParams:
 
     def __post_init__(self) -> None:
         for name in ("a", "b", "h", "l1", "l2", "l3", "foot_radius"):
-            _positive(name, getattr(self, name))
+            check_positive(name, getattr(self, name))
         for name in ("trunk", "hip_link", "thigh", "calf"):
             if not isinstance(getattr(self, name), LinkInertia):
                 raise ParameterError(name, getattr(self, name), "expected a LinkInertia")
@@ -216,7 +211,7 @@ class RobotParams:
             if len(value) != 3:
                 raise ParameterError(name, value, "expected three positive numbers")
             for v in value:
-                _positive(name, v)
+                check_positive(name, v)
 
     # ------------------------------------------------------------------ helpers
     @property

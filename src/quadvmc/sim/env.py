@@ -11,16 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadvmc.control import JointCommand
-from quadvmc.errors import ParameterError, SimulationError
+from quadvmc.errors import ParameterError, SimulationError, check_nonnegative
 from quadvmc.estimation import BodyState, Observation, quat_to_matrix
 from quadvmc.params import RobotParams
 from quadvmc.sim.mjcf import MjcfOptions, ModelIndex, build_mjcf
-
-
-def _nonneg(name: str, value: object) -> float:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-        raise ParameterError(name, value, "expected a non-negative number")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -43,7 +37,7 @@ class SensorNoise:
 
     def __post_init__(self) -> None:
         for name in ("gyro", "acc", "orientation", "joint_pos", "joint_vel"):
-            _nonneg(f"noise.{name}", getattr(self, name))
+            check_nonnegative(f"noise.{name}", getattr(self, name))
 
     @property
     def any(self) -> bool:

@@ -28,7 +28,6 @@ return the translational and rotational parts separately (convert to the core's
 from __future__ import annotations
 
 import dataclasses
-import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,7 +35,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from quadvmc.errors import ParameterError
+from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
 from quadvmc.params import JOINT_NAMES, LEG_NAMES, LinkInertia, RobotParams, leg_signs
 
 if TYPE_CHECKING:
@@ -72,26 +71,6 @@ _FOOT_CONTYPE = 2
 _FOOT_CONAFFINITY = 1
 _FLOOR_CONTYPE = 1
 _FLOOR_CONAFFINITY = 2
-
-
-def _finite(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(name, value, "expected a finite number")
-    return float(value)
-
-
-def _positive(name: str, value: object) -> float:
-    v = _finite(name, value)
-    if v <= 0.0:
-        raise ParameterError(name, value, "expected a positive number")
-    return v
-
-
-def _nonnegative(name: str, value: object) -> float:
-    v = _finite(name, value)
-    if v < 0.0:
-        raise ParameterError(name, value, "expected a non-negative number")
-    return v
 
 
 @dataclass(frozen=True)
@@ -167,14 +146,14 @@ class MjcfOptions:
     visual_geoms: bool = True
 
     def __post_init__(self) -> None:
-        _positive("timestep", self.timestep)
-        _nonnegative("friction", self.friction)
-        _nonnegative("torsional_friction", self.torsional_friction)
-        _nonnegative("rolling_friction", self.rolling_friction)
+        check_positive("timestep", self.timestep)
+        check_nonnegative("friction", self.friction)
+        check_nonnegative("torsional_friction", self.torsional_friction)
+        check_nonnegative("rolling_friction", self.rolling_friction)
         if not isinstance(self.solref, Sequence) or len(self.solref) != 2:
             raise ParameterError("solref", self.solref, "expected (timeconst [s], dampratio)")
-        _positive("solref", self.solref[0])
-        _positive("solref", self.solref[1])
+        check_positive("solref", self.solref[0])
+        check_positive("solref", self.solref[1])
         # lists (from a config file) become tuples, so the options stay hashable
         object.__setattr__(self, "solref", tuple(float(v) for v in self.solref))
         if self.solref[0] < 2.0 * self.timestep:
@@ -186,20 +165,20 @@ class MjcfOptions:
         self._check_solimp()
         if self.cone not in CONES:
             raise ParameterError("cone", self.cone, f"expected one of {CONES}")
-        _positive("impratio", self.impratio)
+        check_positive("impratio", self.impratio)
         for name in ("fixed_base", "floor", "visual_geoms"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(name, getattr(self, name), "expected True or False")
-        _nonnegative("gravity", self.gravity)
-        _positive("servo_kp", self.servo_kp)
-        _nonnegative("servo_kd", self.servo_kd)
-        _nonnegative("joint_armature", self.joint_armature)
-        _nonnegative("joint_damping", self.joint_damping)
+        check_nonnegative("gravity", self.gravity)
+        check_positive("servo_kp", self.servo_kp)
+        check_nonnegative("servo_kd", self.servo_kd)
+        check_nonnegative("joint_armature", self.joint_armature)
+        check_nonnegative("joint_damping", self.joint_damping)
         if self.integrator not in INTEGRATORS:
             raise ParameterError("integrator", self.integrator, f"expected one of {INTEGRATORS}")
         if self.trunk_height is not None:
-            _positive("trunk_height", self.trunk_height)
-        _positive("floor_size", self.floor_size)
+            check_positive("trunk_height", self.trunk_height)
+        check_positive("floor_size", self.floor_size)
 
     def replace(self, **changes: object) -> MjcfOptions:
         """Return a copy with some fields changed (validated again)."""
@@ -227,7 +206,7 @@ class MjcfOptions:
             raise ParameterError(
                 "solimp", s, "expected five numbers (dmin, dmax, width, mid, power)"
             )
-        dmin, dmax, width, mid, power = (_finite("solimp", v) for v in s)
+        dmin, dmax, width, mid, power = (check_finite("solimp", v) for v in s)
         object.__setattr__(self, "solimp", (dmin, dmax, width, mid, power))
         if not (0.0 < dmin < 1.0 and 0.0 < dmax < 1.0):
             raise ParameterError("solimp", s, "dmin and dmax must lie in (0, 1)")
