@@ -107,7 +107,7 @@ def run(
     log_every = int(round(sim_p.log_period / sim_p.control_period))
     ncol = len(COLUMNS)
     log = np.empty((n_ticks // log_every + 2, ncol))
-    series = np.empty((n_ticks + 1, 7))
+    series = np.empty((n_ticks + 1, 8))
     n_log = 0
     n_ser = 0
 
@@ -143,7 +143,7 @@ def run(
             assert truth is not None
             roll, pitch, yaw = truth.rpy
             x_plan = ctrl.gait.body_position(t)
-            series[n_ser] = (t, truth.p[0], truth.p[1], truth.p[2], roll, pitch, x_plan)
+            series[n_ser] = (t, truth.p[0], truth.p[1], truth.p[2], roll, pitch, x_plan, yaw)
             n_ser += 1
             cmd = ctrl.step(obs)
             if k % log_every == 0:
@@ -181,6 +181,7 @@ def run(
             "roll": ser[:, 4],
             "pitch": ser[:, 5],
             "x_plan": ser[:, 6],
+            "yaw": ser[:, 7],
             "y_plan": np.zeros(n_ser),
             "z_plan": np.full(n_ser, z0),
         }
@@ -196,6 +197,7 @@ def run(
         fall_time=fall_time,
         fall_reason=fall_reason,
     )
+    metrics.update(_log_statistics(log, robot.torque_limits, metrics.get("steady_start_s")))
     metrics["controller"] = config.controller.name
     metrics["seed"] = config.seed
     wall = time.perf_counter() - t_wall
@@ -213,6 +215,25 @@ def run(
             except ImportError:  # pragma: no cover - matplotlib is a dependency
                 pass
     return RunResult(metrics, log, s, path, wall)
+
+
+def _log_statistics(
+    log: np.ndarray, torque_limits: tuple[float, float, float], t_from: float | None
+) -> dict[str, Any]:
+    """Torque saturation and virtual-force size from the logged rows (steady trot on)."""
+    from quadvmc.logs import COLUMN_INDEX as C
+
+    rows = log[log[:, C["time"]] >= t_from] if t_from is not None and len(log) else log
+    if len(rows) == 0:
+        return {}
+    tau = np.column_stack([rows[:, i] for name, i in C.items() if name.startswith("tau_")])
+    limits = np.tile(np.asarray(torque_limits, dtype=float), 4)
+    vmc = rows[:, [C["vmc_fx"], C["vmc_fy"], C["vmc_fz"]]]
+    return {
+        "torque_saturation_fraction": float(np.mean(np.abs(tau) >= 0.999 * limits)),
+        "joint_torque_rms_Nm": float(np.sqrt(np.mean(tau**2))),
+        "vmc_force_rms_N": np.sqrt(np.mean(vmc**2, axis=0)).tolist(),
+    }
 
 
 def _row(
@@ -426,6 +447,13 @@ def _span(r: list[float] | None) -> float | None:
     return None if r is None else r[1] - r[0]
 
 
+def _total_mass(summary: dict[str, Any]) -> float:
+    from quadvmc.params import RobotParams
+
+    robot = summary.get("config", {}).get("robot")
+    return (RobotParams.from_dict(robot) if robot else RobotParams()).total_mass
+
+
 def report_notes(summary: dict[str, Any]) -> list[str]:
     """The 'what differs and why' paragraphs of the report, from the measured numbers."""
     notes: list[str] = []
@@ -438,9 +466,25 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             f"against {rn:.1f} deg without it ({verdict}). The paper's model has no roll or "
             "pitch element (eq. 40): it damps CoM velocity in x and y and holds the height. "
             "A trot stands on two diagonal point feet, which cannot make a moment about the "
-            "line joining them; the lateral damping force is applied at the feet, 0.75 m "
-            "below the CoM, so it also rolls the body. The paper's claim that roll and "
-            "pitch shrink is therefore not reproduced by the model as written."
+            "line joining them; the horizontal damping forces are applied at the feet, "
+            "0.75 m below the CoM, so they also roll and pitch the body. The paper's claim "
+            "that roll and pitch shrink is therefore not reproduced by the model as written."
+        )
+    fr = tv.get("vmc_force_rms_N")
+    if fr:
+        sn, sv = tn.get("torque_saturation_fraction"), tv.get("torque_saturation_fraction")
+        sat = (
+            f" Joint torques sit at their limit {100 * sn:.1f} % of the time without and "
+            f"{100 * sv:.1f} % with the controller."
+            if sn is not None and sv is not None
+            else ""
+        )
+        notes.append(
+            f"The virtual forces are not negligible: in the steady trot their RMS is "
+            f"{fr[0]:.0f} N forward, {fr[1]:.0f} N lateral and {fr[2]:.0f} N vertical (the "
+            f"robot weighs {9.81 * _total_mass(summary):.0f} N), so the stiff joint servos do "
+            "not simply absorb them; they act, but on the CoM's velocity and height, which "
+            "is not what moves roll and pitch." + sat
         )
     ln, lv = tn["lateral_range_mm"], tv["lateral_range_mm"]
     if ln and lv:
@@ -448,15 +492,21 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             f"Lateral CoM deviation: [{ln[0]:.0f}, {ln[1]:.0f}] mm without, "
             f"[{lv[0]:.0f}, {lv[1]:.0f}] mm with the controller, against the paper's "
             "7.0 ... 10.2 mm. Our robot drifts sideways by tens to hundreds of mm over 12 s: "
-            "x and y are velocity controlled, nothing pulls the position back, and a small "
-            "roll of the body moves the swing feet's landing points sideways (the feet are "
-            "placed in the body frame)."
+            "x and y are velocity controlled, nothing pulls the position back, a small roll "
+            "of the body moves the swing feet's landing points sideways (the feet are placed "
+            "in the body frame), and nothing controls the heading: the final yaw is "
+            f"{tn.get('yaw_final_deg', float('nan')):.1f} deg without and "
+            f"{tv.get('yaw_final_deg', float('nan')):.1f} deg with the controller."
         )
     dn, dv = tn["distance_m"], tv["distance_m"]
+    dp = tn.get("planned_distance_m")
+    plan = f" against {dp:.2f} m planned" if dp else ""
     notes.append(
-        f"Forward distance: {dn:.2f} m without, {dv:.2f} m with the controller "
-        f"({(dv - dn) * 1000:+.0f} mm; the paper: +500 mm). The plan covers "
-        "0.25 m per half cycle once ramped; the difference is lost to foot slip."
+        f"Forward distance: {dn:.2f} m without, {dv:.2f} m with the controller{plan} "
+        f"({(dv - dn) * 1000:+.0f} mm with the controller; the paper: +500 mm). Both walk "
+        "further than planned: the cycloid stance profile brakes the body to rest at the "
+        "end of every half cycle, the braking force the feet would need exceeds what "
+        "friction gives, so the feet slip and the body overshoots the plan."
     )
     notes.append(
         "Set-up differences that matter: MuJoCo has one friction coefficient (0.6 used); "

@@ -8,7 +8,9 @@ Definitions (also in docs/experiments.md):
   from its planned path (y - y_plan, z - z_plan) over the same window.
 * ``steady_*_range_*``: the same four ranges from ``steady_start`` (the end of
   the ramp plus one gait cycle) on: the steady trot, without the start-up transient.
-* ``distance_m``: forward CoM displacement x(end) - x(0).
+* ``yaw_final_deg``: heading at the end (no controller here controls yaw).
+* ``distance_m``: forward CoM displacement x(end) - x(0); ``planned_distance_m``
+  the plan's over the same time.
 * ``recovery_lateral_s``, ``recovery_vertical_s`` (push runs): each signal is
   averaged over one gait cycle (a centred moving mean, which removes the gait's
   own oscillation); the band is the mean of that average over two cycles
@@ -96,7 +98,8 @@ def compute_metrics(
     fall_time: float | None,
     fall_reason: str | None,
 ) -> dict[str, Any]:
-    """Metrics from full-rate series ``t, x, y, z, roll, pitch, y_plan, z_plan``."""
+    """Metrics from full-rate series ``t, x, y, z, roll, pitch, y_plan, z_plan``
+    (and, if given, ``x_plan`` and ``yaw``)."""
     t = series["t"]
     w = t >= metrics_start
     dy = series["y"] - series["y_plan"]
@@ -107,7 +110,15 @@ def compute_metrics(
         "lateral_range_mm": _range(dy[w], 1000.0),
         "vertical_range_mm": _range(dz[w], 1000.0),
         "distance_m": float(series["x"][-1] - series["x"][0]) if len(t) else 0.0,
+        "planned_distance_m": (
+            float(series["x_plan"][-1] - series["x_plan"][0])
+            if "x_plan" in series and len(t)
+            else None
+        ),
         "steady_start_s": steady_start,
+        "yaw_final_deg": float(math.degrees(series["yaw"][-1]))
+        if "yaw" in series and len(t)
+        else None,
         "duration_s": float(t[-1]) if len(t) else 0.0,
         "metrics_start_s": metrics_start,
         "fell": bool(fell),
