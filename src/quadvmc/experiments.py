@@ -20,12 +20,20 @@ import numpy as np
 
 from quadvmc.config import ExperimentConfig, PushParams
 from quadvmc.control import TrotController
-from quadvmc.errors import ParameterError, QuadvmcError, SimulationError
+from quadvmc.errors import ParameterError, SimulationError
 from quadvmc.logs import COLUMNS, write_csv
 from quadvmc.metrics import compute_metrics
-from quadvmc.params import LEG_NAMES
 from quadvmc.quadruped import Quadruped
 from quadvmc.sim.env import MujocoSim
+
+__all__ = [
+    "RunResult",
+    "experiment_configs",
+    "prepare_out_dir",
+    "push_direction",
+    "reproduce",
+    "run",
+]
 
 Progress = Callable[[str], None]
 
@@ -292,9 +300,6 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, np.bool_):
         return bool(obj)
     return obj
-
-
-__all__ = ["LEG_NAMES", "QuadvmcError", "RunResult", "prepare_out_dir", "push_direction", "run"]
 
 
 # ---------------------------------------------------------------- section 5

@@ -165,7 +165,13 @@ class MujocoSim:
             raise SimulationError(f"non-finite state at t = {d.time:.3f} s")
 
     def observe(self) -> Observation:
-        """Sensor readings (with noise if configured) and the ground truth."""
+        """Sensor readings (with noise if configured) and the ground truth.
+
+        MuJoCo computes sensors at the start of a step, so after :meth:`step` the
+        readings describe the state one physics step (1 ms) before ``truth`` and
+        ``time``: a one-step sensor latency, as on a real robot. The ground truth
+        is the state now.
+        """
         sd = self.data.sensordata.copy()  # one copy; the readings below are views of it
         quat = sd[self._s_quat : self._s_quat + 4]
         gyro = sd[self._s_gyro : self._s_gyro + 3]
