@@ -460,13 +460,14 @@ def _vec3(p: object, name: str = "p_foot_in_body") -> tuple[float, float, float]
     """Fast validation of a 3-vector for the per-tick paths."""
     try:
         if isinstance(p, np.ndarray):
-            if p.shape != (3,):
+            if p.shape != (3,) or p.dtype.kind not in "fiu":
                 raise ValueError
-            p = p.tolist()
-        vals = list(p)  # type: ignore[call-overload]
-        if len(vals) != 3:
-            raise ValueError
-        x, y, z = float(vals[0]), float(vals[1]), float(vals[2])
+            x, y, z = p.tolist()
+        else:
+            vals = list(p)  # type: ignore[call-overload]
+            if len(vals) != 3:
+                raise ValueError
+            x, y, z = float(vals[0]), float(vals[1]), float(vals[2])
     except (TypeError, ValueError):
         arr = np.asarray(p, dtype=object)
         raise ShapeError(name, "shape (3,)", f"shape {arr.shape}") from None
