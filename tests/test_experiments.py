@@ -12,12 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadvmc.config import ExperimentConfig, PushParams
+from quadvmc.config import ExperimentConfig, PushParams, SimParams
 from quadvmc.errors import ParameterError
 from quadvmc.experiments import (
+    FRICTION_SPREAD,
     LATERAL_DIRECTION_DEG,
+    NOISE_SEEDS,
     PHASES,
+    REALISTIC_NOISE,
     experiment_configs,
+    perturbed_friction,
     prepare_out_dir,
     push_direction,
     run,
@@ -199,13 +203,27 @@ def test_the_push_direction_comes_from_the_seed(tmp_path: Path) -> None:
 def test_experiment_configs_cover_section_5(tmp_path: Path) -> None:
     base = ExperimentConfig(push=PushParams(force=100.0, start=5.0, duration=0.2), seed=3)
     configs = experiment_configs(base)
-    expected = {"trot", "push", "push_lateral"} | {f"push_phase_{k}" for k in range(PHASES)}
+    expected = (
+        {"trot", "push", "push_lateral"}
+        | {f"push_phase_{k}" for k in range(PHASES)}
+        | {f"trot_noise_{s}" for s in NOISE_SEEDS}
+    )
     assert set(configs) == expected and PHASES == 8
-    for by_ctrl in configs.values():
+    for name, by_ctrl in configs.items():
         assert set(by_ctrl) == {"none", "paper-vmc"}
         for ctrl, cfg in by_ctrl.items():
             assert cfg.controller.name == ctrl
-            assert cfg.seed == 3 and cfg.robot == base.robot and cfg.gait == base.gait
+            assert cfg.robot == base.robot and cfg.gait == base.gait
+            if name.startswith("trot_noise_"):
+                seed = int(name.removeprefix("trot_noise_"))
+                assert cfg.seed == seed and cfg.push is None
+                assert cfg.sim.noise == REALISTIC_NOISE
+                # the floor friction is perturbed per seed, within +/-10 %
+                f = cfg.sim.mjcf.friction
+                assert f == perturbed_friction(base, seed) != base.sim.mjcf.friction
+                assert abs(f / base.sim.mjcf.friction - 1.0) <= FRICTION_SPREAD
+            else:
+                assert cfg.seed == 3 and cfg.sim.noise == base.sim.noise
     assert configs["trot"]["none"].push is None
     assert configs["push"]["paper-vmc"].push == base.push
     assert configs["push_lateral"]["none"].push.direction_deg == LATERAL_DIRECTION_DEG == 90.0
@@ -225,3 +243,43 @@ def test_experiment_configs_cover_section_5(tmp_path: Path) -> None:
     path = tmp_path / "c.toml"
     path.write_text(configs["push_phase_3"]["paper-vmc"].to_toml())
     assert ExperimentConfig.from_toml(path) == configs["push_phase_3"]["paper-vmc"]
+
+
+def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path) -> None:
+    """The whole pipeline on a short set-up (1.2 s runs, the push at 0.6 s)."""
+    from quadvmc.experiments import reproduce
+
+    base = ExperimentConfig(
+        gait=dataclasses.replace(ExperimentConfig().gait, stand_time=0.3, ramp_time=0.5),
+        sim=SimParams(duration=1.2),
+        push=PushParams(force=100.0, start=0.6, duration=0.1),
+    )
+    messages: list[str] = []
+    summary = reproduce(tmp_path / "out", base, workers=2, progress=messages.append)
+    out = tmp_path / "out"
+    assert any("running" in m for m in messages)
+    for exp in ("trot", "push", "push_lateral"):
+        for ctrl in ("none", "paper-vmc"):
+            d = out / exp / ctrl
+            for name in ("config.toml", "log.csv", "metrics.json", "attitude.png", "com.png"):
+                assert (d / name).is_file(), d / name
+    assert len(list((out / "push" / "phases" / "none").iterdir())) == PHASES
+    for fig in ("fig5_attitude_trot", "fig6_com_trot", "fig7_attitude_push", "fig8_com_push"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000
+    report = (out / "report.md").read_text()
+    for heading in (
+        "Experiment 1: trot",
+        "Experiment 2: push",
+        "Push timing",
+        "sensor noise",
+        "What differs and why",
+    ):
+        assert heading in report
+    assert "-1.4 … 1.3" in report  # the paper's trot roll range beside ours
+    saved = json.loads((out / "results.json").read_text())
+    assert saved["push_phases"]["none"]["total"] == PHASES
+    assert set(saved["trot_noise"]["paper-vmc"]) >= {"seeds", "runs", "friction"}
+    assert summary["timing"]["wall_s"] > 0
+    # an existing output directory is not overwritten without force
+    with pytest.raises(ParameterError, match="--force"):
+        reproduce(out, base, workers=1)

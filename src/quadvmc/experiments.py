@@ -7,6 +7,7 @@ or diverges still writes everything it has, and its metrics say when and why.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -24,7 +25,7 @@ from quadvmc.errors import ParameterError, SimulationError
 from quadvmc.logs import COLUMNS, write_csv
 from quadvmc.metrics import compute_metrics
 from quadvmc.quadruped import Quadruped
-from quadvmc.sim.env import MujocoSim
+from quadvmc.sim.env import MujocoSim, SensorNoise
 
 __all__ = [
     "RunResult",
@@ -309,13 +310,29 @@ PHASES = 8
 LATERAL_DIRECTION_DEG = 90.0
 """Direction of the purely lateral push variant (to the left) [deg]."""
 
+NOISE_SEEDS = (1, 2, 3, 4)
+"""Seeds of the trot repeated with sensor noise."""
+
+REALISTIC_NOISE = SensorNoise(
+    gyro=0.002,  # [rad/s]  MEMS gyro white noise at 1 kHz
+    acc=0.02,  # [m/s^2]
+    orientation=0.001,  # [rad] attitude filter output
+    joint_pos=1e-4,  # [rad]  a 16-bit encoder
+    joint_vel=0.005,  # [rad/s] differentiated encoder
+)
+"""Sensor noise of the repeated trot: the order of a good MEMS IMU and joint encoders."""
+
 
 def experiment_configs(base: ExperimentConfig) -> dict[str, dict[str, ExperimentConfig]]:
     """The runs of ``reproduce``: {experiment: {controller: config}}.
 
     Experiments: ``trot`` (no push), ``push`` (random direction from the seed),
-    ``push_lateral`` (90 deg), and ``push_phase_k`` for k = 0..7 (the push started
-    k/8 of a gait cycle later, lateral, each run ending 4 s after the push).
+    ``push_lateral`` (90 deg), ``push_phase_k`` for k = 0..7 (the push started
+    k/8 of a gait cycle later, lateral, each run ending 4 s after the push), and
+    ``trot_noise_<seed>``: the trot with :data:`REALISTIC_NOISE` on the sensors and
+    the floor friction drawn within +/-10 % of its value, one run per seed in
+    :data:`NOISE_SEEDS` (the same trot, slightly perturbed: does the comparison
+    hold beyond one deterministic run?).
     """
     push = base.push if base.push is not None else PushParams()
     out: dict[str, dict[str, ExperimentConfig]] = {}
@@ -330,7 +347,23 @@ def experiment_configs(base: ExperimentConfig) -> dict[str, dict[str, Experiment
             pk = PushParams(push.force, start, push.duration, LATERAL_DIRECTION_DEG)
             sim = _replace_sim(base, duration=min(base.sim.duration, start + push.duration + 4.0))
             out.setdefault(f"push_phase_{k}", {})[ctrl] = c.replace(push=pk, sim=sim)
+        for seed in NOISE_SEEDS:
+            mjcf = dataclasses.replace(base.sim.mjcf, friction=perturbed_friction(base, seed))
+            sim = _replace_sim(base, noise=REALISTIC_NOISE, mjcf=mjcf)
+            out.setdefault(f"trot_noise_{seed}", {})[ctrl] = c.replace(
+                push=None, sim=sim, seed=seed
+            )
     return out
+
+
+FRICTION_SPREAD = 0.10
+"""Relative spread of the floor friction in the repeated trot (uniform, +/-)."""
+
+
+def perturbed_friction(base: ExperimentConfig, seed: int) -> float:
+    """Floor friction of the repeated trot with ``seed``: uniform within +/-10 %."""
+    u = float(np.random.default_rng([seed, 104729]).uniform(-1.0, 1.0))
+    return base.sim.mjcf.friction * (1.0 + FRICTION_SPREAD * u)
 
 
 def _named(base: ExperimentConfig, name: str) -> Any:
@@ -371,6 +404,7 @@ def reproduce(
         workers: Processes to use (default: the machine's CPU count).
         progress: Called with progress messages.
     """
+    import multiprocessing
     import os
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -384,9 +418,12 @@ def reproduce(
         for ctrl, cfg in by_ctrl.items():
             if exp.startswith("push_phase_"):
                 d = root / "push" / "phases" / ctrl / exp.removeprefix("push_")
+            elif exp.startswith("trot_noise_"):
+                d = root / "trot" / "noise" / ctrl / f"seed_{exp.removeprefix('trot_noise_')}"
             else:
                 d = root / exp / ctrl
-            tasks[(exp, ctrl)] = (cfg, str(d), not exp.startswith("push_phase_"))
+            minor = exp.startswith(("push_phase_", "trot_noise_"))
+            tasks[(exp, ctrl)] = (cfg, str(d), not minor)
     n_workers = workers if workers is not None else max(1, os.cpu_count() or 1)
     results: dict[tuple[str, str], dict[str, Any]] = {}
     say = progress or (lambda _m: None)
@@ -396,7 +433,9 @@ def reproduce(
             results[key] = _run_task(task)
             say(f"[{i + 1}/{len(tasks)}] {key[0]} / {key[1]} done")
     else:
-        with ProcessPoolExecutor(max_workers=n_workers) as pool:
+        # "spawn": no fork of a process that may hold threads (MuJoCo, BLAS)
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
             futs = {pool.submit(_run_task, task): key for key, task in tasks.items()}
             for i, fut in enumerate(as_completed(futs)):
                 key = futs[fut]
@@ -421,6 +460,15 @@ def reproduce(
             "fell": fell,
         }
     summary["push_phases"] = phases
+    summary["trot_noise"] = {
+        ctrl: {
+            "seeds": list(NOISE_SEEDS),
+            "noise": dataclasses.asdict(REALISTIC_NOISE),
+            "friction": [perturbed_friction(base, s) for s in NOISE_SEEDS],
+            "runs": [results[(f"trot_noise_{s}", ctrl)] for s in NOISE_SEEDS],
+        }
+        for ctrl in ("none", "paper-vmc")
+    }
     summary["config"] = base.to_dict()
     summary["timing"] = {"wall_s": time.perf_counter() - t0, "workers": n_workers}
     say("writing figures and report")
@@ -503,6 +551,15 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             f"{tn.get('yaw_final_deg', float('nan')):.1f} deg without and "
             f"{tv.get('yaw_final_deg', float('nan')):.1f} deg with the controller."
         )
+    vn, vv = _span(tn.get("steady_vertical_range_mm")), _span(tv.get("steady_vertical_range_mm"))
+    if vn and vv:
+        notes.append(
+            f"Height: in the steady trot the CoM's vertical range is {vv:.1f} mm with the "
+            f"controller against {vn:.1f} mm without ({'narrower' if vv < vn else 'wider'}); "
+            "the height spring-damper is the part of eq. 40 that acts on what it measures. "
+            "Both are far from the paper's -1.6 ... 1.2 mm: the cycloid stance and the "
+            "diagonal support make the body bob at twice the step frequency."
+        )
     dn, dv = tn["distance_m"], tv["distance_m"]
     dp = tn.get("planned_distance_m")
     plan = f" against {dp:.2f} m planned" if dp else ""
@@ -521,6 +578,20 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
         "a peak acceleration of about 6 m/s^2, above mu g = 5.9 m/s^2, so stance feet slip. "
         "The ramp into the trot takes 3 s (1 s fell over in our model)."
     )
+    tz = summary.get("trot_noise", {})
+    if tz:
+        parts = []
+        for c, v in tz.items():
+            spans = [_span(m.get("steady_roll_range_deg")) for m in v.get("runs", [])]
+            widths = [w for w in spans if w is not None]
+            if widths:
+                parts.append(f"{c} {min(widths):.1f} ... {max(widths):.1f} deg")
+        if parts:
+            notes.append(
+                "The comparison is not an accident of one deterministic run: repeated with "
+                "sensor noise and the floor friction varied by +/-10 %, the steady-trot roll "
+                "range width is " + ", ".join(parts) + "."
+            )
     pp = summary.get("push_phases", {})
     if pp:
         notes.append(

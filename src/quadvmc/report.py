@@ -126,7 +126,7 @@ _EXPERIMENTS: dict[str, tuple[str, str | None, tuple[_Row, ...]]] = {
         _PUSH_ROWS,
     ),
 }
-_NOT_EXPERIMENTS = ("config", "timing", "push_phases")
+_NOT_EXPERIMENTS = ("config", "timing", "push_phases", "trot_noise")
 
 
 # --------------------------------------------------------------------------------------
@@ -399,6 +399,65 @@ def _phase_section(phases: Mapping[str, Any], baseline: str, controller: str) ->
     return lines
 
 
+_NOISE_ROWS = (
+    ("steady_roll_range_deg", "roll range width, steady trot [deg]", "span", 1),
+    ("steady_pitch_range_deg", "pitch range width, steady trot [deg]", "span", 1),
+    ("steady_lateral_range_mm", "lateral CoM range width, steady trot [mm]", "span", 0),
+    ("steady_vertical_range_mm", "vertical CoM range width, steady trot [mm]", "span", 1),
+    ("distance_m", "forward distance [m]", "value", 2),
+    ("yaw_final_deg", "final heading [deg]", "value", 1),
+)
+
+
+def _spread(values: Sequence[float], digits: int) -> str:
+    if not values:
+        return DASH
+    mean = sum(values) / len(values)
+    return f"{mean:.{digits}f} ({min(values):.{digits}f} … {max(values):.{digits}f})"
+
+
+def _noise_section(noise: Mapping[str, Any], baseline: str, controller: str) -> list[str]:
+    """The trot repeated with sensor noise: mean (min … max) over the seeds."""
+    order = [c for c in (baseline, controller) if isinstance(noise.get(c), Mapping)]
+    if not order:
+        return []
+    first = noise[order[0]]
+    seeds = first.get("seeds") or []
+    lines = [
+        "## The trot with sensor noise, several seeds (ours)",
+        "",
+        "The trot repeated with IMU and encoder noise "
+        f"({_fmt_value(first.get('noise'))}) and the floor friction drawn per seed "
+        f"({', '.join(f'{f:.3f}' for f in first.get('friction') or [])}), "
+        f"seeds {', '.join(str(s) for s in seeds)}: mean (min … max) over the runs. "
+        "A run that fell counts up to its fall. (`none` reads no sensors, so for it "
+        "only the friction differs.)",
+        "",
+    ]
+    rows: list[list[str]] = []
+    for key, label, kind, digits in _NOISE_ROWS:
+        row = [label]
+        for c in order:
+            vals: list[float] = []
+            for m in noise[c].get("runs") or []:
+                v = m.get(key) if isinstance(m, Mapping) else None
+                if kind == "span" and _as_range(v) is not None:
+                    lo, hi = _as_range(v)  # type: ignore[misc]
+                    vals.append(hi - lo)
+                elif kind == "value" and _is_number(v):
+                    vals.append(float(v))
+            row.append(_spread(vals, digits))
+        rows.append(row)
+    fell_row = ["fell"]
+    for c in order:
+        runs = noise[c].get("runs") or []
+        fell_row.append(f"{sum(1 for m in runs if m.get('fell'))} of {len(runs)}")
+    rows.append(fell_row)
+    lines += _table(["quantity", *order], rows)
+    lines.append("")
+    return lines
+
+
 def _setup_section(results: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str]:
     lines = ["## Set-up", ""]
     setup = paper.get("setup")
@@ -475,6 +534,8 @@ def build_report(
             lines += _experiment_section(key, exp, paper, baseline, controller)
     if isinstance(results.get("push_phases"), Mapping) and results["push_phases"]:
         lines += _phase_section(results["push_phases"], baseline, controller)
+    if isinstance(results.get("trot_noise"), Mapping) and results["trot_noise"]:
+        lines += _noise_section(results["trot_noise"], baseline, controller)
     lines += ["## What differs and why", ""]
     if notes:
         for note in notes:
