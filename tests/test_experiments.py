@@ -18,8 +18,10 @@ from quadvmc.experiments import (
     FRICTION_SPREAD,
     LATERAL_DIRECTION_DEG,
     NOISE_SEEDS,
+    PHASE_RUN_AFTER,
     PHASES,
     REALISTIC_NOISE,
+    RECOVERY_TIME,
     experiment_configs,
     perturbed_friction,
     prepare_out_dir,
@@ -236,9 +238,13 @@ def test_experiment_configs_cover_section_5(tmp_path: Path) -> None:
             cfg = configs[f"push_phase_{k}"][ctrl]
             assert cfg.push.direction_deg == 90.0
             assert cfg.push.force == 100.0 and cfg.push.duration == 0.2
-            # each phase run ends 4 s after its push (or at the base duration)
-            end = min(base.sim.duration, cfg.push.start + cfg.push.duration + 4.0)
+            # each phase run ends PHASE_RUN_AFTER after its push
+            end = cfg.push.start + cfg.push.duration + PHASE_RUN_AFTER
             assert cfg.sim.duration == pytest.approx(end)
+    # the push runs go on RECOVERY_TIME after the push starts
+    for exp in ("push", "push_lateral"):
+        dur = configs[exp]["none"].sim.duration
+        assert dur == pytest.approx(max(base.sim.duration, base.push.start + RECOVERY_TIME))
     # the configs are valid: they round-trip through TOML
     path = tmp_path / "c.toml"
     path.write_text(configs["push_phase_3"]["paper-vmc"].to_toml())
@@ -255,7 +261,14 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
         push=PushParams(force=100.0, start=0.6, duration=0.1),
     )
     messages: list[str] = []
-    summary = reproduce(tmp_path / "out", base, workers=2, progress=messages.append)
+    summary = reproduce(
+        tmp_path / "out",
+        base,
+        workers=2,
+        progress=messages.append,
+        recovery_time=0.6,
+        phase_run_after=0.3,
+    )
     out = tmp_path / "out"
     assert any("running" in m for m in messages)
     for exp in ("trot", "push", "push_lateral"):
@@ -282,4 +295,4 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
     assert summary["timing"]["wall_s"] > 0
     # an existing output directory is not overwritten without force
     with pytest.raises(ParameterError, match="--force"):
-        reproduce(out, base, workers=1)
+        reproduce(out, base, workers=1, recovery_time=0.6, phase_run_after=0.3)

@@ -35,14 +35,16 @@ class PushParams:
 
     Attributes:
         force: Magnitude [N] (the paper: 100 N).
-        start: Start time [s].
+        start: Start time [s]; the default is four gait cycles after the trot has
+            ramped up (stand 1 s + ramp 3 s + 4 cycles), the paper's "after the robot
+            trot gait runs stably for about 4 cycles".
         duration: Duration [s]; the impulse is force * duration [N s].
         direction_deg: Direction [deg] in the horizontal plane from +x toward +y
             (90 = pushed to the left); None draws it from the run's seed.
     """
 
     force: float = 100.0
-    start: float = 5.0
+    start: float = 8.0
     duration: float = 0.2
     direction_deg: float | None = None
 

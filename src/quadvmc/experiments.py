@@ -307,10 +307,16 @@ def _jsonable(obj: Any) -> Any:
 PHASES = 8
 """Number of evenly spaced gait phases at which the push is repeated."""
 
+RECOVERY_TIME = 6.0
+"""Time [s] a push run goes on after the push starts (the paper: ~6 s to recover)."""
+
+PHASE_RUN_AFTER = 3.0
+"""Time [s] a push-phase run goes on after its push ends (enough to fall or not)."""
+
 LATERAL_DIRECTION_DEG = 90.0
 """Direction of the purely lateral push variant (to the left) [deg]."""
 
-NOISE_SEEDS = (1, 2, 3, 4)
+NOISE_SEEDS = (1, 2, 3)
 """Seeds of the trot repeated with sensor noise."""
 
 REALISTIC_NOISE = SensorNoise(
@@ -323,12 +329,17 @@ REALISTIC_NOISE = SensorNoise(
 """Sensor noise of the repeated trot: the order of a good MEMS IMU and joint encoders."""
 
 
-def experiment_configs(base: ExperimentConfig) -> dict[str, dict[str, ExperimentConfig]]:
+def experiment_configs(
+    base: ExperimentConfig,
+    recovery_time: float = RECOVERY_TIME,
+    phase_run_after: float = PHASE_RUN_AFTER,
+) -> dict[str, dict[str, ExperimentConfig]]:
     """The runs of ``reproduce``: {experiment: {controller: config}}.
 
     Experiments: ``trot`` (no push), ``push`` (random direction from the seed),
-    ``push_lateral`` (90 deg), ``push_phase_k`` for k = 0..7 (the push started
-    k/8 of a gait cycle later, lateral, each run ending 4 s after the push), and
+    ``push_lateral`` (90 deg), both running ``recovery_time`` past the push's
+    start, ``push_phase_k`` for k = 0..7 (the push started k/8 of a gait cycle
+    later, lateral, each run ending ``phase_run_after`` after the push), and
     ``trot_noise_<seed>``: the trot with :data:`REALISTIC_NOISE` on the sensors and
     the floor friction drawn within +/-10 % of its value, one run per seed in
     :data:`NOISE_SEEDS` (the same trot, slightly perturbed: does the comparison
@@ -339,13 +350,14 @@ def experiment_configs(base: ExperimentConfig) -> dict[str, dict[str, Experiment
     for ctrl in ("none", "paper-vmc"):
         c = base.replace(controller=_named(base, ctrl))
         out.setdefault("trot", {})[ctrl] = c.replace(push=None)
-        out.setdefault("push", {})[ctrl] = c.replace(push=push)
+        long = _replace_sim(base, duration=max(base.sim.duration, push.start + recovery_time))
+        out.setdefault("push", {})[ctrl] = c.replace(push=push, sim=long)
         lateral = PushParams(push.force, push.start, push.duration, LATERAL_DIRECTION_DEG)
-        out.setdefault("push_lateral", {})[ctrl] = c.replace(push=lateral)
+        out.setdefault("push_lateral", {})[ctrl] = c.replace(push=lateral, sim=long)
         for k in range(PHASES):
             start = push.start + k * base.gait.cycle_time / PHASES
             pk = PushParams(push.force, start, push.duration, LATERAL_DIRECTION_DEG)
-            sim = _replace_sim(base, duration=min(base.sim.duration, start + push.duration + 4.0))
+            sim = _replace_sim(base, duration=start + push.duration + phase_run_after)
             out.setdefault(f"push_phase_{k}", {})[ctrl] = c.replace(push=pk, sim=sim)
         for seed in NOISE_SEEDS:
             mjcf = dataclasses.replace(base.sim.mjcf, friction=perturbed_friction(base, seed))
@@ -390,6 +402,8 @@ def reproduce(
     force: bool = False,
     workers: int | None = None,
     progress: Progress | None = None,
+    recovery_time: float = RECOVERY_TIME,
+    phase_run_after: float = PHASE_RUN_AFTER,
 ) -> dict[str, Any]:
     """Both experiments of section 5 with both controllers; writes report.md and figures.
 
@@ -403,6 +417,8 @@ def reproduce(
         force: Overwrite a non-empty output directory.
         workers: Processes to use (default: the machine's CPU count).
         progress: Called with progress messages.
+        recovery_time: How long [s] the push runs go on after the push starts.
+        phase_run_after: How long [s] the push-phase runs go on after their push.
     """
     import multiprocessing
     import os
@@ -412,7 +428,7 @@ def reproduce(
     base = base if base is not None else ExperimentConfig()
     root = prepare_out_dir(out_dir, force)
     (root / "config.toml").write_text(base.to_toml())
-    configs = experiment_configs(base)
+    configs = experiment_configs(base, recovery_time, phase_run_after)
     tasks: dict[tuple[str, str], tuple[ExperimentConfig, str, bool]] = {}
     for exp, by_ctrl in configs.items():
         for ctrl, cfg in by_ctrl.items():
@@ -594,10 +610,25 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             )
     pp = summary.get("push_phases", {})
     if pp:
-        notes.append(
+        text = (
             "One push at one instant is chaotic: survival depends on the gait phase at "
             "which it starts. Over 8 evenly spaced phases of a lateral push: "
             + ", ".join(f"{c} survived {v['survived']} of {v['total']}" for c, v in pp.items())
             + "."
         )
+        if "none" in pp and "paper-vmc" in pp:
+            from scipy.stats import fisher_exact
+
+            a, b = pp["none"], pp["paper-vmc"]
+            table = [
+                [a["survived"], a["total"] - a["survived"]],
+                [b["survived"], b["total"] - b["survived"]],
+            ]
+            p_value = float(fisher_exact(table)[1])
+            text += (
+                f" With {a['total']} pushes each, the difference is "
+                f"{'not ' if p_value >= 0.05 else ''}statistically significant "
+                f"(Fisher's exact test, p = {p_value:.2f})."
+            )
+        notes.append(text)
     return notes
