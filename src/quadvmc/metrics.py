@@ -6,6 +6,7 @@ Definitions (also in docs/experiments.md):
   ``metrics_start`` (the paper: 2.3 s), up to the end or the fall.
 * ``lateral_range_mm``, ``vertical_range_mm``: [min, max] of the CoM's deviation
   from its planned path (y - y_plan, z - z_plan) over the same window.
+* ``push_*_range_*`` (push runs): the same four ranges from the push's start on.
 * ``steady_*_range_*``: the same four ranges from ``steady_start`` (the end of
   the ramp plus one gait cycle) on: the steady trot, without the start-up transient.
 * ``yaw_final_deg``: heading at the end (no controller here controls yaw).
@@ -134,6 +135,12 @@ def compute_metrics(
         out["steady_pitch_range_deg"] = _range(series["pitch"][ws], 180.0 / math.pi)
         out["steady_lateral_range_mm"] = _range(dy[ws], 1000.0)
         out["steady_vertical_range_mm"] = _range(dz[ws], 1000.0)
+    if push is not None:
+        after = t >= float(push["start_s"])
+        out["push_roll_range_deg"] = _range(series["roll"][after], 180.0 / math.pi)
+        out["push_pitch_range_deg"] = _range(series["pitch"][after], 180.0 / math.pi)
+        out["push_lateral_range_mm"] = _range(dy[after], 1000.0)
+        out["push_vertical_range_mm"] = _range(dz[after], 1000.0)
     if push is not None and not fell:
         t0 = float(push["start_s"])
         vy = np.gradient(series["y"], t) if len(t) > 2 else np.zeros_like(t)
@@ -146,7 +153,4 @@ def compute_metrics(
         out["recovery_lateral_band_m_s"] = il
         out["recovery_vertical_band_mm"] = iv
         out["lateral_offset_mm"] = ip.get("final_offset")
-        after = t >= t0
-        out["push_lateral_range_mm"] = _range(dy[after], 1000.0)
-        out["push_vertical_range_mm"] = _range(dz[after], 1000.0)
     return out

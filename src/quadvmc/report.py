@@ -104,8 +104,15 @@ _TROT_ROWS = (
     _Row("distance_m", "forward distance [m]", "distance", 3),
     _Row("fell", "outcome", "outcome"),
 )
+_PUSH_WINDOW_ROWS = (
+    _Row("push_roll_range_deg", "roll range from the push on [deg]", "range"),
+    _Row("push_pitch_range_deg", "pitch range from the push on [deg]", "range"),
+    _Row("push_lateral_range_mm", "lateral CoM range from the push on [mm]", "range"),
+    _Row("push_vertical_range_mm", "vertical CoM range from the push on [mm]", "range"),
+)
 _PUSH_ROWS = (
     *_RANGE_ROWS,
+    *_PUSH_WINDOW_ROWS,
     _Row("recovery_lateral_s", "lateral recovery time [s]", "time"),
     _Row("recovery_vertical_s", "vertical recovery time [s]", "time"),
     _Row("distance_m", "forward distance [m]", "distance", 3),
