@@ -202,3 +202,13 @@ def test_push_impulse_and_validation() -> None:
     with pytest.raises(ParameterError) as exc:
         PushParams(duration=0.0)
     assert exc.value.field == "push.duration"
+
+
+def test_a_gait_the_robot_cannot_reach_is_refused_before_any_run(tmp_path: Path) -> None:
+    """A 2 m step puts the feet out of the legs' reach: the config itself is refused."""
+    err = field_error(tmp_path, "[gait]\nstep_length = 2.0\n")
+    assert err.field.startswith("gait.")
+    assert "reach" in str(err)
+    # the same gait on a robot with long enough legs is accepted
+    cfg = load(tmp_path, "[gait]\nstep_length = 0.4\n[robot]\nl2 = 0.5\nl3 = 0.5\n")
+    assert cfg.gait.step_length == 0.4

@@ -16,7 +16,7 @@ from typing import Any
 from quadvmc.control import ControllerParams, VmcGains
 from quadvmc.errors import ParameterError
 from quadvmc.estimation import EstimatorParams
-from quadvmc.gait import GaitParams
+from quadvmc.gait import GaitParams, TrotGait
 from quadvmc.params import RobotParams, paper_robot
 from quadvmc.sim.env import SensorNoise
 from quadvmc.sim.mjcf import MjcfOptions
@@ -135,6 +135,13 @@ class ExperimentConfig:
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError("seed", self.seed, "expected a non-negative integer")
+        # The gait must fit the robot (every planned foot within reach): check it
+        # here, before a run directory is made.
+        try:
+            TrotGait(self.gait, self.robot)
+        except ParameterError as exc:
+            name = exc.field if exc.field.startswith("gait.") else f"gait.{exc.field}"
+            raise ParameterError(name, exc.value, exc.reason) from None
 
     def replace(self, **changes: Any) -> ExperimentConfig:
         """A copy with some fields changed."""

@@ -13,6 +13,7 @@ limit. ``none`` sends tau_ff = 0 (the paper's "before optimization");
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -113,7 +114,6 @@ class ControllerParams:
             in the world and attitude errors are not resisted by the servos.
         state_source: "estimator" (IMU + leg odometry) or "ground-truth".
         estimator: Estimator settings.
-        servo_kd: Joint servo damping [N m s/rad] used to check commands (informational).
     """
 
     name: str = "none"
@@ -373,6 +373,4 @@ def make_controller(
     if name not in CONTROLLERS:
         raise ParameterError("controller", name, f"expected one of {CONTROLLERS}")
     base = params if params is not None else ControllerParams()
-    import dataclasses
-
     return TrotController(robot, gait, dataclasses.replace(base, name=name))
