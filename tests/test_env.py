@@ -272,3 +272,24 @@ def test_a_fixed_base_model_is_refused(robot: RobotParams) -> None:
     with pytest.raises(ParameterError) as exc:
         MujocoSim(robot, MjcfOptions(fixed_base=True))
     assert exc.value.field == "options.fixed_base"
+
+
+def test_the_command_s_joint_torques_are_what_mujoco_applies(robot: RobotParams) -> None:
+    """JointCommand.joint_torques (the plain-object view: observation in, torques out)
+    equals MuJoCo's actuator forces for the same command, saturated or not."""
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0)
+    rng = np.random.default_rng(5)
+    q_des = q0 + rng.normal(0.0, 0.05, (4, 3))
+    q_des[0, 2] += 0.3  # one joint far enough to saturate (2000 N m/rad x 0.3 rad)
+    cmd = JointCommand(q_des, rng.normal(0.0, 0.5, (4, 3)), rng.normal(0.0, 10.0, (4, 3)))
+    sim.apply(cmd)
+    mujoco.mj_forward(sim.model, sim.data)
+    q, qd, tau_mj = sim.joint_state()
+    opts = sim.options
+    tau = cmd.joint_torques(
+        q.reshape(4, 3), qd.reshape(4, 3), opts.servo_kp, opts.servo_kd, robot.torque_limits
+    )
+    assert np.allclose(tau.reshape(-1), tau_mj, atol=1e-9)
+    assert np.isclose(abs(tau[0, 2]), robot.torque_limits[2])

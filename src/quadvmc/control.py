@@ -151,6 +151,30 @@ class JointCommand:
     qd_des: np.ndarray
     tau_ff: np.ndarray
 
+    def joint_torques(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        kp: float,
+        kd: float,
+        torque_limits: tuple[float, float, float],
+    ) -> np.ndarray:
+        """The joint torques (4, 3) [N m] the position servos apply for this command.
+
+        tau = clip(kp (q_des - q) + kd (qd_des - qd) + tau_ff, -limit, limit): the
+        hydraulic joint servo in position mode (the simulator runs the same law).
+
+        Args:
+            q: Joint angles (4, 3) [rad].
+            qd: Joint velocities (4, 3) [rad/s].
+            kp: Servo stiffness [N m/rad].
+            kd: Servo damping [N m s/rad].
+            torque_limits: Limits [N m] of hip, thigh, calf.
+        """
+        lim = np.asarray(torque_limits, dtype=float)
+        tau = kp * (self.q_des - q) + kd * (self.qd_des - qd) + self.tau_ff
+        return np.clip(tau, -lim, lim)
+
 
 class VirtualSpringDamper:
     """The paper's virtual model at the CoM (eq. 36-41, signs corrected).
