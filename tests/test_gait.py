@@ -357,7 +357,7 @@ def test_cycloid_targets_are_continuous_across_every_boundary(stand: float, ramp
 def test_targets_have_no_jumps_on_a_dense_grid(profile: str) -> None:
     gait = make(stance_profile=profile)
     dt = 1e-4
-    ts = np.arange(0.0, 6.0, dt)
+    ts = np.arange(0.0, 8.0, dt)
     p, v, _ = sample(gait, ts)
     dp = np.abs(np.diff(p, axis=0)).max()
     # bounded by the top relative foot speed: 2 S / Tm (cycloid), 3 S / Tm (linear swing)
@@ -368,7 +368,8 @@ def test_targets_have_no_jumps_on_a_dense_grid(profile: str) -> None:
         assert dv.max() < 20.0 * dt  # C1: no velocity jump anywhere
     else:
         # linear: relative velocity jumps only where the body speed changes (ramp steps)
-        walk = ts[1:] >= 1.0 + 1.0 + 0.5
+        g = gait.gait
+        walk = ts[1:] >= g.stand_time + g.ramp_time + 0.5
         assert dv[walk].max() < 20.0 * dt
 
 
@@ -415,12 +416,13 @@ def test_body_advances_one_step_per_half_cycle(profile: str) -> None:
     steps = np.diff(x)
     assert np.all(np.diff(steps) >= -1e-15)  # the ramp only grows the step
     assert steps[0] > 0.0 and steps[0] < 0.25
-    np.testing.assert_allclose(steps[4:], 0.25, atol=1e-12)  # ramped after 1 s
+    n_ramp = int(np.ceil(gait.gait.ramp_time / T_HALF)) + 1
+    np.testing.assert_allclose(steps[n_ramp:], 0.25, atol=1e-12)  # ramped
     # 0.5 m/s average over whole cycles once ramped
     t1, t2 = starts[10], starts[30]
     assert (gait.body_position(t2) - gait.body_position(t1)) / (t2 - t1) == pytest.approx(0.5)
     if profile == "linear":
-        for t in np.linspace(starts[6] + 0.01, starts[20] - 0.01, 50):
+        for t in np.linspace(starts[n_ramp + 2] + 0.01, starts[20] - 0.01, 50):
             assert gait.body_velocity(float(t)) == pytest.approx(0.5)
             assert gait.body_acceleration(float(t)) == 0.0
 

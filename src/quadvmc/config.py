@@ -108,8 +108,8 @@ class SimParams:
 
 
 def default_gait() -> GaitParams:
-    """Section 5's gait; the ramp into the trot lasts 3 s (see docs/experiments.md)."""
-    return GaitParams(ramp_time=3.0)
+    """Section 5's gait (GaitParams' defaults; the ramp into the trot lasts 3 s)."""
+    return GaitParams()
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,9 @@ class GaitParams:
         stance_height: S0 [m], vertical distance from the hip joint to the foot
             centre during stance.
         stand_time: Time [s] standing still on four feet before walking (may be 0).
-        ramp_time: Time [s] over which S and H grow from 0 to full (may be 0).
+        ramp_time: Time [s] over which S and H grow from 0 to full (may be 0). The
+            default 3 s: with 1 s (two half steps) the paper's robot falls over
+            sideways within two seconds in our simulation.
         stance_profile: ``"cycloid"`` (eq. 44) or ``"linear"`` (constant body speed).
 
     Raises:
@@ -137,7 +139,7 @@ class GaitParams:
     lift_height: float = 0.10
     stance_height: float = 0.62
     stand_time: float = 1.0
-    ramp_time: float = 1.0
+    ramp_time: float = 3.0
     stance_profile: str = "cycloid"
 
     def __post_init__(self) -> None:
