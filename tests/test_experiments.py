@@ -296,3 +296,23 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
     # an existing output directory is not overwritten without force
     with pytest.raises(ParameterError, match="--force"):
         reproduce(out, base, workers=1, recovery_time=0.6, phase_run_after=0.3)
+
+
+@pytest.mark.parametrize("controller", ["none", "paper-vmc"])
+def test_both_controllers_trot_into_the_steady_gait_without_falling(controller: str) -> None:
+    """Through the stand, the 3 s ramp and two steady cycles: the robot walks forward,
+    upright, at about the planned speed, with the state estimator in the loop."""
+    cfg = ExperimentConfig(
+        controller=dataclasses.replace(ExperimentConfig().controller, name=controller),
+        sim=SimParams(duration=7.0),
+    )
+    m = run(cfg, None, figures=False).metrics
+    assert not m["fell"], m["fall_reason"]
+    assert m["planned_distance_m"] > 1.5
+    # forward within 30 % of the plan (the feet slip; see the report)
+    assert 0.7 * m["planned_distance_m"] < m["distance_m"] < 1.3 * m["planned_distance_m"]
+    for key in ("steady_roll_range_deg", "steady_pitch_range_deg"):
+        lo, hi = m[key]
+        assert -10.0 < lo <= hi < 10.0
+    lo, hi = m["steady_vertical_range_mm"]
+    assert -40.0 < lo <= hi < 40.0
