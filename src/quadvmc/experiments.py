@@ -574,7 +574,9 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             f"controller against {vn:.1f} mm without ({'narrower' if vv < vn else 'wider'}); "
             "the height spring-damper is the part of eq. 40 that acts on what it measures. "
             "Both are far from the paper's -1.6 ... 1.2 mm: the cycloid stance and the "
-            "diagonal support make the body bob at twice the step frequency."
+            "diagonal support make the body bob at twice the step frequency, and the body "
+            "stands about 4 mm low because a position servo carries the weight only with a "
+            "position error (a 46 N m knee load over 2000 N m/rad is 0.023 rad)."
         )
     dn, dv = tn["distance_m"], tv["distance_m"]
     dp = tn.get("planned_distance_m")
