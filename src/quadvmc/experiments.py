@@ -516,6 +516,20 @@ def _span(r: list[float] | None) -> float | None:
     return None if r is None else r[1] - r[0]
 
 
+def _servo_sag_text(summary: dict[str, Any]) -> str:
+    """The knee's standing load and the servo error it needs, from the configuration."""
+    cfg = summary.get("config")
+    base = ExperimentConfig.from_dict(cfg) if cfg else ExperimentConfig()
+    quad = Quadruped(base.robot)
+    tau = quad.standing_torques(quad.ik(quad.nominal_feet(base.gait.stance_height)))
+    knee = float(np.max(np.abs(tau[:, 2])))
+    kp = base.sim.mjcf.servo_kp
+    return (
+        f"standing on four legs, a {knee:.0f} N m knee load over {kp:.0f} N m/rad is "
+        f"{knee / kp:.3f} rad; twice that on two legs"
+    )
+
+
 def _total_mass(summary: dict[str, Any]) -> float:
     from quadvmc.params import RobotParams
 
@@ -575,8 +589,8 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             "the height spring-damper is the part of eq. 40 that acts on what it measures. "
             "Both are far from the paper's -1.6 ... 1.2 mm: the cycloid stance and the "
             "diagonal support make the body bob at twice the step frequency, and the body "
-            "stands about 4 mm low because a position servo carries the weight only with a "
-            "position error (a 46 N m knee load over 2000 N m/rad is 0.023 rad)."
+            "stands low because a position servo carries the weight only with a position "
+            f"error ({_servo_sag_text(summary)})."
         )
     dn, dv = tn["distance_m"], tv["distance_m"]
     dp = tn.get("planned_distance_m")
