@@ -540,17 +540,29 @@ def _total_mass(summary: dict[str, Any]) -> float:
 def report_notes(summary: dict[str, Any]) -> list[str]:
     """The 'what differs and why' paragraphs of the report, from the measured numbers."""
     notes: list[str] = []
+    cfg_data = summary.get("config")
+    cfg = ExperimentConfig.from_dict(cfg_data) if cfg_data else ExperimentConfig()
+    gait, mjcf = cfg.gait, cfg.sim.mjcf
+    com_height = gait.nominal_com_height(cfg.robot)
     tn, tv = summary["trot"]["none"], summary["trot"]["paper-vmc"]
     rn, rv = _span(tn["roll_range_deg"]), _span(tv["roll_range_deg"])
     if rn and rv:
         verdict = "smaller" if rv < rn else "larger"
+        sn_, sv_ = _span(tn.get("steady_roll_range_deg")), _span(tv.get("steady_roll_range_deg"))
+        steady = (
+            f"; in the steady trot, after the ramp, {sv_:.1f} deg against {sn_:.1f} deg"
+            if sn_ and sv_
+            else ""
+        )
         notes.append(
             f"Undisturbed trot: the roll range with the virtual spring-damper is {rv:.1f} deg "
-            f"against {rn:.1f} deg without it ({verdict}). The paper's model has no roll or "
+            f"against {rn:.1f} deg without it ({verdict}; after 2.3 s as in the paper, which "
+            f"includes our ramp into the trot{steady}). The paper's model has no roll or "
             "pitch element (eq. 40): it damps CoM velocity in x and y and holds the height. "
             "A trot stands on two diagonal point feet, which cannot make a moment about the "
             "line joining them; the horizontal damping forces are applied at the feet, "
-            "0.75 m below the CoM, so they also roll and pitch the body. The paper's claim "
+            f"{com_height:.2f} m below the CoM, so they also roll and pitch the body. The "
+            "paper's claim "
             "that roll and pitch shrink is therefore not reproduced by the model as written."
         )
     fr = tv.get("vmc_force_rms_N")
@@ -602,13 +614,24 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
         "end of every half cycle, the braking force the feet would need exceeds what "
         "friction gives, so the feet slip and the body overshoots the plan."
     )
+    T, S = gait.stance_time, gait.step_length
+    v_peak = 2.0 * S / T  # cycloid stance: body speed 0 -> 2 S / T -> 0 per half cycle
+    a_peak = 2.0 * math.pi * S / T**2
+    mu_g = mjcf.friction * mjcf.gravity
+    profile = (
+        f"The cycloid stance trajectory (eq. 44) commands the body from 0 to {v_peak:.1f} m/s "
+        f"and back every half cycle, a peak acceleration of {a_peak:.1f} m/s^2 against "
+        f"mu g = {mu_g:.1f} m/s^2, so stance feet slip."
+        if gait.stance_profile == "cycloid"
+        else "The stance profile is linear (not the paper's cycloid)."
+    )
     notes.append(
-        "Set-up differences that matter: MuJoCo has one friction coefficient (0.6 used); "
-        "Adams' dynamic coefficient 0.1 would let sliding feet slide much further. The "
-        "paper gives no masses: ours are a HyQ-like 90 kg model. The cycloid stance "
-        "trajectory (eq. 44) commands the body from 0 to 1 m/s and back every half cycle, "
-        "a peak acceleration of about 6 m/s^2, above mu g = 5.9 m/s^2, so stance feet slip. "
-        "The ramp into the trot takes 3 s (1 s fell over in our model)."
+        f"Set-up differences that matter: MuJoCo has one friction coefficient "
+        f"({mjcf.friction:g} used); Adams' dynamic coefficient 0.1 would let sliding feet "
+        f"slide much further. The paper gives no masses: ours total "
+        f"{cfg.robot.total_mass:.0f} kg (a HyQ-like model by default). {profile} The ramp "
+        f"into the trot takes {gait.ramp_time:g} s (with the default robot, a 1 s ramp "
+        "falls over)."
     )
     tz = summary.get("trot_noise", {})
     if tz:
