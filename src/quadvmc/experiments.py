@@ -563,8 +563,24 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             "line joining them; the horizontal damping forces are applied at the feet, "
             f"{com_height:.2f} m below the CoM, so they also roll and pitch the body. The "
             "paper's claim "
-            "that roll and pitch shrink is therefore not reproduced by the model as written."
+            "that roll and pitch shrink in the trot is therefore not reproduced by the model "
+            "as written."
         )
+    pn, pv = summary.get("push", {}).get("none"), summary.get("push", {}).get("paper-vmc")
+    if pn and pv:
+        parts = []
+        for key, label in (("push_roll_range_deg", "roll"), ("push_pitch_range_deg", "pitch")):
+            a, b = _span(pn.get(key)), _span(pv.get(key))
+            if a and b:
+                change = 100.0 * (b - a) / a
+                parts.append(f"{label} {b:.1f} deg against {a:.1f} deg ({change:+.0f} %)")
+        if parts:
+            notes.append(
+                "Under the seeded push, from the push on, the ranges with the controller are "
+                + "; ".join(parts)
+                + " (the paper: -33 % roll, -14 % pitch). One push in one direction at one "
+                "instant; the phase sweep below is the firmer measure."
+            )
     fr = tv.get("vmc_force_rms_N")
     if fr:
         sn, sv = tn.get("torque_saturation_fraction"), tv.get("torque_saturation_fraction")
