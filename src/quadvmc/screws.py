@@ -24,8 +24,7 @@ def skew(w: np.ndarray) -> np.ndarray:
     >>> skew([1.0, 2.0, 3.0]).tolist()
     [[0.0, -3.0, 2.0], [3.0, 0.0, -1.0], [-2.0, 1.0, 0.0]]
     """
-    x, y, z = as_array(w, (3,), "w")
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return _skew_raw(as_array(w, (3,), "w"))
 
 
 def unskew(W: np.ndarray) -> np.ndarray:
@@ -153,23 +152,12 @@ def adjoint(T: np.ndarray) -> np.ndarray:
     F_a = Ad_{T_ba}^T F_b.
     """
     T = as_array(T, (4, 4), "T")
-    R, p = T[:3, :3], T[:3, 3]
-    Ad = np.zeros((6, 6))
-    Ad[:3, :3] = R
-    Ad[3:, 3:] = R
-    Ad[3:, :3] = skew(p) @ R
-    return Ad
+    return _adjoint_raw(T[:3, :3], T[:3, 3])
 
 
 def ad(V: np.ndarray) -> np.ndarray:
     """Lie bracket matrix [ad_V] (6, 6) of a twist V = [omega; v] (eq. 29)."""
-    V = as_array(V, (6,), "V")
-    W, Vv = skew(V[:3]), skew(V[3:])
-    out = np.zeros((6, 6))
-    out[:3, :3] = W
-    out[3:, 3:] = W
-    out[3:, :3] = Vv
-    return out
+    return _ad_raw(as_array(V, (6,), "V"))
 
 
 def twist_matrix(V: np.ndarray) -> np.ndarray:
