@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadvmc.params import LEG_NAMES, RobotParams, paper_robot
+from quadvmc.params import LEG_NAMES, LinkInertia, RobotParams, paper_robot, small_robot
 
 
 @pytest.fixture
@@ -29,3 +29,47 @@ def random_configs(
 @pytest.fixture(params=LEG_NAMES)
 def leg_name(request: pytest.FixtureRequest) -> str:
     return str(request.param)
+
+
+def offset_robot() -> RobotParams:
+    """A robot with off-axis centres of mass everywhere (catches com/axis mix-ups)."""
+    return paper_robot().replace(
+        trunk=LinkInertia(55.0, (0.03, -0.02, 0.01), (1.2, 5.9, 6.4)),
+        hip_link=LinkInertia(2.2, (0.012, -0.007, -0.025), (0.003, 0.0026, 0.004)),
+        thigh=LinkInertia(3.7, (-0.01, 0.015, -0.16), (0.045, 0.041, 0.0042)),
+        calf=LinkInertia(1.3, (0.006, -0.004, -0.2), (0.019, 0.0186, 0.0006)),
+        knee_sign=(1, -1, 1, -1),
+    )
+
+
+ROBOTS = {"paper": paper_robot, "small": small_robot, "offset": offset_robot}
+"""The robots the reference tests (MuJoCo, Pinocchio) run on."""
+
+
+@pytest.fixture(params=sorted(ROBOTS))
+def any_robot(request: pytest.FixtureRequest) -> RobotParams:
+    return ROBOTS[str(request.param)]()
+
+
+@pytest.fixture
+def leg_dynamics_cls() -> type:
+    from quadvmc.dynamics import LegDynamics
+
+    return LegDynamics
+
+
+def random_theta(robot: RobotParams, leg: str, rng: np.random.Generator) -> np.ndarray:
+    """Joint angles inside a leg's limits (2e-2 rad margin)."""
+    lim = robot.joint_limits(leg)
+    return rng.uniform(lim[:, 0] + 0.02, lim[:, 1] - 0.02)
+
+
+def random_gravity(rng: np.random.Generator) -> np.ndarray:
+    """Gravity of 9.81 m/s^2 in a random direction."""
+    g = rng.normal(size=3)
+    return 9.81 * g / np.linalg.norm(g)
+
+
+def random_wrench(rng: np.random.Generator) -> np.ndarray:
+    """A random foot wrench [m; f] of realistic size."""
+    return np.concatenate([rng.normal(scale=5.0, size=3), rng.normal(scale=80.0, size=3)])
