@@ -325,47 +325,36 @@ def _leg(trunk: ET.Element, robot: RobotParams, leg: str, options: MjcfOptions) 
     j_hip, j_thigh, j_calf = joint_names(leg)
     vis_r = robot.foot_radius * 0.6
 
-    hip = ET.SubElement(trunk, "body", name=j_hip, pos=_fmt(robot.hip_position(leg)))
-    _inertial(hip, robot.hip_link)
-    ET.SubElement(
-        hip,
-        "joint",
-        name=j_hip,
-        type="hinge",
-        axis=_fmt(hip_axis),
-        range=_fmt(limits[0]),
-        limited="true",
-    )
-    if options.visual_geoms:
-        _capsule(hip, f"{leg}_hip_visual", robot.l1, vis_r * 1.2, "0.5 0.5 0.5 1")
-
-    thigh = ET.SubElement(hip, "body", name=j_thigh, pos=_fmt((0.0, 0.0, -robot.l1)))
-    _inertial(thigh, robot.thigh)
-    ET.SubElement(
-        thigh,
-        "joint",
-        name=j_thigh,
-        type="hinge",
-        axis=_fmt(pitch_axis),
-        range=_fmt(limits[1]),
-        limited="true",
-    )
-    if options.visual_geoms:
-        _capsule(thigh, f"{leg}_thigh_visual", robot.l2, vis_r, "0.8 0.4 0.1 1")
-
-    calf = ET.SubElement(thigh, "body", name=j_calf, pos=_fmt((0.0, 0.0, -robot.l2)))
-    _inertial(calf, robot.calf)
-    ET.SubElement(
-        calf,
-        "joint",
-        name=j_calf,
-        type="hinge",
-        axis=_fmt(pitch_axis),
-        range=_fmt(limits[2]),
-        limited="true",
-    )
-    if options.visual_geoms:
-        _capsule(calf, f"{leg}_calf_visual", robot.l3, vis_r * 0.8, "0.3 0.3 0.3 1")
+    # (body and joint name, position in the parent, mass properties, axis, link length,
+    #  visual radius, colour) of hip, thigh and calf; each body hangs from the last.
+    links: tuple[
+        tuple[str, Sequence[float] | np.ndarray, LinkInertia, tuple[float, ...], float, float, str],
+        ...,
+    ] = (
+        (j_hip, robot.hip_position(leg), robot.hip_link, hip_axis, robot.l1, vis_r * 1.2,
+         "0.5 0.5 0.5 1"),
+        (j_thigh, (0.0, 0.0, -robot.l1), robot.thigh, pitch_axis, robot.l2, vis_r,
+         "0.8 0.4 0.1 1"),
+        (j_calf, (0.0, 0.0, -robot.l2), robot.calf, pitch_axis, robot.l3, vis_r * 0.8,
+         "0.3 0.3 0.3 1"),
+    )  # fmt: skip
+    parent = trunk
+    for k, (name, pos, inertia, axis, length, radius, rgba) in enumerate(links):
+        body = ET.SubElement(parent, "body", name=name, pos=_fmt(pos))
+        _inertial(body, inertia)
+        ET.SubElement(
+            body,
+            "joint",
+            name=name,
+            type="hinge",
+            axis=_fmt(axis),
+            range=_fmt(limits[k]),
+            limited="true",
+        )
+        if options.visual_geoms:
+            _capsule(body, f"{name}_visual", length, radius, rgba)
+        parent = body
+    calf = parent
     foot_pos = _fmt((0.0, 0.0, -robot.l3))
     ET.SubElement(
         calf,
