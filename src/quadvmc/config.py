@@ -14,19 +14,12 @@ from pathlib import Path
 from typing import Any
 
 from quadvmc.control import ControllerParams, VmcGains
-from quadvmc.errors import ParameterError
+from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
 from quadvmc.estimation import EstimatorParams
 from quadvmc.gait import GaitParams, TrotGait
 from quadvmc.params import RobotParams, paper_robot
 from quadvmc.sim.env import SensorNoise
 from quadvmc.sim.mjcf import MjcfOptions
-
-
-def _num(name: str, value: object, low: float = 0.0, strict: bool = True) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(name, value, "expected a finite number")
-    if (strict and value <= low) or (not strict and value < low):
-        raise ParameterError(name, value, f"expected a number {'>' if strict else '>='} {low}")
 
 
 @dataclass(frozen=True)
@@ -49,11 +42,11 @@ class PushParams:
     direction_deg: float | None = None
 
     def __post_init__(self) -> None:
-        _num("push.force", self.force, 0.0, strict=False)
-        _num("push.start", self.start, 0.0, strict=False)
-        _num("push.duration", self.duration)
+        check_nonnegative("push.force", self.force)
+        check_nonnegative("push.start", self.start)
+        check_positive("push.duration", self.duration)
         if self.direction_deg is not None:
-            _num("push.direction_deg", self.direction_deg, -1e9, strict=False)
+            check_finite("push.direction_deg", self.direction_deg)
 
     @property
     def impulse(self) -> float:
@@ -89,8 +82,8 @@ class SimParams:
 
     def __post_init__(self) -> None:
         for name in ("duration", "control_period", "log_period", "fall_height", "fall_tilt_deg"):
-            _num(f"sim.{name}", getattr(self, name))
-        _num("sim.metrics_start", self.metrics_start, 0.0, strict=False)
+            check_positive(f"sim.{name}", getattr(self, name))
+        check_nonnegative("sim.metrics_start", self.metrics_start)
         ratio = self.control_period / self.mjcf.timestep
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ParameterError(

@@ -348,20 +348,22 @@ def experiment_configs(
     push = base.push if base.push is not None else PushParams()
     out: dict[str, dict[str, ExperimentConfig]] = {}
     for ctrl in ("none", "paper-vmc"):
-        c = base.replace(controller=_named(base, ctrl))
+        c = base.replace(controller=dataclasses.replace(base.controller, name=ctrl))
         out.setdefault("trot", {})[ctrl] = c.replace(push=None)
-        long = _replace_sim(base, duration=max(base.sim.duration, push.start + recovery_time))
+        long = dataclasses.replace(
+            base.sim, duration=max(base.sim.duration, push.start + recovery_time)
+        )
         out.setdefault("push", {})[ctrl] = c.replace(push=push, sim=long)
         lateral = PushParams(push.force, push.start, push.duration, LATERAL_DIRECTION_DEG)
         out.setdefault("push_lateral", {})[ctrl] = c.replace(push=lateral, sim=long)
         for k in range(PHASES):
             start = push.start + k * base.gait.cycle_time / PHASES
             pk = PushParams(push.force, start, push.duration, LATERAL_DIRECTION_DEG)
-            sim = _replace_sim(base, duration=start + push.duration + phase_run_after)
+            sim = dataclasses.replace(base.sim, duration=start + push.duration + phase_run_after)
             out.setdefault(f"push_phase_{k}", {})[ctrl] = c.replace(push=pk, sim=sim)
         for seed in NOISE_SEEDS:
             mjcf = dataclasses.replace(base.sim.mjcf, friction=perturbed_friction(base, seed))
-            sim = _replace_sim(base, noise=REALISTIC_NOISE, mjcf=mjcf)
+            sim = dataclasses.replace(base.sim, noise=REALISTIC_NOISE, mjcf=mjcf)
             out.setdefault(f"trot_noise_{seed}", {})[ctrl] = c.replace(
                 push=None, sim=sim, seed=seed
             )
@@ -376,18 +378,6 @@ def perturbed_friction(base: ExperimentConfig, seed: int) -> float:
     """Floor friction of the repeated trot with ``seed``: uniform within +/-10 %."""
     u = float(np.random.default_rng([seed, 104729]).uniform(-1.0, 1.0))
     return base.sim.mjcf.friction * (1.0 + FRICTION_SPREAD * u)
-
-
-def _named(base: ExperimentConfig, name: str) -> Any:
-    import dataclasses
-
-    return dataclasses.replace(base.controller, name=name)
-
-
-def _replace_sim(base: ExperimentConfig, **changes: Any) -> Any:
-    import dataclasses
-
-    return dataclasses.replace(base.sim, **changes)
 
 
 def _run_task(args: tuple[ExperimentConfig, str, bool]) -> dict[str, Any]:
