@@ -21,7 +21,7 @@ import numpy as np
 
 from quadvmc.errors import FootUnreachable, ParameterError, check_nonnegative
 from quadvmc.estimation import BodyState, EstimatorParams, LegOdometryEstimator, Observation
-from quadvmc.gait import GaitParams, TrotGait
+from quadvmc.gait import GaitParams, TrotGait, homogeneous_transform, world_to_body
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import LEG_NAMES, RobotParams
 
@@ -347,9 +347,10 @@ class TrotController:
         if state is not None and self.params.foot_frame == "measured-attitude":
             roll, pitch, _ = state.rpy
             cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-            # R = Ry(pitch) Rx(roll); targets p_s = R^T p_h (eq. 47, yaw-free)
+            # eq. (45)-(47): the planned body pose with the measured roll and pitch,
+            # R = Ry(pitch) Rx(roll), at the planned CoM (the origin of {h})
             R = np.array(((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)))
-            p_s = p_h @ R
+            p_s = world_to_body(homogeneous_transform(R, np.zeros(3)), p_h)
         else:
             p_s = p_h
         targets = p_s.tolist()
