@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from quadvmc.control import ControllerParams, VmcGains
+from quadvmc.controllers import ControllerConfig, controller_names, controller_spec
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
 from quadvmc.estimation import EstimatorParams
 from quadvmc.gait import GaitParams, TrotGait
@@ -112,7 +112,8 @@ class ExperimentConfig:
     Attributes:
         robot: Robot parameters.
         gait: Gait parameters.
-        controller: Controller settings (its ``name`` picks none / paper-vmc).
+        controller: Controller settings (its ``name`` picks a registered controller,
+            ``[controller.<name>]`` holds that controller's parameters).
         sim: Simulation settings.
         push: External push, or None.
         seed: Seed of the push direction and the sensor noise.
@@ -120,7 +121,7 @@ class ExperimentConfig:
 
     robot: RobotParams = field(default_factory=paper_robot)
     gait: GaitParams = field(default_factory=default_gait)
-    controller: ControllerParams = field(default_factory=ControllerParams)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
     sim: SimParams = field(default_factory=SimParams)
     push: PushParams | None = None
     seed: int = 0
@@ -142,7 +143,9 @@ class ExperimentConfig:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (None values dropped) for TOML."""
-        return _drop_none(dataclasses.asdict(self))
+        data = dataclasses.asdict(self)
+        data["controller"] = self.controller.to_dict()
+        return _drop_none(data)
 
     def to_toml(self) -> str:
         """The configuration as TOML text."""
@@ -170,13 +173,45 @@ _NESTED: dict[type, dict[str, type]] = {
     ExperimentConfig: {
         "robot": RobotParams,
         "gait": GaitParams,
-        "controller": ControllerParams,
         "sim": SimParams,
         "push": PushParams,
     },
-    ControllerParams: {"vmc": VmcGains, "estimator": EstimatorParams},
     SimParams: {"mjcf": MjcfOptions, "noise": SensorNoise},
 }
+
+
+def _build_controller(data: object, prefix: str, default: ControllerConfig | None) -> Any:
+    """The ``[controller]`` table: name, state_source, estimator and one table per
+    registered controller (``[controller.<name>]``), each built from that
+    controller's parameters dataclass."""
+    where = prefix.rstrip(".")
+    if not isinstance(data, dict):
+        raise ParameterError(where, data, "expected a table")
+    base = default if default is not None else ControllerConfig()
+    known = ("name", "state_source", "estimator", *controller_names())
+    kwargs: dict[str, Any] = {}
+    settings = dict(base.settings)
+    for key, value in data.items():
+        if key in ("name", "state_source"):
+            kwargs[key] = value
+        elif key == "estimator":
+            kwargs[key] = _build(EstimatorParams, value, f"{prefix}estimator.", base.estimator)
+        elif key in controller_names():
+            spec = controller_spec(key)
+            child = settings.get(key) or spec.params_type()
+            settings[key] = _build(spec.params_type, value, f"{prefix}{key}.", child)
+        else:
+            raise ParameterError(
+                f"{prefix}{key}", value, f"unknown field (known: {', '.join(known)})"
+            )
+    if "name" in kwargs and not isinstance(kwargs["name"], str):
+        raise ParameterError(f"{prefix}name", kwargs["name"], "expected a controller name")
+    try:
+        return dataclasses.replace(base, settings=settings, **kwargs)
+    except ParameterError as exc:
+        field_ = exc.field if exc.field.startswith(prefix) else f"{prefix}{exc.field}"
+        field_ = field_.replace(f"{prefix}controller.", prefix)
+        raise ParameterError(field_, exc.value, exc.reason) from None
 
 
 def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
@@ -187,6 +222,8 @@ def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
         raise ParameterError(where, data, "expected a table")
     if cls is RobotParams:
         return RobotParams.from_dict(data)
+    if cls is ControllerConfig:
+        return _build_controller(data, prefix, default)
     names = {f.name: f for f in dataclasses.fields(cls)}
     nested = _NESTED.get(cls, {})
     base = default if default is not None else _default_of(cls)
@@ -196,9 +233,12 @@ def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
             raise ParameterError(
                 f"{prefix}{key}", value, f"unknown field (known: {', '.join(sorted(names))})"
             )
-        if key in nested:
-            child_default = getattr(base, key) if base is not None else None
-            kwargs[key] = _build(nested[key], value, f"{prefix}{key}.", child_default)
+        child_default = getattr(base, key) if base is not None else None
+        child_type = nested.get(key)
+        if child_type is None and dataclasses.is_dataclass(child_default):
+            child_type = type(child_default)  # a nested parameters dataclass
+        if child_type is not None:
+            kwargs[key] = _build(child_type, value, f"{prefix}{key}.", child_default)
         else:
             kwargs[key] = tuple(value) if isinstance(value, list) else value
     try:

@@ -23,53 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadvmc.errors import ParameterError
+from quadvmc.interface import BodyState, Observation, rpy_from_matrix
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import LEG_NAMES, RobotParams
-
-
-@dataclass
-class Observation:
-    """What the controller sees at one control tick.
-
-    Attributes:
-        t: Time [s].
-        quat: IMU orientation quaternion [w, x, y, z] of the trunk in {w}.
-        gyro: Angular velocity (3,) of the trunk in {s} [rad/s].
-        acc: Specific force (3,) in {s} [m/s^2] (accelerometer: a - g).
-        q: Joint angles (4, 3) [rad], legs in LEG_NAMES order.
-        qd: Joint velocities (4, 3) [rad/s].
-        truth: Optional ground-truth body state (simulation only).
-    """
-
-    t: float
-    quat: np.ndarray
-    gyro: np.ndarray
-    acc: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    truth: BodyState | None = None
-
-
-@dataclass
-class BodyState:
-    """Body (trunk CoM) state.
-
-    Attributes:
-        p: Position (3,) in {w} [m].
-        v: Linear velocity (3,) in {w} [m/s].
-        R: Orientation R_ws (3, 3).
-        omega: Angular velocity (3,) in {s} [rad/s].
-    """
-
-    p: np.ndarray
-    v: np.ndarray
-    R: np.ndarray
-    omega: np.ndarray
-
-    @property
-    def rpy(self) -> tuple[float, float, float]:
-        """Roll, pitch, yaw [rad] (Z-Y-X Euler angles of R)."""
-        return rpy_from_matrix(self.R)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -87,14 +43,6 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
             (s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)),
         )
     )
-
-
-def rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
-    """Roll, pitch, yaw [rad] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    roll = math.atan2(float(R[2, 1]), float(R[2, 2]))
-    pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
-    yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
-    return roll, pitch, yaw
 
 
 @dataclass(frozen=True)
@@ -170,7 +118,7 @@ class LegOdometryEstimator:
         for i, leg in enumerate(self.legs):
             if not flags[i]:
                 continue
-            px, py, pz, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg._pj_scalar(*q[i])
+            px, py, pz, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg.pj_scalar(*q[i])
             a, b, c = qd[i]
             # foot velocity relative to the trunk, in {s}: omega x p + J qd
             ux = wy * pz - wz * py + j00 * a + j01 * b + j02 * c

@@ -20,9 +20,11 @@ from typing import Any
 import numpy as np
 
 from quadvmc.config import ExperimentConfig, PushParams
-from quadvmc.control import TrotController
+from quadvmc.controllers import make_controller
 from quadvmc.errors import ParameterError, SimulationError
-from quadvmc.logs import COLUMNS, write_csv
+from quadvmc.gait import TrotGait
+from quadvmc.interface import Controller
+from quadvmc.logs import CONTROLLER_PREFIX, log_columns, write_csv
 from quadvmc.metrics import compute_metrics
 from quadvmc.quadruped import Quadruped
 from quadvmc.sim.env import MujocoSim, SensorNoise
@@ -104,17 +106,19 @@ def run(
     t_wall = time.perf_counter()
     robot, gait, sim_p = config.robot, config.gait, config.sim
     sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=config.seed)
-    ctrl = TrotController(robot, gait, config.controller)
+    ctrl = make_controller(None, robot, gait, config.controller)
+    plan = TrotGait(gait, robot)
     quad = Quadruped(robot)
     q0 = quad.ik(quad.nominal_feet(gait.stance_height))
-    z0 = ctrl.z_des
+    z0 = plan.nominal_com_height
     sim.reset(q0, z0)
     ctrl.reset(np.array([0.0, 0.0, z0]))
+    columns = log_columns(ctrl.log_channels)
 
     n_sub = int(round(sim_p.control_period / sim.timestep))
     n_ticks = int(round(sim_p.duration / sim_p.control_period))
     log_every = int(round(sim_p.log_period / sim_p.control_period))
-    ncol = len(COLUMNS)
+    ncol = len(columns)
     log = np.empty((n_ticks // log_every + 2, ncol))
     series = np.empty((n_ticks + 1, 8))
     n_log = 0
@@ -151,12 +155,12 @@ def run(
             truth = obs.truth
             assert truth is not None
             roll, pitch, yaw = truth.rpy
-            x_plan = ctrl.gait.body_position(t)
+            x_plan = plan.body_position(t)
             series[n_ser] = (t, truth.p[0], truth.p[1], truth.p[2], roll, pitch, x_plan, yaw)
             n_ser += 1
             cmd = ctrl.step(obs)
             if k % log_every == 0:
-                log[n_log] = _row(sim, obs, ctrl, roll, pitch, yaw, x_plan, z0)
+                log[n_log] = _row(sim, ctrl, plan, roll, pitch, yaw, x_plan, z0)
                 n_log += 1
             if truth.p[2] < sim_p.fall_height:
                 fell, fall_time = True, t
@@ -195,7 +199,7 @@ def run(
             "z_plan": np.full(n_ser, z0),
         }
         if path is not None:
-            write_csv(path / "log.csv", log)
+            write_csv(path / "log.csv", log, columns)
     metrics = compute_metrics(
         s,
         metrics_start=sim_p.metrics_start,
@@ -206,8 +210,11 @@ def run(
         fall_time=fall_time,
         fall_reason=fall_reason,
     )
-    metrics.update(_log_statistics(log, robot.torque_limits, metrics.get("steady_start_s")))
+    metrics.update(
+        _log_statistics(log, columns, robot.torque_limits, metrics.get("steady_start_s"))
+    )
     metrics["controller"] = config.controller.name
+    metrics["controller_statistics"] = ctrl.statistics()
     metrics["seed"] = config.seed
     wall = time.perf_counter() - t_wall
     metrics["wall_s"] = wall
@@ -216,39 +223,47 @@ def run(
         (path / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
         if figures and len(log) > 1:
             try:
-                from quadvmc.logs import COLUMN_INDEX
                 from quadvmc.plotting import save_run_figures
 
-                cols = {name: log[:, i] for name, i in COLUMN_INDEX.items()}
+                cols = {name: log[:, i] for i, name in enumerate(columns)}
                 save_run_figures(cols, path, config.controller.name)
             except ImportError:  # pragma: no cover - matplotlib is a dependency
                 pass
     return RunResult(metrics, log, s, path, wall)
 
 
-def _log_statistics(
-    log: np.ndarray, torque_limits: tuple[float, float, float], t_from: float | None
-) -> dict[str, Any]:
-    """Torque saturation and virtual-force size from the logged rows (steady trot on)."""
-    from quadvmc.logs import COLUMN_INDEX as C
+BODY_FORCE_CHANNELS = ("body_fx", "body_fy", "body_fz")
+"""Controller channels of the body force a controller asks for [N] in {w}."""
 
+
+def _log_statistics(
+    log: np.ndarray,
+    columns: tuple[str, ...],
+    torque_limits: tuple[float, float, float],
+    t_from: float | None,
+) -> dict[str, Any]:
+    """Torque saturation and body-force size from the logged rows (steady trot on)."""
+    C = {name: i for i, name in enumerate(columns)}
     rows = log[log[:, C["time"]] >= t_from] if t_from is not None and len(log) else log
     if len(rows) == 0:
         return {}
     tau = np.column_stack([rows[:, i] for name, i in C.items() if name.startswith("tau_")])
     limits = np.tile(np.asarray(torque_limits, dtype=float), 4)
-    vmc = rows[:, [C["vmc_fx"], C["vmc_fy"], C["vmc_fz"]]]
-    return {
+    out: dict[str, Any] = {
         "torque_saturation_fraction": float(np.mean(np.abs(tau) >= 0.999 * limits)),
         "joint_torque_rms_Nm": float(np.sqrt(np.mean(tau**2))),
-        "vmc_force_rms_N": np.sqrt(np.mean(vmc**2, axis=0)).tolist(),
     }
+    force = [C.get(CONTROLLER_PREFIX + c) for c in BODY_FORCE_CHANNELS]
+    if all(i is not None for i in force):
+        f = rows[:, force]  # type: ignore[index]
+        out["body_force_rms_N"] = np.sqrt(np.mean(f**2, axis=0)).tolist()
+    return out
 
 
 def _row(
     sim: MujocoSim,
-    obs: Any,
-    ctrl: TrotController,
+    ctrl: Controller,
+    plan: TrotGait,
     roll: float,
     pitch: float,
     yaw: float,
@@ -259,10 +274,6 @@ def _row(
     a, v = sim._root_q, sim._root_v
     q, qd, tau = sim.joint_state()
     t = float(d.time)
-    est = ctrl.last_state
-    est_v = est.v.tolist() if est is not None else [math.nan] * 3
-    est_z = float(est.p[2]) if est is not None else math.nan
-    W = ctrl.last_wrench
     return [
         t,
         *d.qpos[a : a + 7].tolist(),
@@ -273,18 +284,14 @@ def _row(
         x_plan,
         0.0,
         z_plan,
-        ctrl.gait.body_velocity(t),
+        plan.body_velocity(t),
         *sim.external_force.tolist(),
         *q.tolist(),
         *qd.tolist(),
         *tau.tolist(),
         *sim.contacts().astype(float).tolist(),
-        *ctrl.gait.in_stance(t).astype(float).tolist(),
-        *est_v,
-        est_z,
-        float(W[3]),
-        float(W[4]),
-        float(W[5]),
+        *plan.in_stance(t).astype(float).tolist(),
+        *ctrl.log_values(),
     ]
 
 
@@ -571,7 +578,7 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
                 + " (the paper: -33 % roll, -14 % pitch). One push in one direction at one "
                 "instant; the phase sweep below is the firmer measure."
             )
-    fr = tv.get("vmc_force_rms_N")
+    fr = tv.get("body_force_rms_N")
     if fr:
         sn, sv = tn.get("torque_saturation_fraction"), tv.get("torque_saturation_fraction")
         sat = (

@@ -606,6 +606,16 @@ class TrotGait:
         k, u = h
         return self._row(k)[1] * self._body_profile(u)[1]
 
+    def commanded_speed(self, t: float) -> float:
+        """Commanded (average) walking speed [m/s] at t: the body's advance in this
+        half cycle over its duration, S_k / T_m, so it ramps with the step length
+        (0 while standing; S / T_m once ramped). The planned body speed
+        :meth:`body_velocity` swings about it within each half cycle."""
+        h = self._half(t)
+        if h is None:
+            return 0.0
+        return self._row(h[0])[1] / self._T_half
+
     def body_acceleration(self, t: float) -> float:
         """Planned CoM acceleration along x_w [m/s^2]."""
         h = self._half(t)

@@ -167,7 +167,7 @@ class LegKinematics:
         px, py, pz = self._ph
         return np.array([px + self.iota * X, py - self.m * s1 * r, pz - c1 * r])
 
-    def _pj_scalar(self, t1: float, t2: float, t3: float) -> tuple[float, ...]:
+    def pj_scalar(self, t1: float, t2: float, t3: float) -> tuple[float, ...]:
         """Foot position and translational Jacobian as 12 floats (p, then J row-major)."""
         s1, c1 = math.sin(t1), math.cos(t1)
         s2, c2 = math.sin(t2), math.cos(t2)
@@ -192,7 +192,7 @@ class LegKinematics:
         exerted on the environment: tau = J^T f (eq. 23 with the wrench at the foot).
         """
         # One allocation, two views: array construction dominates the cost here.
-        buf = np.array(self._pj_scalar(*_theta3(theta)))
+        buf = np.array(self.pj_scalar(*_theta3(theta)))
         return buf[:3], buf[3:].reshape(3, 3)
 
     def jacobian_foot(self, theta: object) -> np.ndarray:
@@ -284,12 +284,12 @@ class LegKinematics:
         """
         x, y, z = _vec3(p_foot_in_body)
         try:
-            sol = self._ik_scalar(x, y, z)
+            sol = self.ik_scalar(x, y, z)
         except FootUnreachable as exc:
             # The other hip branch (theta_1 + pi, the leg folded above the hip axis)
             # has its thigh joint elsewhere; it may reach the point.
             try:
-                alt = self._ik_scalar(x, y, z, flip=True)
+                alt = self.ik_scalar(x, y, z, flip=True)
             except FootUnreachable:
                 raise exc from None
             if check_limits and self._limit_violation(alt, limit_tol) is not None:
@@ -300,7 +300,7 @@ class LegKinematics:
             if bad is not None:
                 other: tuple[float, float, float] | None
                 try:
-                    other = self._ik_scalar(x, y, z, flip=True)
+                    other = self.ik_scalar(x, y, z, flip=True)
                 except FootUnreachable:
                     other = None
                 if other is None or self._limit_violation(other, limit_tol) is not None:
@@ -317,7 +317,7 @@ class LegKinematics:
                 return j
         return None
 
-    def _ik_scalar(
+    def ik_scalar(
         self, x: float, y: float, z: float, flip: bool = False
     ) -> tuple[float, float, float]:
         """IK of one target; ``flip`` takes the hip branch theta_1 + pi (D = -r - l1)."""

@@ -11,9 +11,9 @@ convert to degrees and millimetres. Columns, in order:
 * per joint ``<leg>_<joint>`` in LEG_NAMES x JOINT_NAMES order: ``q_...``,
   ``qd_...``, ``tau_...`` (actuator torque [N m], after the torque limit);
 * ``contact_<leg>`` (1 = foot touches the floor), ``stance_<leg>`` (1 = planned stance);
-* controller internals: ``est_vx est_vy est_vz est_z`` (estimated state; NaN
-  when the controller does not estimate) and ``vmc_fx vmc_fy vmc_fz`` (the
-  virtual force [N] in {w}; 0 without the virtual model).
+* then the controller's own signals, ``ctrl_<channel>`` for each of its
+  ``log_channels`` (e.g. ``ctrl_est_vx`` the estimated velocity, ``ctrl_body_fx``
+  the body force it asks for [N] in {w}); which ones depends on the controller.
 """
 
 from __future__ import annotations
@@ -60,26 +60,36 @@ COLUMNS: tuple[str, ...] = tuple(
     + _joint_columns()
     + [f"contact_{leg}" for leg in LEG_NAMES]
     + [f"stance_{leg}" for leg in LEG_NAMES]
-    + ["est_vx", "est_vy", "est_vz", "est_z", "vmc_fx", "vmc_fy", "vmc_fz"]
 )
-"""Column names of the CSV log, in order."""
+"""Column names of the CSV log that every run has, in order."""
 
 COLUMN_INDEX: dict[str, int] = {name: i for i, name in enumerate(COLUMNS)}
 
+CONTROLLER_PREFIX = "ctrl_"
+"""Prefix of the controller's own columns."""
 
-def write_csv(path: str | Path, rows: np.ndarray) -> None:
-    """Write log rows (N, len(COLUMNS)) with a header; floats written exactly (repr)."""
+
+def log_columns(channels: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """All columns of a run whose controller logs ``channels``."""
+    return COLUMNS + tuple(CONTROLLER_PREFIX + c for c in channels)
+
+
+def write_csv(path: str | Path, rows: np.ndarray, columns: tuple[str, ...] = COLUMNS) -> None:
+    """Write log rows (N, len(columns)) with a header; floats written exactly (repr)."""
     rows = np.asarray(rows, dtype=float)
-    if rows.ndim != 2 or rows.shape[1] != len(COLUMNS):
-        raise ValueError(f"rows: expected shape (N, {len(COLUMNS)}), received {rows.shape}")
-    np.savetxt(path, rows, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
+    if rows.ndim != 2 or rows.shape[1] != len(columns):
+        raise ValueError(f"rows: expected shape (N, {len(columns)}), received {rows.shape}")
+    np.savetxt(path, rows, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     """Read a log written by :func:`write_csv` into a dict of columns."""
     with open(path) as fh:
         header = fh.readline().strip().split(",")
-    if tuple(header) != COLUMNS:
+    extra = header[len(COLUMNS) :]
+    if tuple(header[: len(COLUMNS)]) != COLUMNS or not all(
+        c.startswith(CONTROLLER_PREFIX) for c in extra
+    ):
         raise ValueError(f"{path}: not a quadvmc log (unexpected header)")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     return {name: data[:, i] for i, name in enumerate(header)}

@@ -17,6 +17,8 @@ from quadvmc.sim.mjcf import (
     joint_sensor_names,
     load_model,
     servo_ctrl,
+    touch_sensor_names,
+    touch_site_name,
 )
 
 __all__ = [
@@ -33,4 +35,6 @@ __all__ = [
     "joint_sensor_names",
     "load_model",
     "servo_ctrl",
+    "touch_sensor_names",
+    "touch_site_name",
 ]

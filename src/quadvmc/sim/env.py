@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadvmc.control import JointCommand
 from quadvmc.errors import ParameterError, SimulationError, check_nonnegative
-from quadvmc.estimation import BodyState, Observation, quat_to_matrix
+from quadvmc.estimation import quat_to_matrix
+from quadvmc.interface import BodyState, JointCommand, Observation
 from quadvmc.params import RobotParams
-from quadvmc.sim.mjcf import MjcfOptions, ModelIndex, build_mjcf
+from quadvmc.sim.mjcf import MjcfOptions, ModelIndex, build_mjcf, touch_sensor_names
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,7 @@ class SensorNoise:
         orientation: Attitude noise [rad] (a small random rotation of the IMU quaternion).
         joint_pos: Encoder noise [rad].
         joint_vel: Joint velocity noise [rad/s].
+        foot_force: Foot contact sensor noise [N] (the reading stays >= 0).
     """
 
     gyro: float = 0.0
@@ -34,16 +35,25 @@ class SensorNoise:
     orientation: float = 0.0
     joint_pos: float = 0.0
     joint_vel: float = 0.0
+    foot_force: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("gyro", "acc", "orientation", "joint_pos", "joint_vel"):
+        for name in ("gyro", "acc", "orientation", "joint_pos", "joint_vel", "foot_force"):
             check_nonnegative(f"noise.{name}", getattr(self, name))
 
     @property
     def any(self) -> bool:
         """Whether any noise is configured."""
         return any(
-            v > 0 for v in (self.gyro, self.acc, self.orientation, self.joint_pos, self.joint_vel)
+            v > 0
+            for v in (
+                self.gyro,
+                self.acc,
+                self.orientation,
+                self.joint_pos,
+                self.joint_vel,
+                self.foot_force,
+            )
         )
 
 
@@ -93,10 +103,16 @@ class MujocoSim:
         # contiguous sensor blocks read as slices (faster than fancy indexing)
         self._qsl = _as_slice(self._s_qpos)
         self._vsl = _as_slice(self._s_qvel)
+        touch = np.array([sa[n][0] for n in touch_sensor_names()])
+        self._tsl = _as_slice(touch)
+        self._s_touch = touch
         self._foot_geoms = {int(g): i for i, g in enumerate(ix.foot_geom_id)}
         self._floor = ix.floor_geom_id
         self._kp = self.options.servo_kp
         self._kd = self.options.servo_kd
+        # per-joint servo gains, written into the actuators' bias (see build_mjcf)
+        self._biasprm = self.model.actuator_biasprm
+        self._gains_default = True
         self.external_force = np.zeros(3)
         W = mujoco.mjtWarning
         self._warnings = [
@@ -125,10 +141,12 @@ class MujocoSim:
         """Trunk level at (0, 0, trunk_height), joints at q (4, 3), everything at rest."""
         mj = self._mj
         mj.mj_resetData(self.model, self.data)
+        self._set_gains(self._kp, self._kd)
+        self._gains_default = True
         d = self.data
         d.qpos[self._root_q : self._root_q + 7] = (0.0, 0.0, trunk_height, 1.0, 0.0, 0.0, 0.0)
         d.qpos[self._qadr] = np.asarray(q, dtype=float).reshape(-1)
-        d.ctrl[self._aid] = d.qpos[self._qadr]
+        d.ctrl[self._aid] = self._kp * d.qpos[self._qadr]
         self.external_force = np.zeros(3)
         mj.mj_forward(self.model, d)
 
@@ -139,13 +157,40 @@ class MujocoSim:
         self.data.xfrc_applied[self._trunk, :3] = f
 
     def apply(self, cmd: JointCommand) -> None:
-        """Write servo set-points: ctrl = q_des + (tau_ff + kd qd_des) / kp."""
-        ctrl = cmd.q_des + (cmd.tau_ff + self._kd * cmd.qd_des) / self._kp
+        """Write servo set-points ``ctrl = kp q_des + kd qd_des + tau_ff`` and the gains.
+
+        A command with ``kp``/``kd`` sets those gains per joint (zero included)
+        until a command without them restores the model's defaults.
+        """
+        if cmd.kp is not None or cmd.kd is not None:
+            kp = self._kp if cmd.kp is None else cmd.kp
+            kd = self._kd if cmd.kd is None else cmd.kd
+            self._set_gains(kp, kd)
+            self._gains_default = False
+        else:
+            kp, kd = self._kp, self._kd
+            if not self._gains_default:
+                self._set_gains(kp, kd)
+                self._gains_default = True
+        ctrl = kp * cmd.q_des + kd * cmd.qd_des + cmd.tau_ff
         if not np.all(np.isfinite(ctrl)):
             raise SimulationError(
                 f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}"
             )
         self.data.ctrl[self._aid] = ctrl.reshape(-1)
+
+    def _set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float) -> None:
+        kp_a = np.broadcast_to(np.asarray(kp, dtype=float), (4, 3)).reshape(-1)
+        kd_a = np.broadcast_to(np.asarray(kd, dtype=float), (4, 3)).reshape(-1)
+        if np.any(kp_a < 0) or np.any(kd_a < 0) or not np.all(np.isfinite(kp_a + kd_a)):
+            raise ParameterError("command.kp/kd", (kp_a.tolist(), kd_a.tolist()), "expected >= 0")
+        self._biasprm[self._aid, 1] = -kp_a
+        self._biasprm[self._aid, 2] = -kd_a
+
+    def servo_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """The servo gains (kp, kd) in force now, (4, 3) each."""
+        b = self._biasprm[self._aid]
+        return -b[:, 1].reshape(4, 3), -b[:, 2].reshape(4, 3)
 
     def step(self, n: int = 1) -> None:
         """Advance n physics steps; raise SimulationError on divergence."""
@@ -180,6 +225,7 @@ class MujocoSim:
         qd = (
             sd[self._vsl].reshape(4, 3) if self._vsl is not None else sd[self._s_qvel].reshape(4, 3)
         )
+        touch = sd[self._tsl] if self._tsl is not None else sd[self._s_touch]
         nz = self.noise
         if nz.any:
             r = self.rng
@@ -187,11 +233,13 @@ class MujocoSim:
             acc = acc + r.normal(0.0, nz.acc, 3)
             q = q + r.normal(0.0, nz.joint_pos, (4, 3))
             qd = qd + r.normal(0.0, nz.joint_vel, (4, 3))
+            if nz.foot_force > 0:
+                touch = np.maximum(0.0, touch + r.normal(0.0, nz.foot_force, 4))
             if nz.orientation > 0:
                 half = r.normal(0.0, nz.orientation, 3) / 2.0
                 dq = np.array((1.0, *half))
                 quat = _quat_mul(quat, dq / np.linalg.norm(dq))
-        return Observation(self.time, quat, gyro, acc, q, qd, self.truth())
+        return Observation(self.time, quat, gyro, acc, q, qd, touch, self.truth())
 
     def truth(self) -> BodyState:
         """Ground-truth trunk state from the free joint.

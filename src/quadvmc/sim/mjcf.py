@@ -62,6 +62,9 @@ FLOOR_GEOM = "floor"
 TRACK_CAMERA = "track"
 """Name of the camera that follows the trunk's CoM."""
 
+TOUCH_SITE_SCALE = 1.5
+"""Radius of a foot's touch-sensor site, in foot radii."""
+
 IMU_SENSORS: tuple[str, ...] = ("imu_quat", "imu_gyro", "imu_acc")
 """IMU sensor names: orientation [w, x, y, z], angular velocity [rad/s] and
 specific force [m/s^2], the last two in the IMU (= trunk) frame."""
@@ -110,8 +113,9 @@ class MjcfOptions:
             used for the fixed-base dynamics checks.
         floor: Whether to add the floor plane.
         gravity: Magnitude of gravity [m/s^2] along -z of the world.
-        servo_kp: Position gain of the joint servos [N m/rad].
-        servo_kd: Velocity gain of the joint servos [N m s/rad].
+        servo_kp: Default position gain of the joint servos [N m/rad] (>= 0; a
+            controller may set other gains per joint at run time).
+        servo_kd: Default velocity gain of the joint servos [N m s/rad].
         joint_armature: Rotor inertia added to every joint [kg m^2].
         joint_damping: Viscous damping of every joint [N m s/rad].
         integrator: One of :data:`INTEGRATORS`.
@@ -170,7 +174,7 @@ class MjcfOptions:
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(name, getattr(self, name), "expected True or False")
         check_nonnegative("gravity", self.gravity)
-        check_positive("servo_kp", self.servo_kp)
+        check_nonnegative("servo_kp", self.servo_kp)
         check_nonnegative("servo_kd", self.servo_kd)
         check_nonnegative("joint_armature", self.joint_armature)
         check_nonnegative("joint_damping", self.joint_damping)
@@ -257,23 +261,36 @@ def joint_sensor_names() -> tuple[tuple[str, str], ...]:
     return tuple((f"{j}_pos", f"{j}_vel") for j in all_joint_names())
 
 
+def touch_site_name(leg: str) -> str:
+    """Name of the site of a leg's foot contact sensor."""
+    return f"{leg}_touch"
+
+
+def touch_sensor_names() -> tuple[str, ...]:
+    """The four foot contact (touch) sensor names, legs in LEG_NAMES order."""
+    return tuple(f"{leg}_touch" for leg in LEG_NAMES)
+
+
 def servo_ctrl(
     q_des: np.ndarray,
     qdot_des: np.ndarray,
     tau_ff: np.ndarray,
-    options: MjcfOptions,
+    kp: np.ndarray | float,
+    kd: np.ndarray | float,
 ) -> np.ndarray:
-    """Control input of the position servos that realises a PD law plus feedforward.
+    """Control input of the joint servos that realises a PD law plus feedforward.
 
-    The servo force is ``kp (ctrl - q) - kd qdot``; with
-    ``ctrl = q_des + (tau_ff + kd qdot_des) / kp`` it equals
-    ``kp (q_des - q) + kd (qdot_des - qdot) + tau_ff`` (before the torque limit).
+    The actuator force is ``ctrl - kp q - kd qdot`` (gain 1, bias ``-kp, -kd``,
+    see :func:`build_mjcf`); with ``ctrl = kp q_des + kd qdot_des + tau_ff`` it
+    equals ``kp (q_des - q) + kd (qdot_des - qdot) + tau_ff`` (before the torque
+    limit). Any gains >= 0 work, kp = kd = 0 included (a pure torque source).
 
     Args:
         q_des: Desired joint angles [rad], any shape.
         qdot_des: Desired joint rates [rad/s], same shape.
         tau_ff: Feedforward torques [N m], same shape.
-        options: The options the model was built with (gains ``servo_kp``, ``servo_kd``).
+        kp: Servo stiffness [N m/rad], a number or an array of that shape.
+        kd: Servo damping [N m s/rad], likewise.
 
     Returns:
         The control values (same shape) to write to ``data.ctrl``.
@@ -281,7 +298,7 @@ def servo_ctrl(
     q = np.asarray(q_des, dtype=float)
     qd = np.asarray(qdot_des, dtype=float)
     ff = np.asarray(tau_ff, dtype=float)
-    return q + (ff + options.servo_kd * qd) / options.servo_kp
+    return kp * q + kd * qd + ff
 
 
 # ----------------------------------------------------------------------------- XML
@@ -369,6 +386,16 @@ def _leg(trunk: ET.Element, robot: RobotParams, leg: str, options: MjcfOptions) 
         rgba="0.1 0.1 0.1 1",
     )
     ET.SubElement(calf, "site", name=foot_name(leg), pos=foot_pos, size=_fmt(robot.foot_radius / 2))
+    # the foot's contact sensor: a touch sensor sums the normal forces of the
+    # contacts inside this site's volume (a sphere a little larger than the foot)
+    ET.SubElement(
+        calf,
+        "site",
+        name=touch_site_name(leg),
+        pos=foot_pos,
+        size=_fmt(robot.foot_radius * TOUCH_SITE_SCALE),
+        rgba="0 0 0 0",
+    )
 
 
 def default_trunk_height(robot: RobotParams) -> float:
@@ -384,15 +411,19 @@ def build_mjcf(robot: RobotParams, options: MjcfOptions | None = None) -> str:
     ``robot.total_mass``; only the foot spheres collide (with the floor only).
 
     Each actuator ``<leg>_<joint>`` is a MuJoCo ``general`` actuator with
-    ``gainprm = [kp]`` and ``biasprm = [0, -kp, -kd]``, force-limited to
+    ``gainprm = [1]`` and ``biasprm = [0, -kp, -kd]``, force-limited to
     ``+-robot.torque_limits[joint]``, so its joint torque is::
 
-        tau = clip(kp (ctrl - q) - kd qdot, -tau_max, tau_max)
+        tau = clip(ctrl - kp q - kd qdot, -tau_max, tau_max)
 
-    A controller that wants ``kp (q_des - q) + kd (qdot_des - qdot) + tau_ff``
-    writes ``ctrl = q_des + (tau_ff + kd qdot_des) / kp`` (see :func:`servo_ctrl`);
-    a pure torque command ``tau`` is the same formula with ``q_des = q`` and
-    ``qdot_des = qdot`` (the measured state).
+    ``ctrl`` is the servo's set-point torque: a controller that wants
+    ``kp (q_des - q) + kd (qdot_des - qdot) + tau_ff`` writes
+    ``ctrl = kp q_des + kd qdot_des + tau_ff`` (see :func:`servo_ctrl`). The gains
+    ``kp, kd`` are the model's defaults (``servo_kp``, ``servo_kd``); the simulator
+    changes them per joint at run time (``model.actuator_biasprm``), zero included.
+    The damping stays in the actuator, so ``implicitfast`` integrates it implicitly.
+
+    Each foot has a touch sensor ``<leg>_touch`` (the normal contact force [N]).
 
     Args:
         robot: Geometry, mass model and limits.
@@ -522,7 +553,7 @@ def build_mjcf(robot: RobotParams, options: MjcfOptions | None = None) -> str:
                 joint=name,
                 gaintype="fixed",
                 biastype="affine",
-                gainprm=_fmt((kp,)),
+                gainprm=_fmt((1.0,)),
                 biasprm=_fmt((0.0, -kp, -kd)),
                 forcelimited="true",
                 forcerange=_fmt((-tau_max, tau_max)),
@@ -535,6 +566,8 @@ def build_mjcf(robot: RobotParams, options: MjcfOptions | None = None) -> str:
     for jname, (pos_name, vel_name) in zip(all_joint_names(), joint_sensor_names(), strict=True):
         ET.SubElement(sensor, "jointpos", name=pos_name, joint=jname)
         ET.SubElement(sensor, "jointvel", name=vel_name, joint=jname)
+    for leg, name in zip(LEG_NAMES, touch_sensor_names(), strict=True):
+        ET.SubElement(sensor, "touch", name=name, site=touch_site_name(leg))
 
     ET.indent(root)
     return ET.tostring(root, encoding="unicode")

@@ -1,0 +1,181 @@
+"""Pieces several controllers share: the planned trot as joint set-points, the
+body state (estimated or true), and foot contact from the foot sensors."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from quadvmc.errors import FootUnreachable, ParameterError, check_nonnegative
+from quadvmc.estimation import LegOdometryEstimator
+from quadvmc.gait import TrotGait, homogeneous_transform, world_to_body
+from quadvmc.interface import BodyState, Observation
+from quadvmc.kinematics import LegKinematics
+from quadvmc.params import LEG_NAMES, RobotParams
+
+FOOT_FRAMES = ("planned", "measured-attitude")
+"""How planned feet in {h} become targets in {s} (see :class:`PlannedTrot`)."""
+
+STATE_CHANNELS: tuple[str, ...] = ("est_vx", "est_vy", "est_vz", "est_z")
+"""Log channels of the body state a controller acts on."""
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    """Foot contact from the foot sensors' normal force, with hysteresis.
+
+    Attributes:
+        on_force: A foot is in contact once its sensor reads more than this [N].
+        off_force: ... and leaves contact when it reads less than this [N].
+    """
+
+    on_force: float = 40.0
+    off_force: float = 15.0
+
+    def __post_init__(self) -> None:
+        check_nonnegative("contact.on_force", self.on_force)
+        check_nonnegative("contact.off_force", self.off_force)
+        if self.off_force > self.on_force:
+            raise ParameterError(
+                "contact.off_force", self.off_force, f"must not exceed on_force {self.on_force}"
+            )
+
+
+class ContactDetector:
+    """Which feet touch the ground, from the foot sensors (see :class:`ContactParams`)."""
+
+    def __init__(self, params: ContactParams) -> None:
+        self.params = params
+        self.contact = [True, True, True, True]
+
+    def reset(self) -> None:
+        """All feet on the ground (a run starts standing)."""
+        self.contact = [True, True, True, True]
+
+    def update(self, foot_force: np.ndarray) -> list[bool]:
+        """Contact flags (4,) after this reading."""
+        on, off = self.params.on_force, self.params.off_force
+        for i, f in enumerate(foot_force.tolist()):
+            if self.contact[i]:
+                if f < off:
+                    self.contact[i] = False
+            elif f > on:
+                self.contact[i] = True
+        return list(self.contact)
+
+
+class StateSource:
+    """The body state a controller acts on: the estimator's, or the simulator's truth.
+
+    The estimator always runs (its inputs are the robot's own sensors), so a
+    ground-truth run logs what the estimator would have given.
+    """
+
+    def __init__(self, robot: RobotParams, state_source: str, estimator_params: object) -> None:
+        self.robot = robot
+        self.source = state_source
+        self.estimator_params = estimator_params
+        self.estimator = LegOdometryEstimator(robot, estimator_params)  # type: ignore[arg-type]
+        self.last: BodyState | None = None
+
+    def reset(self, p0: np.ndarray) -> None:
+        self.estimator = LegOdometryEstimator(
+            self.robot,
+            self.estimator_params,  # type: ignore[arg-type]
+            p0,
+        )
+        self.last = None
+
+    def update(self, obs: Observation, still_feet: np.ndarray | list[bool]) -> BodyState:
+        """Advance the estimate with the feet taken to be still; return the state to use."""
+        est = self.estimator.update(obs, np.asarray(still_feet, dtype=bool))
+        if self.source == "ground-truth":
+            if obs.truth is None:
+                raise ParameterError(
+                    "observation.truth", None, "state_source 'ground-truth' needs a ground truth"
+                )
+            self.last = obs.truth
+        else:
+            self.last = est
+        return self.last
+
+    def log_values(self) -> list[float]:
+        """Values of :data:`STATE_CHANNELS` (NaN before the first update)."""
+        s = self.last
+        if s is None:
+            return [math.nan] * 4
+        return [*s.v.tolist(), float(s.p[2])]
+
+
+def heading(R: np.ndarray) -> float:
+    """Yaw [rad] of a body orientation: the heading of its x axis on the ground."""
+    return math.atan2(float(R[1, 0]), float(R[0, 0]))
+
+
+class PlannedTrot:
+    """The planned trot (eq. 42-47) as joint set-points, by analytic IK per leg.
+
+    ``foot_frame``: "planned" uses the planned body pose (level, at the planned
+    height), so p_s = p_h and the position servos hold the body's attitude through
+    the legs; "measured-attitude" uses the measured roll and pitch,
+    p_s = R^T p_h (eq. 45-47), so the feet stay level in the world and attitude
+    errors are not resisted by the servos.
+    """
+
+    def __init__(self, robot: RobotParams, gait: TrotGait, foot_frame: str) -> None:
+        if foot_frame not in FOOT_FRAMES:
+            raise ParameterError("foot_frame", foot_frame, f"expected one of {FOOT_FRAMES}")
+        self.gait = gait
+        self.foot_frame = foot_frame
+        self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
+        self._q_prev: np.ndarray | None = None
+        self._t_prev = 0.0
+
+    def reset(self) -> None:
+        self._q_prev = None
+
+    def set_points(
+        self, t: float, q_meas: np.ndarray, rpy: tuple[float, float, float] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(q_des, qd_des) (4, 3) at time t; qd_des by differencing successive set-points."""
+        p_h, _, _ = self.gait.foot_targets(t)
+        if self.foot_frame == "measured-attitude" and rpy is not None:
+            roll, pitch, _ = rpy
+            cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+            # eq. (45)-(47): the planned body pose with the measured roll and pitch,
+            # R = Ry(pitch) Rx(roll), at the planned CoM (the origin of {h})
+            R = np.array(((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)))
+            p_s = world_to_body(homogeneous_transform(R, np.zeros(3)), p_h)
+        else:
+            p_s = p_h
+        targets = p_s.tolist()
+        rows: list[tuple[float, float, float]] = []
+        for i, leg in enumerate(self.legs):
+            try:
+                rows.append(leg.ik_scalar(*targets[i]))
+            except FootUnreachable:
+                # keep the last reachable set-point rather than stopping the robot
+                prev = self._q_prev[i] if self._q_prev is not None else q_meas[i]
+                rows.append(tuple(prev.tolist()))
+        q_des = np.array(rows)
+        dt = t - self._t_prev
+        if self._q_prev is None or dt <= 0:
+            qd_des = np.zeros((4, 3))
+        else:
+            qd_des = (q_des - self._q_prev) / dt
+        self._q_prev = q_des
+        self._t_prev = t
+        return q_des, qd_des
+
+    def trusted_stance(self, t: float, stance: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+        """Planned stance feet trusted to be still: not near touch-down or lift-off."""
+        g = self.gait
+        if t < g.gait.stand_time:
+            return stance
+        lo, hi = window
+        u = (g.phase(t) % 0.5) / 0.5
+        if lo <= u <= hi:
+            return stance
+        return np.zeros(4, dtype=bool)

@@ -1,0 +1,248 @@
+"""Distribution of a desired body wrench over the stance feet by a small QP.
+
+For stance-foot forces f_i (the force of the ground on foot i, in world axes) the
+wrench on the body about its CoM is ``[sum r_i x f_i; sum f_i]`` (order [m; f]),
+r_i the foot's position relative to the CoM. The QP (as unitree_guide's
+BalanceCtrl, with our weights) is::
+
+    min_f  ||A f - b||^2_S + alpha ||f||^2 + beta ||f - f_prev||^2
+    s.t.   |f_x,i| <= mu f_z,i,  |f_y,i| <= mu f_z,i           (friction pyramid)
+           fz_min <= f_z,i <= fz_max  (stance),   f_i = 0  (swing)
+
+over the stance feet's forces; one ProxQP dense solver object per number of
+stance feet is built once, then updated and warm-started every tick. A solve that does not reach
+``PROXQP_SOLVED``, returns non-finite values or violates the constraints falls
+back to :func:`fallback_forces` and is counted.
+
+ProxQP (``proxsuite``, BSD-2-Clause) is used for its speed with a reused solver
+(about 12 us for this size, ``../shared/notes/anchors.md``) and its licence;
+quadprog is faster to call but GPL.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from quadvmc.errors import ParameterError, check_nonnegative, check_positive
+
+N_FEET = 4
+_INF = 1e20
+FORCE_SCALE = 100.0
+"""The QP is solved for f / FORCE_SCALE [N], its cost divided by the largest
+diagonal entry: forces of hundreds of newtons and weights of hundreds would
+otherwise make the absolute tolerance meaningless and the solver slow."""
+
+
+@dataclass(frozen=True)
+class ForceQpParams:
+    """Settings of :class:`ForceDistributionQP`.
+
+    Attributes:
+        moment_weights: S for the moment rows (x, y, z) [1/(N m)^2]; high, so that
+            the QP holds attitude first (on two diagonal feet sideways force and
+            roll about the support line are tied, and attitude must win).
+        force_weights: S for the force rows (x, y, z) [1/N^2].
+        regularization: alpha [1/N^2], keeps forces small and the problem convex.
+        smoothing: beta [1/N^2], ties a solution to the last one.
+        mu: Friction coefficient used in the pyramid [-] (below the floor's, for margin).
+        fz_min: Least normal force of a stance foot [N] (keeps it loaded).
+        fz_max: Largest normal force of a stance foot [N].
+        max_iter: Solver iteration limit.
+        eps_abs: Solver absolute tolerance.
+    """
+
+    moment_weights: tuple[float, float, float] = (450.0, 450.0, 450.0)
+    force_weights: tuple[float, float, float] = (20.0, 20.0, 50.0)
+    regularization: float = 1e-3
+    smoothing: float = 1e-3
+    mu: float = 0.3
+    fz_min: float = 10.0
+    fz_max: float = 800.0
+    max_iter: int = 200
+    eps_abs: float = 1e-6
+
+    def __post_init__(self) -> None:
+        for name in ("moment_weights", "force_weights"):
+            w = getattr(self, name)
+            if len(w) != 3:
+                raise ParameterError(f"qp.{name}", w, "expected three weights")
+            object.__setattr__(self, name, tuple(float(v) for v in w))
+            for v in getattr(self, name):
+                check_nonnegative(f"qp.{name}", v)
+        check_positive("qp.regularization", self.regularization)
+        check_nonnegative("qp.smoothing", self.smoothing)
+        check_positive("qp.mu", self.mu)
+        check_nonnegative("qp.fz_min", self.fz_min)
+        check_positive("qp.fz_max", self.fz_max)
+        if self.fz_min > self.fz_max:
+            raise ParameterError("qp.fz_min", self.fz_min, f"exceeds fz_max {self.fz_max}")
+        if not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ParameterError("qp.max_iter", self.max_iter, "expected a positive integer")
+        check_positive("qp.eps_abs", self.eps_abs)
+
+
+def friction_pyramid(mu: float, n: int = N_FEET) -> np.ndarray:
+    """Constraint rows C (5 n, 3 n): per foot four pyramid faces and the normal force."""
+    C = np.zeros((5 * n, 3 * n))
+    for i in range(n):
+        r, c = 5 * i, 3 * i
+        C[r, c], C[r, c + 2] = 1.0, -mu
+        C[r + 1, c], C[r + 1, c + 2] = -1.0, -mu
+        C[r + 2, c + 1], C[r + 2, c + 2] = 1.0, -mu
+        C[r + 3, c + 1], C[r + 3, c + 2] = -1.0, -mu
+        C[r + 4, c + 2] = 1.0
+    return C
+
+
+def wrench_matrix(r: np.ndarray) -> np.ndarray:
+    """A (6, 3 n): the body wrench [m; f] of foot forces, n feet at r (n, 3) from the CoM."""
+    A = np.zeros((6, 3 * len(r)))
+    for i in range(len(r)):
+        x, y, z = r[i].tolist()
+        c = 3 * i
+        # m = r x f
+        A[0, c + 1], A[0, c + 2] = -z, y
+        A[1, c], A[1, c + 2] = z, -x
+        A[2, c], A[2, c + 1] = -y, x
+        A[3, c] = A[4, c + 1] = A[5, c + 2] = 1.0
+    return A
+
+
+def fallback_forces(
+    F_des: np.ndarray, stance: np.ndarray, mu: float, fz_min: float, fz_max: float
+) -> np.ndarray:
+    """The documented fallback: the desired force split equally over the stance
+    feet, each projected into its bounds and friction pyramid (no moment control).
+
+    Returns:
+        Foot forces (4, 3) [N] in world axes; zero for swing feet.
+    """
+    f = np.zeros((N_FEET, 3))
+    idx = np.flatnonzero(stance)
+    if idx.size == 0:
+        return f
+    share = np.asarray(F_des, dtype=float) / idx.size
+    lo, hi = min(fz_min, fz_max), max(fz_min, fz_max)
+    fz = min(hi, max(lo, float(share[2]))) if math.isfinite(float(share[2])) else lo
+    fxy = np.nan_to_num(share[:2])
+    n = float(np.hypot(*fxy))
+    lim = mu * fz / math.sqrt(2.0)  # inside the pyramid for any direction
+    if n > lim > 0 or lim <= 0:
+        fxy = fxy * (lim / n) if n > 0 and lim > 0 else np.zeros(2)
+    f[idx] = (float(fxy[0]), float(fxy[1]), fz)
+    return f
+
+
+class ForceDistributionQP:
+    """The force QP of the module docstring.
+
+    The variables are the forces of the stance feet only (3 n for n feet): swing
+    feet are left out rather than bounded to zero, which would make the friction
+    rows degenerate. One ProxQP dense solver per n (1-4) is built on first use and
+    then updated and warm-started every tick.
+    """
+
+    def __init__(self, params: ForceQpParams) -> None:
+        from proxsuite import proxqp
+
+        self.params = params
+        self._proxqp = proxqp
+        self._S = np.array((*params.moment_weights, *params.force_weights))
+        self._solvers: dict[int, Any] = {}
+        self._ready: dict[int, bool] = {}
+        self._C = {n: friction_pyramid(params.mu, n) for n in range(1, N_FEET + 1)}
+        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
+        self.f_prev = np.zeros((N_FEET, 3))
+        self.solves = 0
+        self.fallbacks = 0
+        self.last_status = "none"
+
+    def _solver(self, n: int) -> Any:
+        qp = self._solvers.get(n)
+        if qp is None:
+            proxqp = self._proxqp
+            qp = proxqp.dense.QP(3 * n, 0, 5 * n)
+            st = qp.settings
+            st.eps_abs = self.params.eps_abs
+            st.eps_rel = 0.0
+            st.max_iter = self.params.max_iter
+            st.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._solvers[n] = qp
+            self._ready[n] = False
+        return qp
+
+    def reset(self) -> None:
+        """Forget the last solution (the counters too)."""
+        self.f_prev = np.zeros((N_FEET, 3))
+        self.solves = self.fallbacks = 0
+
+    def solve(
+        self,
+        r: np.ndarray,
+        stance: np.ndarray,
+        wrench: np.ndarray,
+        *,
+        fz_min: float | None = None,
+        fz_max: float | None = None,
+    ) -> np.ndarray:
+        """Foot forces (4, 3) [N] (world axes, ground on foot) that best give ``wrench``.
+
+        Args:
+            r: Foot positions (4, 3) [m] relative to the CoM, world axes.
+            stance: (4,) bool, feet that may push.
+            wrench: Desired body wrench [m; f] (6,) [N m, N] in world axes.
+            fz_min, fz_max: Override the normal force bounds for this solve.
+        """
+        p = self.params
+        lo = p.fz_min if fz_min is None else fz_min
+        hi = p.fz_max if fz_max is None else fz_max
+        idx = np.flatnonzero(np.asarray(stance, dtype=bool))
+        n = int(idx.size)
+        self.solves += 1
+        out = np.zeros((N_FEET, 3))
+        if n == 0:
+            self.f_prev = out
+            self.last_status = "no stance"
+            return out
+        A = wrench_matrix(np.asarray(r, dtype=float)[idx])
+        AtS = A.T * self._S
+        H = AtS @ A
+        H.flat[:: 3 * n + 1] += p.regularization + p.smoothing
+        g = -(AtS @ wrench + p.smoothing * self.f_prev[idx].reshape(-1))
+        # scaled: x = f / s, cost / c (see FORCE_SCALE)
+        s = FORCE_SCALE
+        c = 1.0 / (s * s * float(H.diagonal().max()))
+        H *= s * s * c
+        g *= s * c
+        C = self._C[n]
+        l_ = np.full(5 * n, -_INF)
+        u_ = np.zeros(5 * n)
+        l_[4::5] = lo / s
+        u_[4::5] = hi / s
+        qp = self._solver(n)
+        if not self._ready[n]:
+            qp.init(H, g, None, None, C, l_, u_)
+            self._ready[n] = True
+        else:
+            qp.update(H=H, g=g, l=l_, u=u_)
+        qp.solve()
+        x = qp.results.x * s
+        ok = qp.results.info.status == self._solved and bool(np.all(np.isfinite(x)))
+        if ok:
+            viol = C @ x
+            tol = 1e-3 * max(1.0, float(np.max(np.abs(x))))
+            ok = bool(np.all(viol <= s * u_ + tol) and np.all(viol >= s * l_ - tol))
+        if not ok:
+            self.fallbacks += 1
+            self.last_status = "fallback"
+            out = fallback_forces(wrench[3:], stance, p.mu, lo, hi)
+            self._ready[n] = False  # the failed solve must not seed the next warm start
+        else:
+            self.last_status = "solved"
+            out[idx] = x.reshape(n, 3)
+        self.f_prev = out
+        return out.copy()

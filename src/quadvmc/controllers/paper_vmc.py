@@ -1,0 +1,324 @@
+"""``paper-vmc``: the paper's virtual spring-damping model (section 3.3, eq. 35-41)
+on top of the planned trot's joint position control.
+
+The virtual wrench (eq. 40, signs corrected) acts at the CoM; each stance foot's
+share is realised as feedforward joint torques through its Jacobian transpose
+(eq. 41). Options beside the paper's reading, each reported as a variant:
+
+* ``desired_speed``: "commanded" (default) damps the forward CoM velocity toward
+  the commanded walking speed, ramped with the gait (section 3.3's "desired speed
+  in the forward direction"); "planned" toward the planned instantaneous body
+  speed of the cycloid stance (0 -> 2 S / T_m -> 0 each half cycle), 0.1.0's reading.
+* ``force_feet``: "contact" (default) shares the wrench over the feet that are on
+  the ground by the foot sensors (and planned in stance, or late in their swing);
+  "planned" over the feet the clock plans in stance, 0.1.0's choice.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from quadvmc.controllers.common import (
+    FOOT_FRAMES,
+    STATE_CHANNELS,
+    ContactDetector,
+    ContactParams,
+    PlannedTrot,
+    StateSource,
+    heading,
+)
+from quadvmc.controllers.registry import ControllerConfig, register_controller
+from quadvmc.errors import ParameterError, check_nonnegative
+from quadvmc.gait import GaitParams, TrotGait
+from quadvmc.interface import JointCommand, Observation
+from quadvmc.kinematics import LegKinematics
+from quadvmc.params import RobotParams
+
+DESIRED_SPEEDS = ("commanded", "planned")
+FORCE_FEET = ("contact", "planned")
+
+
+@dataclass(frozen=True)
+class VmcGains:
+    """Gains of the virtual spring-damper at the CoM (eq. 40).
+
+    The paper's two elements (spring k_cph, damper k_cdh, inclined at theta_x,
+    theta_z) reduce to four gains; :meth:`from_paper` does the mapping.
+
+    Defaults: for the 90 kg robot, kp_z = 5000 N/m gives a 1.2 Hz vertical mode
+    (stiffness added to what the joint servos already give), kd_z = 1340 N s/m
+    makes it critically damped (2 sqrt(k m)); kd_x = kd_y = 450 N s/m is a
+    0.2 s velocity time constant (m / kd), slower than a gait half cycle so the
+    damper does not fight the planned speed changes of each step.
+
+    Attributes:
+        kd_x: Forward velocity damping [N s/m].
+        kd_y: Lateral velocity damping [N s/m].
+        kp_z: Height stiffness [N/m].
+        kd_z: Vertical velocity damping [N s/m].
+        max_force: Saturation of each force component [N].
+    """
+
+    kd_x: float = 450.0
+    kd_y: float = 450.0
+    kp_z: float = 5000.0
+    kd_z: float = 1340.0
+    max_force: float = 900.0
+
+    def __post_init__(self) -> None:
+        for name in ("kd_x", "kd_y", "kp_z", "kd_z", "max_force"):
+            check_nonnegative(f"gains.{name}", getattr(self, name))
+
+    @classmethod
+    def from_paper(
+        cls, k_cph: float, k_cdh: float, theta_x: float, theta_z: float, max_force: float = 900.0
+    ) -> VmcGains:
+        """Gains from eq. (40)'s parameters.
+
+        f_x = cos(theta_x) k_cdh (...), f_y = sin(theta_x) k_cdh (...),
+        f_z = cos(theta_z) k_cph (...) + sin(theta_x) / tan(theta_z) k_cdh (...).
+
+        Args:
+            k_cph: Spring coefficient [N/m].
+            k_cdh: Damping coefficient [N s/m].
+            theta_x: Angle [rad] of the virtual element to the x axis of {b}.
+            theta_z: Angle [rad] of the virtual element to the z axis of {b}.
+        """
+        for name, v in (
+            ("k_cph", k_cph),
+            ("k_cdh", k_cdh),
+            ("theta_x", theta_x),
+            ("theta_z", theta_z),
+        ):
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ParameterError(f"gains.{name}", v, "expected a finite number")
+        if abs(math.tan(theta_z)) < 1e-9:
+            raise ParameterError(
+                "gains.theta_z", theta_z, "tan(theta_z) = 0: the damping term of f_z divides by it"
+            )
+        return cls(
+            kd_x=abs(math.cos(theta_x)) * k_cdh,
+            kd_y=abs(math.sin(theta_x)) * k_cdh,
+            kp_z=abs(math.cos(theta_z)) * k_cph,
+            kd_z=abs(math.sin(theta_x) / math.tan(theta_z)) * k_cdh,
+            max_force=max_force,
+        )
+
+
+class VirtualSpringDamper:
+    """The paper's virtual model at the CoM (eq. 36-41, signs corrected).
+
+    The wrench opposes the error (negative feedback)::
+
+        f_x = -kd_x (xd - xd_des)      (velocity control, eq. 40 row 4)
+        f_y = -kd_y (yd - yd_des)      (row 5; the printed y is the velocity yd)
+        f_z = -kp_z (z - z_des) - kd_z (zd - zd_des)
+        m   = r x f,  r = (0, 0, z - z_des)
+
+    x and y are velocity controlled and have no position reference, so the
+    lever arm r of the printed moment rows (which are not a cross product as
+    printed) keeps only the height error; the moment is second order and small.
+
+    The wrench is split equally over the n stance legs (eq. 37, 41: 1/2 each in
+    a trot). A point foot transmits a force, not a moment, so each leg's share
+    of the force is applied at its foot, tau_i = -J_v,i^T f / n, and its share
+    of the moment through the foot's angular Jacobian, -J_w,i^T m / n
+    (eq. 23 and 38-39 with the wrench the leg exerts on the body; the minus
+    sign: the leg pushes the ground with -f so that the ground pushes the body
+    with +f).
+    """
+
+    def __init__(self, gains: VmcGains) -> None:
+        self.gains = gains
+
+    def wrench(self, v: np.ndarray, z: float, v_des: np.ndarray, z_des: float) -> np.ndarray:
+        """Control wrench F_control = [m; f] (6,) on the body, in the world frame (eq. 40).
+
+        Args:
+            v: CoM velocity (3,) [m/s] in {w}.
+            z: CoM height [m].
+            v_des: Desired CoM velocity (3,) [m/s].
+            z_des: Desired CoM height [m].
+        """
+        g = self.gains
+        lim = g.max_force
+        vx, vy, vz = v.tolist()
+        vdx, vdy, vdz = v_des.tolist()
+        fx = -g.kd_x * (vx - vdx)
+        fy = -g.kd_y * (vy - vdy)
+        dz = z - z_des
+        fz = -g.kp_z * dz - g.kd_z * (vz - vdz)
+        fx = lim if fx > lim else (-lim if fx < -lim else fx)
+        fy = lim if fy > lim else (-lim if fy < -lim else fy)
+        fz = lim if fz > lim else (-lim if fz < -lim else fz)
+        # m = r x f with r = (0, 0, dz)
+        return np.array((-dz * fy, dz * fx, 0.0, fx, fy, fz))
+
+    def leg_torques(
+        self,
+        F_w: np.ndarray,
+        R_ws: np.ndarray,
+        legs: list[LegKinematics],
+        q: np.ndarray,
+        stance: np.ndarray,
+    ) -> np.ndarray:
+        """Stance-leg joint torques (4, 3) [N m] realising F_w; zero for swing legs (eq. 41).
+
+        Args:
+            F_w: Wrench [m; f] (6,) on the body in the world frame.
+            R_ws: Body orientation.
+            legs: Leg models in LEG_NAMES order.
+            q: Joint angles (4, 3) [rad].
+            stance: (4,) bool.
+        """
+        flags = stance.tolist() if isinstance(stance, np.ndarray) else list(stance)
+        n = sum(1 for f in flags if f)
+        if n == 0:
+            return np.zeros((4, 3))
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R_ws.ravel().tolist()
+        inv_n = 1.0 / n
+        mx, my, mz, fxw, fyw, fzw = (v * inv_n for v in F_w.tolist())
+        # the wrench in {s}: R^T [m; f]
+        m0 = r00 * mx + r10 * my + r20 * mz
+        m1 = r01 * mx + r11 * my + r21 * mz
+        m2 = r02 * mx + r12 * my + r22 * mz
+        fx = r00 * fxw + r10 * fyw + r20 * fzw
+        fy = r01 * fxw + r11 * fyw + r21 * fzw
+        fz = r02 * fxw + r12 * fyw + r22 * fzw
+        qq = q.tolist() if isinstance(q, np.ndarray) else np.asarray(q, dtype=float).tolist()
+        out: list[float] = []
+        for i, leg in enumerate(legs):
+            if not flags[i]:
+                out += (0.0, 0.0, 0.0)
+                continue
+            t1, t2, t3 = qq[i]
+            _, _, _, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg.pj_scalar(t1, t2, t3)
+            c1, s1 = math.cos(t1), math.sin(t1)
+            # angular Jacobian in {s}: hip (-m, 0, 0); thigh, calf R_x(-m t1)(0, -iota, 0)
+            m_w2 = -leg.iota * c1 * m1 + leg.iota * leg.m * s1 * m2
+            out += (
+                -(j00 * fx + j10 * fy + j20 * fz) + leg.m * m0,
+                -(j01 * fx + j11 * fy + j21 * fz) - m_w2,
+                -(j02 * fx + j12 * fy + j22 * fz) - m_w2,
+            )
+        return np.array(out).reshape(4, 3)
+
+
+@dataclass(frozen=True)
+class PaperVmcParams:
+    """Settings of ``paper-vmc`` (module docstring).
+
+    Attributes:
+        gains: The virtual spring-damper's gains (eq. 40).
+        desired_speed: "commanded" or "planned".
+        force_feet: "contact" or "planned".
+        foot_frame: "planned" or "measured-attitude" (see :class:`PlannedTrot`).
+        contact: Foot-sensor contact thresholds.
+    """
+
+    gains: VmcGains = field(default_factory=VmcGains)
+    desired_speed: str = "commanded"
+    force_feet: str = "contact"
+    foot_frame: str = "planned"
+    contact: ContactParams = field(default_factory=ContactParams)
+
+    def __post_init__(self) -> None:
+        for name, allowed in (
+            ("desired_speed", DESIRED_SPEEDS),
+            ("force_feet", FORCE_FEET),
+            ("foot_frame", FOOT_FRAMES),
+        ):
+            if getattr(self, name) not in allowed:
+                raise ParameterError(name, getattr(self, name), f"expected one of {allowed}")
+
+
+class PaperVmcController:
+    """The planned trot by position control plus the virtual spring-damper's torques."""
+
+    log_channels: tuple[str, ...] = (*STATE_CHANNELS, "body_fx", "body_fy", "body_fz")
+
+    def __init__(
+        self, robot: RobotParams, gait: GaitParams, params: PaperVmcParams, cfg: ControllerConfig
+    ) -> None:
+        self.name = cfg.name
+        self.params = params
+        self.gait = TrotGait(gait, robot)
+        self.trot = PlannedTrot(robot, self.gait, params.foot_frame)
+        self.state = StateSource(robot, cfg.state_source, cfg.estimator)
+        self.contacts = ContactDetector(params.contact)
+        self.vmc = VirtualSpringDamper(params.gains)
+        self.legs = self.trot.legs
+        self.z_des = self.gait.nominal_com_height
+        self._window = cfg.estimator.stance_window
+        self.last_wrench = np.zeros(6)
+        self._force_ticks = 0
+        self._ticks = 0
+
+    def reset(self, p0: np.ndarray) -> None:
+        self.trot.reset()
+        self.state.reset(p0)
+        self.contacts.reset()
+        self.last_wrench = np.zeros(6)
+        self._force_ticks = self._ticks = 0
+
+    def force_feet(self, t: float, obs: Observation) -> np.ndarray:
+        """Feet (4,) bool that carry the virtual wrench (see ``force_feet``)."""
+        planned = self.gait.in_stance(t)
+        if self.params.force_feet == "planned":
+            return planned
+        touching = np.array(self.contacts.update(obs.foot_force))
+        late = np.nan_to_num(self.gait.swing_progress(t), nan=0.0) >= LATE_SWING
+        return touching & (planned | late)
+
+    def step(self, obs: Observation) -> JointCommand:
+        t = obs.t
+        stance = self.force_feet(t, obs)
+        still = self.trot.trusted_stance(t, self.gait.in_stance(t), self._window) & stance
+        state = self.state.update(obs, still)
+        q_des, qd_des = self.trot.set_points(t, obs.q, state.rpy)
+        # Errors in the heading frame (the body's x and y axes projected on the
+        # ground, section 4.3): the plan walks along the body's own heading.
+        R = state.R
+        yaw = heading(R)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        vx, vy, vz = state.v.tolist()
+        v_h = np.array((cy * vx + sy * vy, -sy * vx + cy * vy, vz))
+        if self.params.desired_speed == "commanded":
+            v_x_des = self.gait.commanded_speed(t)
+        else:
+            v_x_des = self.gait.body_velocity(t)
+        F_h = self.vmc.wrench(v_h, float(state.p[2]), np.array((v_x_des, 0.0, 0.0)), self.z_des)
+        m0, m1, m2, f0, f1, f2 = F_h.tolist()
+        F = np.array(
+            (cy * m0 - sy * m1, sy * m0 + cy * m1, m2, cy * f0 - sy * f1, sy * f0 + cy * f1, f2)
+        )
+        self.last_wrench = F
+        tau = self.vmc.leg_torques(F, R, self.legs, obs.q, stance)
+        self._ticks += 1
+        self._force_ticks += int(stance.sum())
+        return JointCommand(q_des, qd_des, tau)
+
+    def log_values(self) -> list[float]:
+        W = self.last_wrench
+        return [*self.state.log_values(), float(W[3]), float(W[4]), float(W[5])]
+
+    def statistics(self) -> dict[str, Any]:
+        return {
+            "mean_force_feet": self._force_ticks / self._ticks if self._ticks else None,
+        }
+
+
+LATE_SWING = 0.8
+"""Swing progress after which a foot sensed on the ground counts as landed."""
+
+
+register_controller(
+    "paper-vmc",
+    PaperVmcParams,
+    PaperVmcController,
+    "the paper's virtual spring-damper (eq. 40) on the planned trot, shared by J^T",
+)

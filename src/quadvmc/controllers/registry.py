@@ -1,0 +1,153 @@
+"""The controller registry: a name, a parameters dataclass and a factory.
+
+Adding a controller is one module that defines its parameters dataclass and its
+class, and one call to :func:`register_controller` (see ``example.py``). The CLI,
+the configuration, the logs and the report find it by name; nothing outside this
+package tests a controller's name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from quadvmc.errors import ParameterError
+from quadvmc.gait import GaitParams
+from quadvmc.interface import Controller
+from quadvmc.params import RobotParams
+
+Factory = Callable[[RobotParams, GaitParams, Any, "ControllerConfig"], Controller]
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A registered controller.
+
+    Attributes:
+        name: Registered name (``--controller NAME``, ``[controller] name``).
+        params_type: Its parameters dataclass (``[controller.NAME]`` in TOML).
+        factory: ``factory(robot, gait, params, config) -> Controller``.
+        summary: One line for ``--help`` and the report.
+    """
+
+    name: str
+    params_type: type
+    factory: Factory
+    summary: str
+
+
+_REGISTRY: dict[str, ControllerSpec] = {}
+
+
+def register_controller(
+    name: str, params_type: type, factory: Factory, summary: str
+) -> ControllerSpec:
+    """Register a controller under ``name`` (a second registration of a name is an error)."""
+    if not dataclasses.is_dataclass(params_type):
+        raise ParameterError("params_type", params_type, "expected a dataclass")
+    if name in _REGISTRY and _REGISTRY[name].factory is not factory:
+        raise ParameterError("controller", name, "a controller of this name is registered")
+    spec = ControllerSpec(name, params_type, factory, summary)
+    _REGISTRY[name] = spec
+    return spec
+
+
+def controller_names() -> tuple[str, ...]:
+    """Names of the registered controllers, in registration order."""
+    return tuple(_REGISTRY)
+
+
+def controller_spec(name: str) -> ControllerSpec:
+    """The registered controller ``name``; ParameterError naming the known ones otherwise."""
+    try:
+        return _REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ParameterError(
+            "controller.name", name, f"expected one of {controller_names()}"
+        ) from None
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """The ``[controller]`` table: which controller, its parameters, the state source.
+
+    Attributes:
+        name: A registered controller name.
+        state_source: ``"estimator"`` (IMU + leg odometry from the robot's own
+            sensors) or ``"ground-truth"`` (the simulator's state; for studies).
+        estimator: Estimator settings (:class:`~quadvmc.estimation.EstimatorParams`).
+        settings: Parameters per controller name (``[controller.<name>]``); the
+            selected controller's entry is filled with its defaults if absent.
+    """
+
+    name: str = "none"
+    state_source: str = "estimator"
+    estimator: Any = None
+    settings: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from quadvmc.estimation import EstimatorParams
+
+        spec = controller_spec(self.name)
+        if self.state_source not in ("estimator", "ground-truth"):
+            raise ParameterError(
+                "controller.state_source",
+                self.state_source,
+                "expected 'estimator' or 'ground-truth'",
+            )
+        if self.estimator is None:
+            object.__setattr__(self, "estimator", EstimatorParams())
+        elif not isinstance(self.estimator, EstimatorParams):
+            raise ParameterError("controller.estimator", self.estimator, "expected a table")
+        settings = dict(self.settings)
+        for key, value in settings.items():
+            other = controller_spec(key)
+            if not isinstance(value, other.params_type):
+                raise ParameterError(
+                    f"controller.{key}", value, f"expected {other.params_type.__name__}"
+                )
+        settings.setdefault(self.name, spec.params_type())
+        object.__setattr__(self, "settings", settings)
+
+    @property
+    def params(self) -> Any:
+        """The selected controller's parameters."""
+        return self.settings[self.name]
+
+    def with_name(self, name: str) -> ControllerConfig:
+        """The same settings with another controller selected."""
+        return dataclasses.replace(self, name=name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data: ``name``, ``state_source``, ``estimator`` and one table per controller."""
+        out: dict[str, Any] = {
+            "name": self.name,
+            "state_source": self.state_source,
+            "estimator": dataclasses.asdict(self.estimator),
+        }
+        for key, value in self.settings.items():
+            out[key] = dataclasses.asdict(value)
+        return out
+
+
+def make_controller(
+    name: str | None,
+    robot: RobotParams,
+    gait: GaitParams,
+    config: ControllerConfig | None = None,
+) -> Controller:
+    """Build a registered controller.
+
+    Args:
+        name: Controller name; None takes ``config.name``.
+        robot: Robot parameters.
+        gait: Gait parameters.
+        config: The ``[controller]`` settings (default: all defaults).
+    """
+    base = config if config is not None else ControllerConfig()
+    if name is not None and name != base.name:
+        base = base.with_name(name)
+    spec = controller_spec(base.name)
+    return spec.factory(robot, gait, base.params, base)
