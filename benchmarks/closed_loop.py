@@ -6,7 +6,8 @@ Prints, for each controller, the median MuJoCo step time on our model (timed
 inside the same loop, so the same states), the median controller tick
 (observation in, command out), and the closed-loop real-time factor of a
 whole run (:func:`quadvmc.experiments.run`, in memory, no files). Targets on
-the reference 2-core machine: tick <= 50 us, real-time factor >= 20.
+the reference 2-core machine: tick <= 50 us (balance, QP included, <= 60 us),
+real-time factor >= 20.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import time
 import numpy as np
 
 TICK_TARGET_US = 50.0
+TICK_TARGETS_US = {"balance": 60.0}  # the balance tick includes the force QP
 RTF_TARGET = 20.0
 
 
@@ -29,17 +31,19 @@ def measure(controller: str, duration: float) -> dict[str, float]:
     import mujoco
 
     from quadvmc.config import ExperimentConfig, SimParams
-    from quadvmc.control import ControllerParams, TrotController
+    from quadvmc.controllers import make_controller
     from quadvmc.experiments import run
     from quadvmc.quadruped import Quadruped
     from quadvmc.sim.env import MujocoSim
 
-    cfg = ExperimentConfig(controller=ControllerParams(name=controller))
+    base = ExperimentConfig()
+    cfg = base.replace(controller=base.controller.with_name(controller))
     sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
-    ctrl = TrotController(cfg.robot, cfg.gait, cfg.controller)
+    ctrl = make_controller(None, cfg.robot, cfg.gait, cfg.controller)
     quad = Quadruped(cfg.robot)
-    sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), ctrl.z_des)
-    ctrl.reset(np.array([0.0, 0.0, ctrl.z_des]))
+    z0 = cfg.gait.nominal_com_height(cfg.robot)
+    sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)
+    ctrl.reset(np.array([0.0, 0.0, z0]))
     n = int(duration / sim.timestep)
     step_t = np.empty(n)
     tick_t = np.empty(n)
@@ -58,6 +62,7 @@ def measure(controller: str, duration: float) -> dict[str, float]:
         obs_t[k], tick_t[k], step_t[k] = t1 - t0, t2 - t1, t4 - t3
     wall = clock()
     res = run(cfg.replace(sim=SimParams(duration=duration)), None, figures=False)
+    stats = res.metrics.get("controller_statistics") or {}
     wall = clock() - wall
     return {
         "mj_step_us": float(np.median(step_t) * 1e6),
@@ -66,6 +71,7 @@ def measure(controller: str, duration: float) -> dict[str, float]:
         "tick_p99_us": float(np.percentile(tick_t, 99) * 1e6),
         "real_time_factor": float(res.metrics["duration_s"] / wall),
         "fell": bool(res.metrics["fell"]),
+        "qp_fallbacks": stats.get("qp_fallbacks"),
     }
 
 
@@ -90,10 +96,11 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         f"{'controller':<12}{'mj_step [us]':>14}{'observe [us]':>14}{'tick [us]':>11}"
         f"{'tick p99':>10}{'RTF':>8}  targets"
     )
-    for name in ("none", "paper-vmc"):
+    for name in ("none", "paper-vmc", "balance"):
         m = measure(name, args.duration)
         out[name] = m
-        ok_tick = "PASS" if m["tick_us"] <= TICK_TARGET_US else "MISS"
+        target = TICK_TARGETS_US.get(name, TICK_TARGET_US)
+        ok_tick = "PASS" if m["tick_us"] <= target else "MISS"
         ok_rtf = "PASS" if m["real_time_factor"] >= RTF_TARGET else "MISS"
         print(
             f"{name:<12}{m['mj_step_us']:>14.1f}{m['observe_us']:>14.1f}{m['tick_us']:>11.1f}"

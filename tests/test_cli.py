@@ -70,8 +70,8 @@ def test_simulate_with_force_overwrites(tmp_path: Path) -> None:
     (out / "stale.txt").write_text("x")
     assert cli.main(["simulate", "--duration", "0.2", "--out", str(out), "--force"]) == 0
     assert not (out / "stale.txt").exists()
-    # the default controller is the virtual spring-damper
-    assert ExperimentConfig.from_toml(out / "config.toml").controller.name == "paper-vmc"
+    # without --controller the configuration's controller runs (the default: none)
+    assert ExperimentConfig.from_toml(out / "config.toml").controller.name == "none"
 
 
 def test_simulate_reports_an_unknown_config_field(

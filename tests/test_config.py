@@ -9,7 +9,9 @@ from pathlib import Path
 import pytest
 
 from quadvmc.config import ExperimentConfig, PushParams, SimParams, default_gait
-from quadvmc.control import ControllerParams, VmcGains
+from quadvmc.controllers import ControllerConfig
+from quadvmc.controllers.balance import BalanceParams, BodyGains
+from quadvmc.controllers.paper_vmc import PaperVmcParams, VmcGains
 from quadvmc.errors import ParameterError
 from quadvmc.estimation import EstimatorParams
 from quadvmc.gait import GaitParams
@@ -39,12 +41,20 @@ def test_changed_config_round_trips(tmp_path: Path) -> None:
     cfg = ExperimentConfig(
         robot=small_robot().replace(knee_sign=(1, -1, 1, -1)),
         gait=GaitParams(step_length=0.1, stance_height=0.3, stand_time=0.5, ramp_time=2.0),
-        controller=ControllerParams(
+        controller=ControllerConfig(
             name="paper-vmc",
-            vmc=VmcGains(kd_x=100.0, kd_y=200.0, kp_z=3000.0, kd_z=400.0, max_force=250.0),
-            foot_frame="measured-attitude",
             state_source="ground-truth",
             estimator=EstimatorParams(velocity_time_constant=0.2, stance_window=(0.1, 0.9)),
+            settings={
+                "paper-vmc": PaperVmcParams(
+                    gains=VmcGains(
+                        kd_x=100.0, kd_y=200.0, kp_z=3000.0, kd_z=400.0, max_force=250.0
+                    ),
+                    foot_frame="measured-attitude",
+                    desired_speed="planned",
+                ),
+                "balance": BalanceParams(gains=BodyGains(kp_rp=500.0), use_qp=False),
+            },
         ),
         sim=SimParams(
             duration=3.5,
@@ -83,7 +93,7 @@ def test_fields_not_given_keep_their_defaults(tmp_path: Path) -> None:
     assert cfg.sim == SimParams(duration=4.0, noise=SensorNoise(gyro=0.01))
     assert cfg.robot == ExperimentConfig().robot
     assert cfg.gait == ExperimentConfig().gait
-    assert cfg.controller == ControllerParams()
+    assert cfg.controller == ControllerConfig()
     assert cfg.push is None
 
 
@@ -104,7 +114,7 @@ def test_a_partial_link_table_keeps_the_other_link_fields(tmp_path: Path) -> Non
         ("[gait]\nstep_lenght = 0.3\n", "gait.step_lenght"),
         ("sede = 1\n", "sede"),
         ("[sim.mjcf]\ntime_step = 0.001\n", "sim.mjcf.time_step"),
-        ("[controller.vmc]\nkdx = 1.0\n", "controller.vmc.kdx"),
+        ("[controller.paper-vmc.gains]\nkdx = 1.0\n", "controller.paper-vmc.gains.kdx"),
         ("[robot]\nlength = 1.0\n", "robot.length"),
         ("[robot.trunk]\nmas = 1.0\n", "robot.trunk.mas"),
         ("[simulation]\nduration = 1.0\n", "simulation"),
@@ -144,7 +154,7 @@ def test_bad_value_names_the_dotted_field_and_the_value(
     ("text", "field", "value"),
     [
         ("[controller]\nname = 'foo'\n", "controller.name", "foo"),
-        ("[controller.vmc]\nkd_x = -1.0\n", "controller.vmc.kd_x", -1.0),
+        ("[controller.paper-vmc.gains]\nkd_x = -1.0\n", "controller.paper-vmc.gains.kd_x", -1.0),
         ("[sim.noise]\ngyro = -1.0\n", "sim.noise.gyro", -1.0),
         ("[controller.estimator]\ngravity = -1.0\n", "controller.estimator.gravity", -1.0),
     ],

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from quadvmc.control import JointCommand
 from quadvmc.errors import ParameterError, SimulationError
+from quadvmc.interface import JointCommand
 from quadvmc.params import RobotParams
 from quadvmc.quadruped import Quadruped
 from quadvmc.sim.env import MujocoSim, SensorNoise

@@ -97,6 +97,7 @@ class RigidMotion:
             acc=R.T @ (a + np.array([0.0, 0.0, GRAVITY])),
             q=self.q(t),
             qd=qd,
+            foot_force=np.zeros(4),
         )
 
 

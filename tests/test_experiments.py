@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from quadvmc.config import ExperimentConfig, PushParams, SimParams
+from quadvmc.controllers import make_controller
 from quadvmc.errors import ParameterError
 from quadvmc.experiments import (
     FRICTION_SPREAD,
@@ -22,13 +23,15 @@ from quadvmc.experiments import (
     PHASES,
     REALISTIC_NOISE,
     RECOVERY_TIME,
+    VARIANTS,
     experiment_configs,
     perturbed_friction,
     prepare_out_dir,
     push_direction,
     run,
+    variant_config,
 )
-from quadvmc.logs import COLUMNS, read_csv
+from quadvmc.logs import log_columns, read_csv
 from quadvmc.sim.env import SensorNoise
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -59,7 +62,7 @@ def with_controller(cfg: ExperimentConfig, name: str, **kw: object) -> Experimen
     return cfg.replace(controller=dataclasses.replace(cfg.controller, name=name, **kw))
 
 
-@pytest.mark.parametrize("controller", ["none", "paper-vmc"])
+@pytest.mark.parametrize("controller", ["none", "paper-vmc", "balance"])
 def test_a_short_run_writes_its_directory(tmp_path: Path, controller: str) -> None:
     cfg = with_controller(short(duration=2.0), controller)
     out = tmp_path / "run"
@@ -69,14 +72,16 @@ def test_a_short_run_writes_its_directory(tmp_path: Path, controller: str) -> No
     assert ExperimentConfig.from_toml(out / "config.toml") == cfg
     # the log: header and one row per log period, first at 0, last at the end
     header = (out / "log.csv").read_text().splitlines()[0]
-    assert tuple(header.split(",")) == COLUMNS
+    channels = make_controller(None, cfg.robot, cfg.gait, cfg.controller).log_channels
+    columns = log_columns(channels)
+    assert tuple(header.split(",")) == columns
     log = read_csv(out / "log.csv")
     n_rows = round(cfg.sim.duration / cfg.sim.log_period) + 1
     assert log["time"].size == n_rows == 201
     assert log["time"][0] == 0.0 and log["time"][-1] == pytest.approx(cfg.sim.duration)
     assert np.diff(log["time"]) == pytest.approx(np.full(n_rows - 1, cfg.sim.log_period))
     # written exactly: the file holds the run's numbers to the last bit
-    assert np.array_equal(result.log, np.column_stack([log[c] for c in COLUMNS]), equal_nan=True)
+    assert np.array_equal(result.log, np.column_stack([log[c] for c in columns]), equal_nan=True)
     # metrics: the required keys, a run that stood and walked
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(REQUIRED_METRICS) <= set(metrics)
@@ -96,10 +101,10 @@ def test_a_short_run_writes_its_directory(tmp_path: Path, controller: str) -> No
     for leg in ("RF", "LF", "LH", "RH"):
         assert np.all(log[f"contact_{leg}"][1:100] == 1.0)
     assert np.all(np.abs(log["z"] - log["z_plan"]) < 0.05)
-    if controller == "none":
-        assert np.all(log["vmc_fx"] == 0.0) and np.all(np.isnan(log["est_vx"]))
-    else:
-        assert np.any(log["vmc_fy"] != 0.0) and np.all(np.isfinite(log["est_vx"]))
+    # the controller's own columns are what it describes
+    assert [c for c in log if c.startswith("ctrl_")] == [f"ctrl_{c}" for c in channels]
+    if "body_fy" in channels:
+        assert np.any(log["ctrl_body_fy"] != 0.0) and np.all(np.isfinite(log["ctrl_est_vx"][1:]))
     if HAS_PLOTTING:
         for name in ("attitude.png", "com.png"):
             assert (out / name).read_bytes()[:8] == PNG_SIGNATURE
@@ -212,9 +217,9 @@ def test_experiment_configs_cover_section_5(tmp_path: Path) -> None:
     )
     assert set(configs) == expected and PHASES == 8
     for name, by_ctrl in configs.items():
-        assert set(by_ctrl) == {"none", "paper-vmc"}
+        assert set(by_ctrl) == set(VARIANTS)
         for ctrl, cfg in by_ctrl.items():
-            assert cfg.controller.name == ctrl
+            assert cfg.controller.name == VARIANTS[ctrl][0]
             assert cfg.robot == base.robot and cfg.gait == base.gait
             if name.startswith("trot_noise_"):
                 seed = int(name.removeprefix("trot_noise_"))
@@ -234,7 +239,7 @@ def test_experiment_configs_cover_section_5(tmp_path: Path) -> None:
     assert np.diff(starts) == pytest.approx(np.full(PHASES - 1, cycle / PHASES))
     assert starts[0] == base.push.start
     for k in range(PHASES):
-        for ctrl in ("none", "paper-vmc"):
+        for ctrl in VARIANTS:
             cfg = configs[f"push_phase_{k}"][ctrl]
             assert cfg.push.direction_deg == 90.0
             assert cfg.push.force == 100.0 and cfg.push.duration == 0.2
@@ -272,7 +277,7 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
     out = tmp_path / "out"
     assert any("running" in m for m in messages)
     for exp in ("trot", "push", "push_lateral"):
-        for ctrl in ("none", "paper-vmc"):
+        for ctrl in VARIANTS:
             d = out / exp / ctrl
             for name in ("config.toml", "log.csv", "metrics.json", "attitude.png", "com.png"):
                 assert (d / name).is_file(), d / name
@@ -298,14 +303,11 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
         reproduce(out, base, workers=1, recovery_time=0.6, phase_run_after=0.3)
 
 
-@pytest.mark.parametrize("controller", ["none", "paper-vmc"])
-def test_both_controllers_trot_into_the_steady_gait_without_falling(controller: str) -> None:
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_every_controller_trots_into_the_steady_gait_without_falling(variant: str) -> None:
     """Through the stand, the 3 s ramp and two steady cycles: the robot walks forward,
     upright, at about the planned speed, with the state estimator in the loop."""
-    cfg = ExperimentConfig(
-        controller=dataclasses.replace(ExperimentConfig().controller, name=controller),
-        sim=SimParams(duration=7.0),
-    )
+    cfg = variant_config(ExperimentConfig(sim=SimParams(duration=7.0)), variant)
     m = run(cfg, None, figures=False).metrics
     assert not m["fell"], m["fall_reason"]
     assert m["planned_distance_m"] > 1.5
@@ -316,3 +318,15 @@ def test_both_controllers_trot_into_the_steady_gait_without_falling(controller: 
         assert -10.0 < lo <= hi < 10.0
     lo, hi = m["steady_vertical_range_mm"]
     assert -40.0 < lo <= hi < 40.0
+
+
+def test_the_example_controller_stands_still() -> None:
+    """``stand`` (docs/controllers.md) holds the robot up for 3 s: it does not walk,
+    fall or sag more than a few millimetres."""
+    cfg = ExperimentConfig(sim=SimParams(duration=3.0))
+    cfg = cfg.replace(controller=cfg.controller.with_name("stand"))
+    m = run(cfg, None, figures=False).metrics
+    assert not m["fell"]
+    assert abs(m["distance_m"]) < 1e-3
+    lo, hi = m["vertical_range_mm"]
+    assert -3.0 < lo <= hi < 3.0

@@ -23,6 +23,7 @@ from quadvmc.sim.mjcf import (
     joint_sensor_names,
     load_model,
     servo_ctrl,
+    touch_sensor_names,
 )
 
 ROBOTS = {"paper": paper_robot(), "small": small_robot()}
@@ -144,6 +145,7 @@ def test_sensors_named_and_read_the_state() -> None:
     index = ModelIndex.from_model(model)
     names = set(index.sensor_adr)
     expected = set(IMU_SENSORS) | {n for pair in joint_sensor_names() for n in pair}
+    expected |= set(touch_sensor_names())
     assert names == expected
     assert index.sensor_adr["imu_quat"][1] == 4
     data = mujoco.MjData(model)
@@ -235,7 +237,7 @@ def test_standing_500_steps_without_warning(robot_name: str) -> None:
     index = ModelIndex.from_model(model)
     for row in range(4):
         data.qpos[index.qpos_adr[row]] = theta
-        data.ctrl[index.actuator_id[row]] = theta
+        data.ctrl[index.actuator_id[row]] = options.servo_kp * theta
     mujoco.mj_forward(model, data)
     for site in index.foot_site_id:
         assert data.site_xpos[site][2] == pytest.approx(robot.foot_radius, abs=1e-9)
@@ -264,14 +266,15 @@ def test_actuator_is_a_clipped_pd_servo(scale: float) -> None:
     for _ in range(5):
         data.qpos[:] = rng.uniform(-0.5, 0.5, model.nq)
         data.qvel[:] = rng.normal(scale=2.0, size=model.nv)
-        data.ctrl[:] = data.qpos[index.qpos_adr.ravel()] + rng.normal(scale=scale, size=12)
+        q_set = data.qpos[index.qpos_adr.ravel()] + rng.normal(scale=scale, size=12)
+        data.ctrl[:] = 1500.0 * q_set  # the set-point torque kp q_set
         mujoco.mj_forward(model, data)
         for row, leg in enumerate(LEG_NAMES):
             for k in range(3):
                 a = index.actuator_id[row, k]
                 q = data.qpos[index.qpos_adr[row, k]]
                 qd = data.qvel[index.dof_adr[row, k]]
-                tau = 1500.0 * (data.ctrl[a] - q) - 25.0 * qd
+                tau = data.ctrl[a] - 1500.0 * q - 25.0 * qd
                 tau_max = robot.torque_limits[k]
                 expected = min(max(tau, -tau_max), tau_max)
                 assert data.actuator_force[a] == pytest.approx(expected, rel=1e-12, abs=1e-9), leg
@@ -293,7 +296,7 @@ def test_servo_ctrl_realises_pd_plus_feedforward() -> None:
     q_des = data.qpos + rng.normal(scale=0.005, size=12)
     qd_des = rng.normal(size=12)
     tau_ff = rng.normal(scale=20.0, size=12)
-    data.ctrl[:] = servo_ctrl(q_des, qd_des, tau_ff, options)
+    data.ctrl[:] = servo_ctrl(q_des, qd_des, tau_ff, options.servo_kp, options.servo_kd)
     mujoco.mj_forward(model, data)
     expected = (
         options.servo_kp * (q_des - data.qpos) + options.servo_kd * (qd_des - data.qvel) + tau_ff
@@ -349,7 +352,7 @@ def test_small_robot_builds_from_parameters_alone() -> None:
         ("fixed_base", 1),
         ("floor", "yes"),
         ("gravity", -9.81),
-        ("servo_kp", 0.0),
+        ("servo_kp", -1.0),
         ("servo_kd", -1.0),
         ("joint_armature", -0.1),
         ("joint_damping", float("inf")),

@@ -35,8 +35,8 @@ def _simulate(args: argparse.Namespace) -> int:
     from quadvmc.experiments import run
 
     cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
-    ctrl = dataclasses.replace(cfg.controller, name=args.controller)
-    cfg = cfg.replace(controller=ctrl)
+    if args.controller is not None:  # the flag overrides the file only when given
+        cfg = cfg.replace(controller=cfg.controller.with_name(args.controller))
     if args.duration is not None:
         cfg = cfg.replace(sim=dataclasses.replace(cfg.sim, duration=args.duration))
     if args.seed is not None:
@@ -45,8 +45,9 @@ def _simulate(args: argparse.Namespace) -> int:
         force, start = _parse_push(args.push)
         base = cfg.push if cfg.push is not None else PushParams()
         cfg = cfg.replace(push=dataclasses.replace(base, force=force, start=start))
-    out = Path(args.out) if args.out else Path("runs") / args.controller
-    print(f"simulating {cfg.sim.duration:.1f} s with controller {args.controller} -> {out}")
+    name = cfg.controller.name
+    out = Path(args.out) if args.out else Path("runs") / name
+    print(f"simulating {cfg.sim.duration:.1f} s with controller {name} -> {out}")
     result = run(cfg, out, force=args.force, progress=lambda m: print("  " + m, flush=True))
     m = result.metrics
     if m["fell"]:
@@ -89,6 +90,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadvmc`` command."""
+    from quadvmc.controllers import controller_names
+
     p = argparse.ArgumentParser(
         prog="quadvmc",
         description="Quadruped trot with a virtual spring-damping body controller (MuJoCo).",
@@ -98,7 +101,11 @@ def build_parser() -> argparse.ArgumentParser:
     pi.add_argument("--config", help="TOML configuration file")
     pi.set_defaults(func=_info)
     ps = sub.add_parser("simulate", help="one closed-loop run")
-    ps.add_argument("--controller", choices=("none", "paper-vmc"), default="paper-vmc")
+    ps.add_argument(
+        "--controller",
+        choices=controller_names(),
+        help="a registered controller (default: the config's, else none)",
+    )
     ps.add_argument("--duration", type=float, help="simulated time [s]")
     ps.add_argument("--push", help="FORCE@TIME, e.g. 100@5.0 (direction from the seed)")
     ps.add_argument("--seed", type=int)

@@ -190,7 +190,8 @@ def _build_controller(data: object, prefix: str, default: ControllerConfig | Non
     base = default if default is not None else ControllerConfig()
     known = ("name", "state_source", "estimator", *controller_names())
     kwargs: dict[str, Any] = {}
-    settings = dict(base.settings)
+    # only the tables given (the selected controller's is filled with its defaults)
+    settings: dict[str, Any] = {}
     for key, value in data.items():
         if key in ("name", "state_source"):
             kwargs[key] = value
@@ -198,7 +199,7 @@ def _build_controller(data: object, prefix: str, default: ControllerConfig | Non
             kwargs[key] = _build(EstimatorParams, value, f"{prefix}estimator.", base.estimator)
         elif key in controller_names():
             spec = controller_spec(key)
-            child = settings.get(key) or spec.params_type()
+            child = base.settings.get(key) or spec.params_type()
             settings[key] = _build(spec.params_type, value, f"{prefix}{key}.", child)
         else:
             raise ParameterError(

@@ -27,6 +27,15 @@ from quadvmc.interface import BodyState, Observation, rpy_from_matrix
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import LEG_NAMES, RobotParams
 
+__all__ = [
+    "BodyState",
+    "EstimatorParams",
+    "LegOdometryEstimator",
+    "Observation",
+    "quat_to_matrix",
+    "rpy_from_matrix",
+]
+
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of a unit quaternion [w, x, y, z] (MuJoCo's order)."""

@@ -36,6 +36,7 @@ __all__ = [
     "push_direction",
     "reproduce",
     "run",
+    "variant_config",
 ]
 
 Progress = Callable[[str], None]
@@ -323,8 +324,31 @@ PHASE_RUN_AFTER = 3.0
 LATERAL_DIRECTION_DEG = 90.0
 """Direction of the purely lateral push variant (to the left) [deg]."""
 
-NOISE_SEEDS = (1, 2, 3)
-"""Seeds of the trot repeated with sensor noise."""
+NOISE_SEEDS = (1, 2, 3, 4, 5)
+"""Seeds of the trot repeated with sensor noise and perturbed friction."""
+
+VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "none": ("none", {}),
+    "paper-vmc": ("paper-vmc", {}),
+    "paper-vmc-planned": ("paper-vmc", {"desired_speed": "planned", "force_feet": "planned"}),
+    "balance": ("balance", {}),
+}
+"""The controllers ``reproduce`` compares: label -> (registered controller, parameter
+changes). ``paper-vmc`` is the paper's model as we read section 3.3 (the commanded
+walking speed, the feet on the ground); ``paper-vmc-planned`` is 0.1.0's reading
+(the planned instantaneous speed, the feet the clock plans), kept as a variant."""
+
+BASELINE = "none"
+"""The variant the others are compared with ("before optimization")."""
+
+
+def variant_config(base: ExperimentConfig, label: str) -> ExperimentConfig:
+    """``base`` with the controller of a :data:`VARIANTS` entry."""
+    name, changes = VARIANTS[label]
+    cc = base.controller.with_name(name)
+    params = dataclasses.replace(cc.params, **changes)
+    return base.replace(controller=dataclasses.replace(cc, settings={**cc.settings, name: params}))
+
 
 REALISTIC_NOISE = SensorNoise(
     gyro=0.002,  # [rad/s]  MEMS gyro white noise at 1 kHz
@@ -354,8 +378,8 @@ def experiment_configs(
     """
     push = base.push if base.push is not None else PushParams()
     out: dict[str, dict[str, ExperimentConfig]] = {}
-    for ctrl in ("none", "paper-vmc"):
-        c = base.replace(controller=dataclasses.replace(base.controller, name=ctrl))
+    for ctrl in VARIANTS:
+        c = variant_config(base, ctrl)
         out.setdefault("trot", {})[ctrl] = c.replace(push=None)
         long = dataclasses.replace(
             base.sim, duration=max(base.sim.duration, push.start + recovery_time)
@@ -402,7 +426,8 @@ def reproduce(
     recovery_time: float = RECOVERY_TIME,
     phase_run_after: float = PHASE_RUN_AFTER,
 ) -> dict[str, Any]:
-    """Both experiments of section 5 with both controllers; writes report.md and figures.
+    """Both experiments of section 5 with every controller of :data:`VARIANTS`;
+    writes report.md and figures.
 
     Layout: ``DIR/<experiment>/<controller>/`` (config.toml, log.csv,
     metrics.json, figures), ``DIR/figures/`` (figures 5-8), ``DIR/results.json``
@@ -458,9 +483,9 @@ def reproduce(
                 say(f"[{i + 1}/{len(tasks)}] {key[0]} / {key[1]}: {state}")
     summary: dict[str, Any] = {}
     for exp in ("trot", "push", "push_lateral"):
-        summary[exp] = {ctrl: results[(exp, ctrl)] for ctrl in ("none", "paper-vmc")}
+        summary[exp] = {ctrl: results[(exp, ctrl)] for ctrl in VARIANTS}
     phases: dict[str, Any] = {}
-    for ctrl in ("none", "paper-vmc"):
+    for ctrl in VARIANTS:
         fell = [bool(results[(f"push_phase_{k}", ctrl)]["fell"]) for k in range(PHASES)]
         phases[ctrl] = {
             "survived": PHASES - sum(fell),
@@ -480,8 +505,9 @@ def reproduce(
             "friction": [perturbed_friction(base, s) for s in NOISE_SEEDS],
             "runs": [results[(f"trot_noise_{s}", ctrl)] for s in NOISE_SEEDS],
         }
-        for ctrl in ("none", "paper-vmc")
+        for ctrl in VARIANTS
     }
+    summary["variants"] = {k: {"controller": v[0], "changes": v[1]} for k, v in VARIANTS.items()}
     summary["config"] = base.to_dict()
     summary["timing"] = {"wall_s": time.perf_counter() - t0, "workers": n_workers}
     say("writing figures and report")
@@ -498,8 +524,8 @@ def _figures_and_report(root: Path, summary: dict[str, Any]) -> None:
 
     figs = root / "figures"
     figs.mkdir(exist_ok=True)
-    trot = {c: read_csv(root / "trot" / c / "log.csv") for c in ("none", "paper-vmc")}
-    push = {c: read_csv(root / "push" / c / "log.csv") for c in ("none", "paper-vmc")}
+    trot = {c: read_csv(root / "trot" / c / "log.csv") for c in VARIANTS}
+    push = {c: read_csv(root / "push" / c / "log.csv") for c in VARIANTS}
     p = summary["push"]["none"]["push"] or {}
     window = (p.get("start_s", 0.0), p.get("start_s", 0.0) + p.get("duration_s", 0.0))
     save_figure_5(trot, figs / "fig5_attitude_trot.png")

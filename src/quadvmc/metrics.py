@@ -9,7 +9,8 @@ Definitions (also in docs/experiments.md):
 * ``push_*_range_*`` (push runs): the same four ranges from the push's start on.
 * ``steady_*_range_*``: the same four ranges from ``steady_start`` (the end of
   the ramp plus one gait cycle) on: the steady trot, without the start-up transient.
-* ``yaw_final_deg``: heading at the end (no controller here controls yaw).
+* ``yaw_final_deg``: heading at the end; ``lateral_offset_end_mm`` the lateral
+  CoM deviation from the planned path at the end (the drift).
 * ``distance_m``: forward CoM displacement x(end) - x(0); ``planned_distance_m``
   the plan's over the same time.
 * ``recovery_lateral_s``, ``recovery_vertical_s`` (push runs): each signal is
@@ -120,6 +121,7 @@ def compute_metrics(
         "yaw_final_deg": float(math.degrees(series["yaw"][-1]))
         if "yaw" in series and len(t)
         else None,
+        "lateral_offset_end_mm": float(1000.0 * dy[-1]) if len(t) else None,
         "duration_s": float(t[-1]) if len(t) else 0.0,
         "metrics_start_s": metrics_start,
         "fell": bool(fell),

@@ -39,10 +39,12 @@ Log = Mapping[str, np.ndarray]
 """One run log: column name -> 1-D array (see :data:`quadvmc.logs.COLUMNS`)."""
 
 CONTROLLER_LABELS: dict[str, str] = {
-    "none": "none (position control)",
-    "paper-vmc": "paper-vmc (virtual spring-damper)",
+    "none": "position control",
+    "paper-vmc": "virtual spring-damper",
+    "paper-vmc-planned": "virtual spring-damper, planned speed",
+    "balance": "wrench + force QP + foot placement",
 }
-"""Legend text for the known controller keys; other keys are shown as they are."""
+"""Legend text for the keys ``reproduce`` compares; other keys are shown as they are."""
 
 DPI = 120
 """Resolution [dots per inch] of the saved PNG files."""
@@ -63,11 +65,7 @@ _EARLY_END_PERIODS = 1.5
 
 def controller_label(key: str) -> str:
     """Legend text of a controller key: ``"none"`` -> ``"none (position control)"``."""
-    return CONTROLLER_LABELS.get(key, key)
-
-
-# --------------------------------------------------------------------------------------
-# Input checks
+    return f"{key} ({CONTROLLER_LABELS[key]})" if key in CONTROLLER_LABELS else key
 
 
 def _check_logs(
@@ -183,7 +181,7 @@ def _ended_early(
 
 
 def _colors(keys: Sequence[str]) -> dict[str, str]:
-    fixed = {"none": "tab:blue", "paper-vmc": "tab:red"}
+    fixed = {"none": "tab:blue", "paper-vmc": "tab:red", "balance": "tab:green"}
     cycle = ["tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
     out: dict[str, str] = {}
     i = 0

@@ -426,6 +426,7 @@ def _spread(values: Sequence[float], digits: int) -> str:
 def _noise_section(noise: Mapping[str, Any], baseline: str, controller: str) -> list[str]:
     """The trot repeated with sensor noise: mean (min … max) over the seeds."""
     order = [c for c in (baseline, controller) if isinstance(noise.get(c), Mapping)]
+    order += [c for c in noise if c not in order and isinstance(noise.get(c), Mapping)]
     if not order:
         return []
     first = noise[order[0]]
@@ -460,6 +461,66 @@ def _noise_section(noise: Mapping[str, Any], baseline: str, controller: str) -> 
         runs = noise[c].get("runs") or []
         fell_row.append(f"{sum(1 for m in runs if m.get('fell'))} of {len(runs)}")
     rows.append(fell_row)
+    lines += _table(["quantity", *order], rows)
+    lines.append("")
+    return lines
+
+
+_ALL_ROWS = (
+    ("trot", "steady_roll_range_deg", "trot: roll width, steady [deg]", "span", 2),
+    ("trot", "steady_pitch_range_deg", "trot: pitch width, steady [deg]", "span", 2),
+    ("trot", "steady_vertical_range_mm", "trot: height width, steady [mm]", "span", 1),
+    ("trot", "lateral_offset_end_mm", "trot: lateral position at the end [mm]", "value", 0),
+    ("trot", "yaw_final_deg", "trot: heading at the end [deg]", "value", 2),
+    ("trot", "distance_ratio", "trot: distance / plan", "value", 3),
+    ("push", "push_roll_range_deg", "seeded push: roll range width [deg]", "span", 2),
+    ("push", "push_pitch_range_deg", "seeded push: pitch range width [deg]", "span", 2),
+    ("push_lateral", "push_roll_range_deg", "lateral push: roll range width [deg]", "span", 2),
+)
+
+
+def _all_controllers_section(results: Mapping[str, Any], baseline: str) -> list[str]:
+    """Every compared controller side by side, with its change against the baseline."""
+    trot = results.get("trot")
+    if not isinstance(trot, Mapping) or len(trot) < 2:
+        return []
+    order = [baseline] if baseline in trot else []
+    order += [c for c in trot if c not in order]
+    lines = [
+        "## Every controller (ours)",
+        "",
+        "One run each (the seeds above give the spread); widths are max − min, "
+        "in brackets the change against `" + baseline + "`.",
+        "",
+    ]
+    rows: list[list[str]] = []
+    for exp, key, label, kind, digits in _ALL_ROWS:
+        by_ctrl = results.get(exp)
+        if not isinstance(by_ctrl, Mapping):
+            continue
+        row = [label]
+        base_v: float | None = None
+        for c in order:
+            m = by_ctrl.get(c) or {}
+            v = m.get(key)
+            if key == "distance_ratio":
+                d, dp = m.get("distance_m"), m.get("planned_distance_m")
+                v = d / dp if _is_number(d) and _is_number(dp) and dp else None
+            if kind == "span":
+                r = _as_range(v)
+                v = None if r is None else r[1] - r[0]
+            if not _is_number(v):
+                row.append(DASH if not m.get("fell") else "fell")
+                continue
+            text = f"{float(v):.{digits}f}"
+            if m.get("fell"):
+                text += " (fell)"
+            if c == baseline:
+                base_v = float(v)
+            elif kind == "span" and base_v:
+                text += f" ({100.0 * (float(v) - base_v) / base_v:+.0f} %)"
+            row.append(text)
+        rows.append(row)
     lines += _table(["quantity", *order], rows)
     lines.append("")
     return lines
@@ -543,6 +604,7 @@ def build_report(
         lines += _phase_section(results["push_phases"], baseline, controller)
     if isinstance(results.get("trot_noise"), Mapping) and results["trot_noise"]:
         lines += _noise_section(results["trot_noise"], baseline, controller)
+    lines += _all_controllers_section(results, baseline)
     lines += ["## What differs and why", ""]
     if notes:
         for note in notes:

@@ -59,6 +59,9 @@ class BodyGains:
 
     Attributes:
         kd_x: Forward speed gain [1/s] (toward the commanded speed).
+        kp_x: Forward position gain [1/s^2] toward the integral of the commanded
+            speed (keeps the distance walked on plan).
+        max_x_error: Saturation of the forward position error [m].
         kp_y: Lateral position stiffness [1/s^2].
         kd_y: Lateral velocity damping [1/s].
         max_y_error: Saturation of the lateral position error [m].
@@ -72,6 +75,8 @@ class BodyGains:
     """
 
     kd_x: float = 15.0
+    kp_x: float = 10.0
+    max_x_error: float = 0.1
     kp_y: float = 30.0
     kd_y: float = 10.0
     max_y_error: float = 0.1
@@ -192,11 +197,16 @@ def composite_inertia(robot: RobotParams, stance_height: float) -> tuple[float, 
         hx, hy, hz = robot.hip_position(leg).tolist()
         S = stance_height
         l1 = robot.l1
-        seg = ((robot.hip_link, hz - l1 / 2), (robot.thigh, hz - l1 - (S - l1) / 4))
-        seg += ((robot.calf, hz - l1 - 3 * (S - l1) / 4),)
+        seg = (
+            (robot.hip_link, hz - l1 / 2),
+            (robot.thigh, hz - l1 - (S - l1) / 4),
+            (robot.calf, hz - l1 - 3 * (S - l1) / 4),
+        )
         for link, z in seg:
             m = link.mass
-            I += np.array(link.inertia) + m * np.array((hy * hy + z * z, hx * hx + z * z, hx * hx + hy * hy))
+            I += np.array(link.inertia) + m * np.array(
+                (hy * hy + z * z, hx * hx + z * z, hx * hx + hy * hy)
+            )
     return float(I[0]), float(I[1]), float(I[2])
 
 
@@ -264,6 +274,8 @@ class BalanceController:
     def _reset_legs(self) -> None:
         self.phase = [STANCE] * 4
         self.planned_prev = [True] * 4
+        self.x_cmd = 0.0
+        self._t_prev = 0.0
         self.t_event = [0.0] * 4
         self.anchor_w: list[tuple[float, float, float] | None] = [None] * 4
         self.lift_s: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * 4
@@ -271,6 +283,8 @@ class BalanceController:
 
     def reset(self, p0: np.ndarray) -> None:
         self.state.reset(p0)
+        self._reset_legs()
+        self.x_cmd = float(p0[0])
         self.contacts.reset()
         self.qp.reset()
         self._reset_legs()
@@ -337,7 +351,11 @@ class BalanceController:
         # 3. desired wrench (heading frame), then world axes
         G = p.gains
         m = self.mass
-        a_x = G.kd_x * (v_cmd - v_fwd)
+        dt = t - self._t_prev if self.q_prev is not None else 0.0
+        self.x_cmd += v_cmd * dt
+        x_fwd = cy * px + sy * py
+        e_x = max(-G.max_x_error, min(G.max_x_error, self.x_cmd - x_fwd))
+        a_x = G.kd_x * (v_cmd - v_fwd) + G.kp_x * e_x
         e_y = max(-G.max_y_error, min(G.max_y_error, -y_lat)) if p.use_drift_correction else 0.0
         a_y = G.kp_y * e_y + G.kd_y * (0.0 - v_lat)
         a_z = G.kp_z * (self.z_des - pz) + G.kd_z * (0.0 - vz) + self.g

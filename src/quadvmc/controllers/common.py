@@ -169,7 +169,9 @@ class PlannedTrot:
         self._t_prev = t
         return q_des, qd_des
 
-    def trusted_stance(self, t: float, stance: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+    def trusted_stance(
+        self, t: float, stance: np.ndarray, window: tuple[float, float]
+    ) -> np.ndarray:
         """Planned stance feet trusted to be still: not near touch-down or lift-off."""
         g = self.gait
         if t < g.gait.stand_time:

@@ -52,7 +52,10 @@ class StandController:
         legs = [LegKinematics(robot, n) for n in LEG_NAMES]
         # the ground pushes each foot up with f_up, so the leg pushes down: tau = -J^T f_up
         self.tau = np.array(
-            [-leg.foot_position_and_jacobian(q)[1].T @ f_up for leg, q in zip(legs, self.q_des)]
+            [
+                -leg.foot_position_and_jacobian(q)[1].T @ f_up
+                for leg, q in zip(legs, self.q_des, strict=True)
+            ]
         )
 
     def reset(self, p0: np.ndarray) -> None:

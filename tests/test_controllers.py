@@ -1,4 +1,5 @@
-"""Controllers: the virtual spring-damper's wrench and torques, gains, the trot controller.
+"""Controllers: the registry, the virtual spring-damper's wrench and torques, gains,
+the position and paper-vmc controllers.
 
 No MuJoCo here: the controller is driven with synthetic observations.
 """
@@ -10,16 +11,17 @@ import math
 import numpy as np
 import pytest
 
-from quadvmc.control import (
-    ControllerParams,
-    TrotController,
+from quadvmc.controllers import ControllerConfig, controller_names, make_controller
+from quadvmc.controllers.paper_vmc import (
+    PaperVmcController,
+    PaperVmcParams,
     VirtualSpringDamper,
     VmcGains,
-    make_controller,
 )
+from quadvmc.controllers.position import PositionController
 from quadvmc.errors import ParameterError
-from quadvmc.estimation import BodyState, Observation
 from quadvmc.gait import GaitParams
+from quadvmc.interface import BodyState, Controller, Observation
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import LEG_NAMES, RobotParams
 from quadvmc.quadruped import Quadruped
@@ -173,38 +175,55 @@ def test_from_paper_rejects_a_vertical_element_with_a_parameter_error() -> None:
 def test_gains_reject_bad_values_naming_the_field(name: str, value: float) -> None:
     with pytest.raises(ParameterError) as exc:
         VmcGains(**{name: value})
-    assert exc.value.field == f"vmc.{name}"
-    assert f"vmc.{name}" in str(exc.value)
+    assert exc.value.field == f"gains.{name}"
+    assert f"gains.{name}" in str(exc.value)
 
 
 def test_controller_params_validate_their_fields() -> None:
     with pytest.raises(ParameterError) as exc:
-        ControllerParams(foot_frame="body")
-    assert exc.value.field == "controller.foot_frame" and exc.value.value == "body"
+        PaperVmcParams(foot_frame="body")
+    assert exc.value.field == "foot_frame" and exc.value.value == "body"
     with pytest.raises(ParameterError) as exc:
-        ControllerParams(state_source="oracle")
+        ControllerConfig(state_source="oracle")
     assert exc.value.field == "controller.state_source" and "oracle" in str(exc.value)
     with pytest.raises(ParameterError) as exc:
-        ControllerParams(name="mpc")
-    assert "mpc" in str(exc.value)
+        ControllerConfig(name="mpc")
+    assert "mpc" in str(exc.value) and "balance" in str(exc.value)
 
 
 def test_make_controller_rejects_an_unknown_name(robot: RobotParams) -> None:
     with pytest.raises(ParameterError) as exc:
         make_controller("pid", robot, GaitParams())
-    assert exc.value.field == "controller"
+    assert exc.value.field == "controller.name"
     assert "pid" in str(exc.value)
 
 
 def test_make_controller_overrides_the_name_only(robot: RobotParams) -> None:
-    params = ControllerParams(name="none", foot_frame="measured-attitude")
-    c = make_controller("paper-vmc", robot, GaitParams(), params)
-    assert c.name == "paper-vmc" and c.vmc is not None
+    cfg = ControllerConfig(
+        name="none", settings={"paper-vmc": PaperVmcParams(foot_frame="measured-attitude")}
+    )
+    c = make_controller("paper-vmc", robot, GaitParams(), cfg)
+    assert isinstance(c, PaperVmcController) and c.name == "paper-vmc"
     assert c.params.foot_frame == "measured-attitude"
 
 
+def test_every_registered_controller_has_the_interface(robot: RobotParams) -> None:
+    assert {"none", "paper-vmc", "balance", "stand"} <= set(controller_names())
+    for name in controller_names():
+        c = make_controller(name, robot, GaitParams())
+        assert isinstance(c, Controller)
+        c.reset(np.zeros(3))
+        assert len(c.log_values()) == len(c.log_channels)
+        assert isinstance(c.statistics(), dict)
+
+
 # --------------------------------------------------------------- trot controller
-def synthetic_obs(robot: RobotParams, t: float, truth: BodyState | None = None) -> Observation:
+def synthetic_obs(
+    robot: RobotParams,
+    t: float,
+    truth: BodyState | None = None,
+    foot_force: np.ndarray | None = None,
+) -> Observation:
     """A level, still trunk with the legs at the nominal stance."""
     return Observation(
         t=t,
@@ -213,22 +232,25 @@ def synthetic_obs(robot: RobotParams, t: float, truth: BodyState | None = None) 
         acc=np.array([0.0, 0.0, 9.81]),
         q=nominal_q(robot),
         qd=np.zeros((4, 3)),
+        foot_force=np.full(4, 200.0) if foot_force is None else foot_force,
         truth=truth,
     )
 
 
-def planned_q(ctrl: TrotController, t: float) -> np.ndarray:
+def planned_q(ctrl: PositionController | PaperVmcController, t: float) -> np.ndarray:
     p_h = ctrl.gait.foot_targets(t)[0]
-    return np.array([leg.ik(p_h[i], check_limits=False) for i, leg in enumerate(ctrl.legs)])
+    return np.array([leg.ik(p_h[i], check_limits=False) for i, leg in enumerate(ctrl.trot.legs)])
 
 
 def test_position_control_tracks_the_planned_feet(robot: RobotParams) -> None:
     gait = GaitParams()
     ctrl = make_controller("none", robot, gait)
+    assert isinstance(ctrl, PositionController)
     t_walk = gait.stand_time + 0.25
     for t in (0.0, 0.5, t_walk, t_walk + 0.001):
         cmd = ctrl.step(synthetic_obs(robot, t))
         assert np.all(cmd.tau_ff == 0.0)
+        assert cmd.kp is None and cmd.kd is None  # the model's servo gains
         assert cmd.q_des == pytest.approx(planned_q(ctrl, t), abs=1e-12)
     # standing: the planned feet are the nominal stance
     assert planned_q(ctrl, 0.0) == pytest.approx(nominal_q(robot), abs=1e-12)
@@ -238,24 +260,39 @@ def test_position_control_tracks_the_planned_feet(robot: RobotParams) -> None:
     assert np.any(np.abs(cmd.qd_des) > 0.01)
 
 
-def test_paper_vmc_pushes_back_with_the_stance_legs_only(robot: RobotParams) -> None:
+def paper_vmc(robot: RobotParams, gait: GaitParams, **params: object) -> PaperVmcController:
+    cfg = ControllerConfig(
+        name="paper-vmc",
+        state_source="ground-truth",
+        settings={"paper-vmc": PaperVmcParams(**params)},  # type: ignore[arg-type]
+    )
+    c = make_controller(None, robot, gait, cfg)
+    assert isinstance(c, PaperVmcController)
+    return c
+
+
+@pytest.mark.parametrize("force_feet", ["contact", "planned"])
+def test_paper_vmc_pushes_back_with_the_stance_legs_only(
+    robot: RobotParams, force_feet: str
+) -> None:
     gait = GaitParams()
-    params = ControllerParams(name="paper-vmc", state_source="ground-truth")
-    ctrl = TrotController(robot, gait, params)
+    ctrl = paper_vmc(robot, gait, force_feet=force_feet)
     t = gait.stand_time + 0.25  # middle of the first half cycle
     stance = ctrl.gait.in_stance(t)
     assert stance.tolist() == [False, True, False, True]  # RF + LH swing
+    v_des = ctrl.gait.commanded_speed(t)
     truth = BodyState(
         p=np.array([0.0, 0.0, ctrl.z_des]),
-        v=np.array([ctrl.gait.body_velocity(t), 0.3, 0.0]),  # drifting left
+        v=np.array([v_des, 0.3, 0.0]),  # drifting left
         R=np.eye(3),
         omega=np.zeros(3),
     )
-    cmd = ctrl.step(synthetic_obs(robot, t, truth))
+    # the foot sensors agree with the plan
+    cmd = ctrl.step(synthetic_obs(robot, t, truth, np.where(stance, 300.0, 0.0)))
     assert np.all(cmd.tau_ff[~stance] == 0.0)
     assert np.all(np.abs(cmd.tau_ff[stance]).max(axis=1) > 1.0)
     # the wrench pushes the body right; the stance feet push the ground left (+y)
-    assert ctrl.last_wrench[4] == pytest.approx(-ctrl.params.vmc.kd_y * 0.3)
+    assert ctrl.last_wrench[4] == pytest.approx(-ctrl.params.gains.kd_y * 0.3)
     q = nominal_q(robot)
     for i in np.nonzero(stance)[0]:
         _, J_v = ctrl.legs[i].foot_position_and_jacobian(q[i])
@@ -265,24 +302,49 @@ def test_paper_vmc_pushes_back_with_the_stance_legs_only(robot: RobotParams) -> 
     assert cmd.q_des == pytest.approx(planned_q(ctrl, t), abs=1e-12)
 
 
+def test_paper_vmc_shares_the_wrench_over_the_feet_that_touch(robot: RobotParams) -> None:
+    """force_feet = "contact": a planned-stance foot the sensor finds in the air
+    gets nothing, and the other stance foot carries the whole force."""
+    gait = GaitParams()
+    ctrl = paper_vmc(robot, gait)
+    t = gait.stand_time + 0.25
+    truth = BodyState(np.array([0.0, 0.0, ctrl.z_des]), np.array([0.0, 0.3, 0.0]),
+                      np.eye(3), np.zeros(3))  # fmt: skip
+    # LF (1) and RH (3) are planned in stance; only RH touches
+    cmd = ctrl.step(synthetic_obs(robot, t, truth, np.array([0.0, 0.0, 0.0, 300.0])))
+    assert np.all(cmd.tau_ff[:3] == 0.0)
+    _, J_v = ctrl.legs[3].foot_position_and_jacobian(nominal_q(robot)[3])
+    g = np.linalg.solve(J_v.T, cmd.tau_ff[3])
+    assert g[1] == pytest.approx(-ctrl.last_wrench[4], rel=1e-9)
+
+
+def test_paper_vmc_damps_toward_the_commanded_or_the_planned_speed(robot: RobotParams) -> None:
+    gait = GaitParams()
+    t = gait.stand_time + gait.ramp_time + 0.1  # ramped, early in a half cycle
+    for option, speed in (("commanded", "commanded_speed"), ("planned", "body_velocity")):
+        ctrl = paper_vmc(robot, gait, desired_speed=option)
+        truth = BodyState(np.array([0.0, 0.0, ctrl.z_des]), np.zeros(3), np.eye(3), np.zeros(3))
+        ctrl.step(synthetic_obs(robot, t, truth))
+        v_des = getattr(ctrl.gait, speed)(t)
+        assert ctrl.last_wrench[3] == pytest.approx(ctrl.params.gains.kd_x * v_des)
+    assert ctrl.gait.commanded_speed(t) == pytest.approx(gait.average_speed)
+    assert ctrl.gait.body_velocity(t) != pytest.approx(gait.average_speed, rel=0.05)
+
+
 def test_paper_vmc_with_ground_truth_needs_the_truth(robot: RobotParams) -> None:
-    ctrl = TrotController(
-        robot, GaitParams(), ControllerParams(name="paper-vmc", state_source="ground-truth")
-    )
+    ctrl = paper_vmc(robot, GaitParams())
     with pytest.raises(ParameterError) as exc:
         ctrl.step(synthetic_obs(robot, 0.1, truth=None))
     assert exc.value.field == "observation.truth"
 
 
-def test_paper_vmc_at_the_planned_state_adds_no_torque(robot: RobotParams) -> None:
+def test_paper_vmc_at_the_desired_state_adds_no_torque(robot: RobotParams) -> None:
     gait = GaitParams()
-    ctrl = TrotController(
-        robot, gait, ControllerParams(name="paper-vmc", state_source="ground-truth")
-    )
+    ctrl = paper_vmc(robot, gait)
     t = gait.stand_time + 0.1
     truth = BodyState(
         np.array([0.0, 0.0, ctrl.z_des]),
-        np.array([ctrl.gait.body_velocity(t), 0.0, 0.0]),
+        np.array([ctrl.gait.commanded_speed(t), 0.0, 0.0]),
         np.eye(3),
         np.zeros(3),
     )
