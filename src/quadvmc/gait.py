@@ -77,7 +77,7 @@ import numpy.typing as npt
 from quadvmc.errors import ParameterError, as_array, check_nonnegative, check_positive
 from quadvmc.params import LEG_NAMES, RobotParams
 
-STANCE_PROFILES: tuple[str, ...] = ("cycloid", "linear")
+STANCE_PROFILES: tuple[str, ...] = ("cycloid", "linear", "blend")
 """Known stance profiles of :class:`GaitParams`."""
 
 SWING_PAIRS: tuple[tuple[str, str], tuple[str, str]] = (("RF", "LH"), ("LF", "RH"))
@@ -126,7 +126,11 @@ class GaitParams:
         ramp_time: Time [s] over which S and H grow from 0 to full (may be 0). The
             default 3 s: with 1 s (two half steps) the paper's robot falls over
             sideways within two seconds in our simulation.
-        stance_profile: ``"cycloid"`` (eq. 44) or ``"linear"`` (constant body speed).
+        stance_profile: ``"cycloid"`` (eq. 44), ``"linear"`` (constant body speed) or
+            ``"blend"`` (their mix by ``stance_blend``).
+        stance_blend: For ``"blend"``: the cycloid's share alpha in [0, 1] of the
+            body profile b(u) = u/T - alpha sin(2 pi u/T) / (2 pi): the body speed
+            swings between (1 - alpha) and (1 + alpha) times the average.
 
     Raises:
         ParameterError: For a non-positive or non-finite value, an unknown
@@ -141,12 +145,15 @@ class GaitParams:
     stand_time: float = 1.0
     ramp_time: float = 3.0
     stance_profile: str = "cycloid"
+    stance_blend: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("swing_time", "stance_time", "lift_height", "stance_height"):
             check_positive(name, getattr(self, name))
         for name in ("step_length", "stand_time", "ramp_time"):
             check_nonnegative(name, getattr(self, name))
+        if not _is_real(self.stance_blend) or not 0.0 <= float(self.stance_blend) <= 1.0:
+            raise ParameterError("stance_blend", self.stance_blend, "expected 0 ... 1")
         if self.stance_profile not in STANCE_PROFILES:
             raise ParameterError(
                 "stance_profile", self.stance_profile, f"expected one of {STANCE_PROFILES}"
@@ -410,7 +417,9 @@ class TrotGait:
 
         self._T_half = gait.swing_time
         self._stand = gait.stand_time
-        self._linear = gait.stance_profile == "linear"
+        self._alpha = {"cycloid": 1.0, "linear": 0.0}.get(
+            gait.stance_profile, float(gait.stance_blend)
+        )
         self._hips = [tuple(float(v) for v in robot.hip_position(leg)) for leg in LEG_NAMES]
         self._z_stance = -gait.stance_height
         self._stand_targets = (
@@ -484,10 +493,15 @@ class TrotGait:
     def _body_profile(self, u: float) -> tuple[float, float, float]:
         """Normalised body advance b(u) in [0, 1] and its derivatives."""
         T = self._T_half
-        if self._linear:
+        a = self._alpha
+        if a == 0.0:
             return u / T, 1.0 / T, 0.0
         w = _TWO_PI * u / T
-        return u / T - math.sin(w) / _TWO_PI, (1.0 - math.cos(w)) / T, _TWO_PI * math.sin(w) / T**2
+        return (
+            u / T - a * math.sin(w) / _TWO_PI,
+            (1.0 - a * math.cos(w)) / T,
+            a * _TWO_PI * math.sin(w) / T**2,
+        )
 
     # -------------------------------------------------------------- queries
     @property
@@ -642,7 +656,8 @@ def _check_reach(gait: GaitParams, robot: RobotParams) -> None:
     """
     reach_max = robot.l2 + robot.l3
     reach_min = abs(robot.l2 - robot.l3)
-    x_far = (_LINEAR_SWING_REACH if gait.stance_profile == "linear" else 0.5) * gait.step_length
+    # the linear profile's swing overshoot bounds every blend's (conservative)
+    x_far = (0.5 if gait.stance_profile == "cycloid" else _LINEAR_SWING_REACH) * gait.step_length
     far = math.hypot(x_far, gait.stance_height - robot.l1)
     near = gait.stance_height - gait.lift_height - robot.l1
     if far > reach_max:

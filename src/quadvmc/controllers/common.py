@@ -18,6 +18,9 @@ from quadvmc.params import LEG_NAMES, RobotParams
 FOOT_FRAMES = ("planned", "measured-attitude")
 """How planned feet in {h} become targets in {s} (see :class:`PlannedTrot`)."""
 
+SAG_LIMIT = 0.05
+"""Largest swing-height correction [m] of :meth:`PlannedTrot._swing_to_ground`."""
+
 STATE_CHANNELS: tuple[str, ...] = ("est_vx", "est_vy", "est_vz", "est_z")
 """Log channels of the body state a controller acts on."""
 
@@ -124,11 +127,14 @@ class PlannedTrot:
     errors are not resisted by the servos.
     """
 
-    def __init__(self, robot: RobotParams, gait: TrotGait, foot_frame: str) -> None:
+    def __init__(
+        self, robot: RobotParams, gait: TrotGait, foot_frame: str, swing_to_ground: bool = False
+    ) -> None:
         if foot_frame not in FOOT_FRAMES:
             raise ParameterError("foot_frame", foot_frame, f"expected one of {FOOT_FRAMES}")
         self.gait = gait
         self.foot_frame = foot_frame
+        self.swing_to_ground = swing_to_ground
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
         self._q_prev: np.ndarray | None = None
         self._t_prev = 0.0
@@ -141,6 +147,8 @@ class PlannedTrot:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(q_des, qd_des) (4, 3) at time t; qd_des by differencing successive set-points."""
         p_h, _, _ = self.gait.foot_targets(t)
+        if self.swing_to_ground:
+            p_h = self._swing_to_ground(t, p_h, q_meas)
         if self.foot_frame == "measured-attitude" and rpy is not None:
             roll, pitch, _ = rpy
             cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
@@ -168,6 +176,29 @@ class PlannedTrot:
         self._q_prev = q_des
         self._t_prev = t
         return q_des, qd_des
+
+    def _swing_to_ground(self, t: float, p_h: np.ndarray, q_meas: np.ndarray) -> np.ndarray:
+        """Shift the swing feet by the stance legs' measured compression (encoders only).
+
+        A position servo carries the weight only with a position error, so the body
+        stands lower than planned (the sag) and a swing planned to end at -S0 meets
+        the ground early, while still moving. The sag is the mean height of the
+        stance feet in {s} above their planned height; the swing trajectory is raised
+        by it, so the swing ends where the foot really meets the ground.
+        """
+        stance = self.gait.in_stance(t)
+        if stance.all():
+            return p_h
+        qq = q_meas.tolist()
+        sag, n = 0.0, 0
+        for i, leg in enumerate(self.legs):
+            if stance[i]:
+                sag += leg.pj_scalar(*qq[i])[2] - float(p_h[i, 2])
+                n += 1
+        sag = max(-SAG_LIMIT, min(SAG_LIMIT, sag / n))
+        out = p_h.copy()
+        out[~stance, 2] += sag
+        return out
 
     def trusted_stance(
         self, t: float, stance: np.ndarray, window: tuple[float, float]

@@ -9,14 +9,16 @@ BalanceCtrl, with our weights) is::
     s.t.   |f_x,i| <= mu f_z,i,  |f_y,i| <= mu f_z,i           (friction pyramid)
            fz_min <= f_z,i <= fz_max  (stance),   f_i = 0  (swing)
 
-over the stance feet's forces; one ProxQP dense solver object per number of
-stance feet is built once, then updated and warm-started every tick. A solve that does not reach
-``PROXQP_SOLVED``, returns non-finite values or violates the constraints falls
-back to :func:`fallback_forces` and is counted.
+over the stance feet's forces; one DAQP workspace per number of stance feet is
+set up once, then updated every tick (its active set carries over: a warm start).
+A solve that does not end optimal, returns non-finite values or violates the
+constraints falls back to :func:`fallback_forces` and is counted.
 
-ProxQP (``proxsuite``, BSD-2-Clause) is used for its speed with a reused solver
-(about 12 us for this size, ``../shared/notes/anchors.md``) and its licence;
-quadprog is faster to call but GPL.
+DAQP (``daqp``, MIT, a dual active-set solver) was chosen for speed with a reused
+workspace (about 7 us for two feet on the reference machine), its licence, and
+because it is deterministic: ProxQP (BSD-2) was tried first and its results
+differed by ~1e-8 N between two solver objects fed the same problems, which the
+chaotic trot turns into different runs for the same seed. quadprog is GPL.
 """
 
 from __future__ import annotations
@@ -52,7 +54,6 @@ class ForceQpParams:
         fz_min: Least normal force of a stance foot [N] (keeps it loaded).
         fz_max: Largest normal force of a stance foot [N].
         max_iter: Solver iteration limit.
-        eps_abs: Solver absolute tolerance.
     """
 
     moment_weights: tuple[float, float, float] = (450.0, 450.0, 450.0)
@@ -63,7 +64,6 @@ class ForceQpParams:
     fz_min: float = 10.0
     fz_max: float = 800.0
     max_iter: int = 200
-    eps_abs: float = 1e-6
 
     def __post_init__(self) -> None:
         for name in ("moment_weights", "force_weights"):
@@ -82,7 +82,6 @@ class ForceQpParams:
             raise ParameterError("qp.fz_min", self.fz_min, f"exceeds fz_max {self.fz_max}")
         if not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ParameterError("qp.max_iter", self.max_iter, "expected a positive integer")
-        check_positive("qp.eps_abs", self.eps_abs)
 
 
 def friction_pyramid(mu: float, n: int = N_FEET) -> np.ndarray:
@@ -147,15 +146,14 @@ class ForceDistributionQP:
     """
 
     def __init__(self, params: ForceQpParams) -> None:
-        from proxsuite import proxqp
+        import daqp
 
         self.params = params
-        self._proxqp = proxqp
+        self._daqp = daqp
         self._S = np.array((*params.moment_weights, *params.force_weights))
         self._solvers: dict[int, Any] = {}
         self._ready: dict[int, bool] = {}
         self._C = {n: friction_pyramid(params.mu, n) for n in range(1, N_FEET + 1)}
-        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
         self.f_prev = np.zeros((N_FEET, 3))
         self.solves = 0
         self.fallbacks = 0
@@ -164,13 +162,7 @@ class ForceDistributionQP:
     def _solver(self, n: int) -> Any:
         qp = self._solvers.get(n)
         if qp is None:
-            proxqp = self._proxqp
-            qp = proxqp.dense.QP(3 * n, 0, 5 * n)
-            st = qp.settings
-            st.eps_abs = self.params.eps_abs
-            st.eps_rel = 0.0
-            st.max_iter = self.params.max_iter
-            st.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            qp = self._daqp.Model()
             self._solvers[n] = qp
             self._ready[n] = False
         return qp
@@ -225,13 +217,14 @@ class ForceDistributionQP:
         u_[4::5] = hi / s
         qp = self._solver(n)
         if not self._ready[n]:
-            qp.init(H, g, None, None, C, l_, u_)
+            qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))
+            qp.settings = {"iter_limit": self.params.max_iter}
             self._ready[n] = True
         else:
-            qp.update(H=H, g=g, l=l_, u=u_)
-        qp.solve()
-        x = qp.results.x * s
-        ok = qp.results.info.status == self._solved and bool(np.all(np.isfinite(x)))
+            qp.update(H=H, f=g, bupper=u_, blower=l_)
+        xs, _, flag, _ = qp.solve()
+        x = np.asarray(xs, dtype=float) * s
+        ok = flag > 0 and bool(np.all(np.isfinite(x)))
         if ok:
             viol = C @ x
             tol = 1e-3 * max(1.0, float(np.max(np.abs(x))))
@@ -240,7 +233,7 @@ class ForceDistributionQP:
             self.fallbacks += 1
             self.last_status = "fallback"
             out = fallback_forces(wrench[3:], stance, p.mu, lo, hi)
-            self._ready[n] = False  # the failed solve must not seed the next warm start
+            self._ready[n] = False  # set up afresh: the failed active set is not reused
         else:
             self.last_status = "solved"
             out[idx] = x.reshape(n, 3)

@@ -1,6 +1,16 @@
 """``none``: joint position control of the planned trot (the paper's "before
-optimization"). The servos track the planned feet through analytic IK; no
-feedforward torque."""
+optimization"). The servos track the planned feet through analytic IK.
+
+Two options, on by default, change what 0.1.0 did (``docs/controllers.md`` says why):
+
+* ``weight_feedforward``: each planned stance leg's joints get the torque that
+  carries its share of the weight (tau = -J_v^T (0, 0, m g / n)), so the servo no
+  longer needs a position error to hold the body up (0.1.0's body stood 7 mm low);
+* ``swing_to_ground``: the swing ends where the foot meets the ground, by the
+  stance legs' measured compression (:meth:`PlannedTrot._swing_to_ground`).
+
+Both read only the joint encoders; no IMU, no estimator.
+"""
 
 from __future__ import annotations
 
@@ -24,11 +34,18 @@ class PositionParams:
     Attributes:
         foot_frame: "planned" or "measured-attitude" (see :class:`PlannedTrot`);
             "measured-attitude" needs the body state, so the estimator runs.
+        weight_feedforward: Stance legs carry their weight share by feedforward.
+        swing_to_ground: The swing ends where the foot meets the ground.
     """
 
     foot_frame: str = "planned"
+    weight_feedforward: bool = True
+    swing_to_ground: bool = True
 
     def __post_init__(self) -> None:
+        for name in ("weight_feedforward", "swing_to_ground"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(name, getattr(self, name), "expected true or false")
         if self.foot_frame not in FOOT_FRAMES:
             raise ParameterError("foot_frame", self.foot_frame, f"expected one of {FOOT_FRAMES}")
 
@@ -44,7 +61,8 @@ class PositionController:
         self.name = cfg.name
         self.params = params
         self.gait = TrotGait(gait, robot)
-        self.trot = PlannedTrot(robot, self.gait, params.foot_frame)
+        self.trot = PlannedTrot(robot, self.gait, params.foot_frame, params.swing_to_ground)
+        self.weight = robot.total_mass * cfg.estimator.gravity
         self.state = StateSource(robot, cfg.state_source, cfg.estimator)
         self._window = cfg.estimator.stance_window
         self._zero = np.zeros((4, 3))
@@ -60,7 +78,18 @@ class PositionController:
             still = self.trot.trusted_stance(t, self.gait.in_stance(t), self._window)
             rpy = self.state.update(obs, still).rpy
         q_des, qd_des = self.trot.set_points(t, obs.q, rpy)
-        return JointCommand(q_des, qd_des, self._zero)
+        if not self.params.weight_feedforward:
+            return JointCommand(q_des, qd_des, self._zero)
+        stance = self.gait.in_stance(t)
+        f_up = self.weight / int(stance.sum())
+        tau = np.zeros((4, 3))
+        qq = obs.q.tolist()
+        for i, leg in enumerate(self.trot.legs):
+            if stance[i]:
+                j = leg.pj_scalar(*qq[i])[3:]
+                # the ground pushes the foot up with f_up: tau = -J_v^T (0, 0, f_up)
+                tau[i] = (-j[6] * f_up, -j[7] * f_up, -j[8] * f_up)
+        return JointCommand(q_des, qd_des, tau)
 
     def log_values(self) -> list[float]:
         return []
