@@ -18,7 +18,7 @@ from quadvmc.controllers.paper_vmc import (
     VirtualSpringDamper,
     VmcGains,
 )
-from quadvmc.controllers.position import PositionController
+from quadvmc.controllers.position import PositionController, PositionParams
 from quadvmc.errors import ParameterError
 from quadvmc.gait import GaitParams
 from quadvmc.interface import BodyState, Controller, Observation
@@ -244,7 +244,10 @@ def planned_q(ctrl: PositionController | PaperVmcController, t: float) -> np.nda
 
 def test_position_control_tracks_the_planned_feet(robot: RobotParams) -> None:
     gait = GaitParams()
-    ctrl = make_controller("none", robot, gait)
+    cfg = ControllerConfig(
+        settings={"none": PositionParams(weight_feedforward=False, swing_to_ground=False)}
+    )
+    ctrl = make_controller("none", robot, gait, cfg)
     assert isinstance(ctrl, PositionController)
     t_walk = gait.stand_time + 0.25
     for t in (0.0, 0.5, t_walk, t_walk + 0.001):
@@ -258,6 +261,48 @@ def test_position_control_tracks_the_planned_feet(robot: RobotParams) -> None:
     q1, q2 = planned_q(ctrl, t_walk), planned_q(ctrl, t_walk + 0.001)
     assert cmd.qd_des == pytest.approx((q2 - q1) / 0.001, rel=1e-9, abs=1e-9)
     assert np.any(np.abs(cmd.qd_des) > 0.01)
+
+
+def test_position_control_feeds_the_weight_forward_on_the_stance_legs(
+    robot: RobotParams,
+) -> None:
+    gait = GaitParams()
+    ctrl = make_controller("none", robot, gait)
+    t = gait.stand_time + 0.25
+    stance = ctrl.gait.in_stance(t)  # type: ignore[attr-defined]
+    cmd = ctrl.step(synthetic_obs(robot, t))
+    assert np.all(cmd.tau_ff[~stance] == 0.0)
+    q = nominal_q(robot)
+    for i in np.nonzero(stance)[0]:
+        _, J_v = LegKinematics(robot, LEG_NAMES[i]).foot_position_and_jacobian(q[i])
+        # the foot pushes the ground down with the leg's share of the weight
+        f_env = np.linalg.solve(J_v.T, cmd.tau_ff[i])
+        assert f_env == pytest.approx([0.0, 0.0, -robot.total_mass * 9.81 / 2], abs=1e-9)
+
+
+def test_swing_to_ground_lowers_the_swing_by_the_measured_sag(robot: RobotParams) -> None:
+    """The stance legs read 10 mm shorter than planned (the body sags): the swing
+    feet's targets come 10 mm up, so the swing ends where the foot meets the ground."""
+    gait = GaitParams()
+    plain = make_controller(
+        "none",
+        robot,
+        gait,
+        ControllerConfig(settings={"none": PositionParams(swing_to_ground=False)}),
+    )
+    ground = make_controller("none", robot, gait)
+    t = gait.stand_time + 0.25
+    stance = plain.gait.in_stance(t)  # type: ignore[attr-defined]
+    legs = legs_of(robot)
+    feet = np.array([leg.foot_position(q) for leg, q in zip(legs, nominal_q(robot), strict=True)])
+    feet[:, 2] += 0.010
+    obs = synthetic_obs(robot, t)
+    obs.q = np.array([leg.ik(p) for leg, p in zip(legs, feet, strict=True)])
+    a, b = plain.step(obs), ground.step(obs)
+    for i in range(4):
+        pa, pb = legs[i].foot_position(a.q_des[i]), legs[i].foot_position(b.q_des[i])
+        dz = 0.0 if stance[i] else 0.010
+        assert pb - pa == pytest.approx([0.0, 0.0, dz], abs=1e-9)
 
 
 def paper_vmc(robot: RobotParams, gait: GaitParams, **params: object) -> PaperVmcController:
