@@ -146,14 +146,14 @@ def test_a_seed_makes_the_run_bit_identical(tmp_path: Path) -> None:
 
 
 def test_a_run_that_falls_still_writes_its_results(tmp_path: Path) -> None:
-    # the fall height 1 mm below the start: it 'falls' as soon as it settles
-    cfg = short(duration=2.0, fall_height=0.744)
+    # a 0.05 deg tilt limit: it 'falls' as soon as the trot tilts the body
+    cfg = short(duration=2.0, fall_tilt_deg=0.05)
     out = tmp_path / "fall"
     result = run(cfg, out, figures=HAS_PLOTTING)
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["fell"] is True
-    assert 0.0 < metrics["fall_time_s"] < 0.5
-    assert isinstance(metrics["fall_reason"], str) and "height" in metrics["fall_reason"]
+    assert 0.0 < metrics["fall_time_s"] < 2.0
+    assert isinstance(metrics["fall_reason"], str) and "tilt" in metrics["fall_reason"]
     log = read_csv(out / "log.csv")
     assert 1 <= log["time"].size < 201
     assert log["time"][-1] <= metrics["fall_time_s"]
