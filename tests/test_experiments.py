@@ -147,7 +147,7 @@ def test_a_seed_makes_the_run_bit_identical(tmp_path: Path) -> None:
 
 def test_a_run_that_falls_still_writes_its_results(tmp_path: Path) -> None:
     # a 0.05 deg tilt limit: it 'falls' as soon as the trot tilts the body
-    cfg = short(duration=2.0, fall_tilt_deg=0.05)
+    cfg = short(duration=2.0, fall_tilt_deg=0.05, metrics_start=1.9)
     out = tmp_path / "fall"
     result = run(cfg, out, figures=HAS_PLOTTING)
     metrics = json.loads((out / "metrics.json").read_text())
