@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -101,12 +102,17 @@ class RigidMotion:
         )
 
 
+PLAIN = EstimatorParams(rolling_feet=False, height_bandwidth=None, bias_time_constant=None)
+"""The plain estimator: foot centres still, leg-odometry vertical velocity, no bias
+state; the synthetic motions below keep the foot centres still."""
+
+
 def test_leg_odometry_recovers_a_constant_velocity(robot: RobotParams) -> None:
     v = np.array([0.5, -0.2, 0.05])
     R0 = Rotation.from_euler("ZYX", [0.3, 0.04, -0.06]).as_matrix()
     z0 = 0.1 + 0.62 + robot.foot_radius
     motion = RigidMotion(robot, np.array([0.0, 0.0, z0]), v, R0, np.zeros(3))
-    est = LegOdometryEstimator(robot, EstimatorParams(), p0=np.array([0.0, 0.0, z0]))
+    est = LegOdometryEstimator(robot, PLAIN, p0=np.array([0.0, 0.0, z0]))
     stance = np.ones(4, dtype=bool)
     for k in range(5):
         t = 0.01 * k
@@ -127,14 +133,14 @@ def test_leg_odometry_accounts_for_body_rotation(robot: RobotParams) -> None:
     R0 = Rotation.from_euler("ZYX", [-0.5, 0.05, 0.08]).as_matrix()
     z0 = 0.1 + 0.62 + robot.foot_radius
     motion = RigidMotion(robot, np.array([0.0, 0.0, z0]), v, R0, omega_s)
-    est = LegOdometryEstimator(robot)
+    est = LegOdometryEstimator(robot, PLAIN)
     s = est.update(motion.obs(0.05), np.ones(4, dtype=bool))
     assert s.v == pytest.approx(v, abs=V_TOL)
     assert s.omega == pytest.approx(omega_s)
     # with the gyro read as a world-frame rate the estimate would be wrong
     wrong = motion.obs(0.05)
     wrong.gyro = motion.pose(0.05)[1] @ omega_s
-    s_wrong = LegOdometryEstimator(robot).update(wrong, np.ones(4, dtype=bool))
+    s_wrong = LegOdometryEstimator(robot, PLAIN).update(wrong, np.ones(4, dtype=bool))
     assert np.linalg.norm(s_wrong.v - v) > 0.01
 
 
@@ -146,7 +152,7 @@ def test_leg_odometry_ignores_swing_legs(robot: RobotParams) -> None:
     stance = np.array([False, True, False, True])
     obs.qd[~stance] += 5.0  # swinging legs move fast: they must not count
     obs.q[~stance, 1] += 0.3  # and they are not on the floor
-    s = LegOdometryEstimator(robot).update(obs, stance)
+    s = LegOdometryEstimator(robot, PLAIN).update(obs, stance)
     assert s.v == pytest.approx(v, abs=V_TOL)
     assert s.p[2] == pytest.approx(motion.pose(0.02)[0][2], abs=1e-9)
 
@@ -154,7 +160,7 @@ def test_leg_odometry_ignores_swing_legs(robot: RobotParams) -> None:
 def test_without_stance_feet_velocity_integrates_the_accelerometer(robot: RobotParams) -> None:
     z0 = 0.1 + 0.62 + robot.foot_radius
     motion = RigidMotion(robot, np.array([0.0, 0.0, z0]), np.zeros(3), np.eye(3), np.zeros(3))
-    est = LegOdometryEstimator(robot, p0=np.array([0.0, 0.0, z0]))
+    est = LegOdometryEstimator(robot, PLAIN, p0=np.array([0.0, 0.0, z0]))
     est.update(motion.obs(0.0), np.ones(4, dtype=bool))  # v = 0
     a_w = np.array([1.0, -2.0, 0.5])  # [m/s^2]
     dt = 0.01
@@ -175,7 +181,7 @@ def test_complementary_filter_converges_to_leg_odometry_with_its_time_constant(
     still = RigidMotion(robot, p0, np.zeros(3), np.eye(3), np.zeros(3))
     moving = RigidMotion(robot, p0, v, np.eye(3), np.zeros(3))
     tc = 0.3  # [s]
-    est = LegOdometryEstimator(robot, EstimatorParams(velocity_time_constant=tc))
+    est = LegOdometryEstimator(robot, dataclasses.replace(PLAIN, velocity_time_constant=tc))
     stance = np.ones(4, dtype=bool)
     assert est.update(still.obs(0.0), stance).v == pytest.approx(np.zeros(3), abs=V_TOL)
     dt = 0.001  # [s]
@@ -192,9 +198,96 @@ def test_complementary_filter_converges_to_leg_odometry_with_its_time_constant(
         ({"velocity_time_constant": 0.0}, "estimator.velocity_time_constant"),
         ({"gravity": -9.81}, "estimator.gravity"),
         ({"stance_window": (0.8, 0.2)}, "estimator.stance_window"),
+        ({"height_bandwidth": -1.0}, "estimator.height_bandwidth"),
+        ({"bias_time_constant": 0.0}, "estimator.bias_time_constant"),
+        ({"rolling_feet": "yes"}, "estimator.rolling_feet"),
     ],
 )
 def test_estimator_params_validate(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError) as exc:
         EstimatorParams(**kwargs)
     assert exc.value.field == field
+
+
+def test_the_bias_state_removes_a_constant_accelerometer_offset(robot: RobotParams) -> None:
+    """Standing still with a 0.2 m/s^2 accelerometer offset: the plain filter settles
+    at tau * 0.2 = 60 mm/s of false velocity; the bias state removes it."""
+    z0 = 0.1 + 0.62 + robot.foot_radius
+    p0 = np.array([0.0, 0.0, z0])
+    motion = RigidMotion(robot, p0, np.zeros(3), np.eye(3), np.zeros(3))
+    stance = np.ones(4, dtype=bool)
+    plain = LegOdometryEstimator(robot, PLAIN, p0)
+    biased = LegOdometryEstimator(robot, dataclasses.replace(PLAIN, bias_time_constant=1.0), p0)
+    obs = motion.obs(0.0, acc_w=np.array([0.2, 0.0, 0.0]))
+    for k in range(20000):  # 20 s
+        obs.t = 0.001 * k
+        a, b = plain.update(obs, stance), biased.update(obs, stance)
+    assert a.v[0] == pytest.approx(0.3 * 0.2, rel=1e-2)
+    assert abs(b.v[0]) < 1e-4
+    assert biased.bias[0] == pytest.approx(0.2, rel=1e-3)
+
+
+@pytest.fixture(scope="module")
+def recorded_trot() -> tuple[list[Observation], list[np.ndarray]]:
+    """Observations and still-foot flags of 4 s of the balance trot in MuJoCo."""
+    from quadvmc.config import ExperimentConfig
+    from quadvmc.controllers import make_controller
+    from quadvmc.sim.env import MujocoSim
+
+    cfg = ExperimentConfig()
+    cc = dataclasses.replace(cfg.controller.with_name("balance"), state_source="ground-truth")
+    ctrl = make_controller(None, cfg.robot, cfg.gait, cc)
+    sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
+    quad = Quadruped(cfg.robot)
+    z0 = cfg.gait.nominal_com_height(cfg.robot)
+    sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)
+    ctrl.reset(np.array([0.0, 0.0, z0]))
+    obs_list: list[Observation] = []
+    still: list[np.ndarray] = []
+    for _ in range(4000):
+        obs = sim.observe()
+        cmd = ctrl.step(obs)
+        obs_list.append(obs)
+        flags = [ph == 0 and c for ph, c in zip(ctrl.phase, ctrl.contacts.contact, strict=True)]  # type: ignore[attr-defined]
+        still.append(np.array(flags))
+        sim.apply(cmd)
+        sim.step(1)
+    return obs_list, still
+
+
+def _walking_errors(
+    robot: RobotParams, params: EstimatorParams, rec: tuple[list[Observation], list[np.ndarray]]
+) -> np.ndarray:
+    obs_list, still = rec
+    truth0 = obs_list[0].truth
+    assert truth0 is not None
+    est = LegOdometryEstimator(robot, params, truth0.p)
+    err = []
+    for o, s in zip(obs_list, still, strict=True):
+        assert o.truth is not None
+        err.append(est.update(o, s).v - o.truth.v)
+    return np.array(err[2000:])  # walking
+
+
+def test_rolling_feet_remove_the_forward_speed_bias(
+    robot: RobotParams, recorded_trot: tuple[list[Observation], list[np.ndarray]]
+) -> None:
+    """Against MuJoCo's true state: the foot sphere rolls, so its centre moves forward
+    in stance; taking the centre as still reads the forward speed low."""
+    still_centre = _walking_errors(robot, PLAIN, recorded_trot)
+    rolling = _walking_errors(robot, dataclasses.replace(PLAIN, rolling_feet=True), recorded_trot)
+    assert still_centre[:, 0].mean() < -0.01  # [m/s]: biased low
+    assert abs(rolling[:, 0].mean()) < abs(still_centre[:, 0].mean()) / 3
+
+
+def test_the_height_observer_smooths_the_vertical_velocity(
+    robot: RobotParams, recorded_trot: tuple[list[Observation], list[np.ndarray]]
+) -> None:
+    """Against MuJoCo's true state: the feet sink into the soft contact, so leg
+    odometry's vertical velocity is noisy; the height observer's is not."""
+    odometry = _walking_errors(robot, PLAIN, recorded_trot)
+    observer = _walking_errors(
+        robot, dataclasses.replace(PLAIN, height_bandwidth=20.0), recorded_trot
+    )
+    # measured: 13.5 against 18.9 mm/s RMS over this recording
+    assert np.sqrt(np.mean(observer[:, 2] ** 2)) < 0.8 * np.sqrt(np.mean(odometry[:, 2] ** 2))

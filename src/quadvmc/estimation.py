@@ -65,13 +65,37 @@ class EstimatorParams:
             in which the feet are trusted to be still (touch-down and lift-off,
             where feet scuff and slip, are left out); the controller applies it.
         gravity: Gravitational acceleration [m/s^2].
+        rolling_feet: The foot sphere rolls on the ground: its contact point, not
+            its centre, is still, so the centre moves with the calf's rotation
+            (omega_calf x r z_w). Without it the forward speed reads about 4 %
+            low on the default robot (the calf turns ~0.7 rad/s in stance).
+        height_bandwidth: Bandwidth omega [rad/s] of the height observer: height
+            and vertical velocity predicted from the accelerometer and corrected by
+            the stance legs' kinematic height (gains 2 omega, omega^2), in place of
+            the leg-odometry vertical velocity, which the feet's sinking into the
+            soft contact makes noisy (in a recorded balance trot, 19 mm/s RMS
+            against the observer's 13.5). None uses leg odometry.
+        bias_time_constant: Time constant [s] of the accelerometer bias estimate
+            (the filter's integral term, which removes a constant offset between
+            the integrated accelerometer and leg odometry); None switches it off.
     """
 
     velocity_time_constant: float = 0.3
     stance_window: tuple[float, float] = (0.15, 0.85)
     gravity: float = 9.81
+    rolling_feet: bool = True
+    height_bandwidth: float | None = 20.0
+    bias_time_constant: float | None = 3.0
 
     def __post_init__(self) -> None:
+        if not isinstance(self.rolling_feet, bool):
+            raise ParameterError("estimator.rolling_feet", self.rolling_feet, "expected true/false")
+        for name in ("height_bandwidth", "bias_time_constant"):
+            b = getattr(self, name)
+            if b is not None and (
+                not isinstance(b, (int, float)) or not math.isfinite(b) or b <= 0
+            ):
+                raise ParameterError(f"estimator.{name}", b, "expected a positive number")
         for name in ("velocity_time_constant", "gravity"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
@@ -104,7 +128,9 @@ class LegOdometryEstimator:
         p = (0.0, 0.0, 0.0) if p0 is None else tuple(float(v) for v in p0)
         self.p_list: tuple[float, float, float] = (p[0], p[1], p[2])
         self.v_list: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._t_prev: float | None = None
+        self._t_prev_height = False
 
     def update(self, obs: Observation, stance: np.ndarray) -> BodyState:
         """Advance the estimate to the observation's time.
@@ -124,6 +150,8 @@ class LegOdometryEstimator:
         z_sum = 0.0
         n = 0
         flags = stance.tolist() if isinstance(stance, np.ndarray) else list(stance)
+        rolling = self.params.rolling_feet
+        radius = self.robot.foot_radius
         for i, leg in enumerate(self.legs):
             if not flags[i]:
                 continue
@@ -137,6 +165,18 @@ class LegOdometryEstimator:
             vx -= r00 * ux + r01 * uy + r02 * uz
             vy -= r10 * ux + r11 * uy + r12 * uz
             vz -= r20 * ux + r21 * uy + r22 * uz
+            if rolling:
+                # ... or rather its contact point is: the centre moves with the
+                # calf's angular velocity, omega_calf x (0, 0, r) in {w}
+                t1 = q[i][0]
+                bc = b + c
+                ox = wx - leg.m * a
+                oy = wy - leg.iota * math.cos(t1) * bc
+                oz = wz + leg.iota * leg.m * math.sin(t1) * bc
+                owx = r00 * ox + r01 * oy + r02 * oz
+                owy = r10 * ox + r11 * oy + r12 * oz
+                vx += owy * radius
+                vy -= owx * radius
             z_sum -= r20 * px + r21 * py + r22 * pz
             n += 1
         ax, ay, az = obs.acc.tolist()
@@ -146,23 +186,43 @@ class LegOdometryEstimator:
             r20 * ax + r21 * ay + r22 * az - self.params.gravity,
         )
         v0, v1, v2 = self.v_list
+        b0, b1, b2 = self.bias
+        # the accelerometer, less its estimated bias, predicts the velocity
+        p0, p1, p2 = v0 + (a_w[0] - b0) * dt, v1 + (a_w[1] - b1) * dt, v2 + (a_w[2] - b2) * dt
         if n > 0:
             k = 1.0 / n
             if dt > 0:
-                alpha = min(1.0, dt / self.params.velocity_time_constant)
-                beta = 1.0 - alpha
-                v0 = beta * (v0 + a_w[0] * dt) + alpha * vx * k
-                v1 = beta * (v1 + a_w[1] * dt) + alpha * vy * k
-                v2 = beta * (v2 + a_w[2] * dt) + alpha * vz * k
+                tau = self.params.velocity_time_constant
+                alpha = min(1.0, dt / tau)
+                e0, e1, e2 = vx * k - p0, vy * k - p1, vz * k - p2
+                v0, v1, v2 = p0 + alpha * e0, p1 + alpha * e1, p2 + alpha * e2
+                tb = self.params.bias_time_constant
+                if tb is not None:
+                    g = alpha / tb
+                    self.bias = (b0 - g * e0, b1 - g * e1, b2 - g * e2)
             else:
                 v0, v1, v2 = vx * k, vy * k, vz * k
         elif dt > 0:
-            v0, v1, v2 = v0 + a_w[0] * dt, v1 + a_w[1] * dt, v2 + a_w[2] * dt
-        self.v_list = (v0, v1, v2)
+            v0, v1, v2 = p0, p1, p2
         x, y, z = self.p_list
-        x, y, z = x + v0 * dt, y + v1 * dt, z + v2 * dt
-        if n > 0:
-            z = z_sum / n + self.robot.foot_radius
+        w = self.params.height_bandwidth
+        if w is not None and self._t_prev_height:
+            # height observer: z, vz from the accelerometer, corrected by kinematics
+            vz_prev = self.v_list[2]
+            z_pred = z + vz_prev * dt + 0.5 * (a_w[2] - b2) * dt * dt
+            vz_pred = vz_prev + (a_w[2] - b2) * dt
+            if n > 0:
+                e = z_sum / n + self.robot.foot_radius - z_pred
+                z, v2 = z_pred + min(1.0, 2.0 * w * dt) * e, vz_pred + w * w * dt * e
+            else:
+                z, v2 = z_pred, vz_pred
+        else:
+            z = z + v2 * dt
+            if n > 0:
+                z = z_sum / n + self.robot.foot_radius
+        self._t_prev_height = True
+        self.v_list = (v0, v1, v2)
+        x, y = x + v0 * dt, y + v1 * dt
         self.p_list = (x, y, z)
         return BodyState(np.array(self.p_list), np.array(self.v_list), R, obs.gyro)
 

@@ -62,8 +62,12 @@ class BodyGains:
         kp_x: Forward position gain [1/s^2] toward the integral of the commanded
             speed (keeps the distance walked on plan).
         max_x_error: Saturation of the forward position error [m].
-        kp_y: Lateral position stiffness [1/s^2].
-        kd_y: Lateral velocity damping [1/s].
+        kp_y: Lateral position stiffness [1/s^2]. 0 by default: on two diagonal
+            feet a sideways force comes with a roll moment about the support line,
+            so asking the stance feet for one costs attitude (measured: the roll
+            width doubles); foot placement and its path command hold the body's
+            lateral position instead.
+        kd_y: Lateral velocity damping [1/s]; 0 by default, for the same reason.
         max_y_error: Saturation of the lateral position error [m].
         kp_z: Height stiffness [1/s^2].
         kd_z: Vertical damping [1/s].
@@ -77,11 +81,11 @@ class BodyGains:
     kd_x: float = 15.0
     kp_x: float = 10.0
     max_x_error: float = 0.1
-    kp_y: float = 30.0
-    kd_y: float = 10.0
+    kp_y: float = 0.0
+    kd_y: float = 0.0
     max_y_error: float = 0.1
-    kp_z: float = 300.0
-    kd_z: float = 35.0
+    kp_z: float = 600.0
+    kd_z: float = 50.0
     kp_rp: float = 600.0
     kd_rp: float = 50.0
     kp_yaw: float = 100.0
@@ -106,6 +110,10 @@ class BalanceParams:
         swing_kp: Swing joint stiffness [N m/rad] (the stiff servo of ``none``).
         swing_kd: Swing joint damping [N m s/rad].
         early_touchdown: Swing progress [0, 1] after which a sensed contact lands the foot.
+        max_liftoff_delay: Longest time [s] a stance foot waits past its planned
+            lift-off for the other pair to touch down.
+        odometry_settle_time: Time [s] after touchdown before leg odometry trusts a
+            foot to be still (it slides and bounces as it lands).
         touchdown_depth: The swing aims this far [m] below the ground, so the foot
             lands with some speed and load inside the swing instead of at its end.
         reach_down_speed: Speed [m/s] at which a late foot keeps reaching down.
@@ -133,8 +141,10 @@ class BalanceParams:
     swing_kp: float = 2000.0
     swing_kd: float = 40.0
     early_touchdown: float = 0.8
-    touchdown_depth: float = 0.02
-    reach_down_speed: float = 0.3
+    max_liftoff_delay: float = 0.1
+    odometry_settle_time: float = 0.05
+    touchdown_depth: float = 0.005
+    reach_down_speed: float = 1.0
     reach_down_max: float = 0.06
     placement_gain: float | None = None
     placement_clip: tuple[float, float] = (0.3, 0.35)
@@ -155,6 +165,8 @@ class BalanceParams:
             "swing_kp",
             "swing_kd",
             "touchdown_depth",
+            "odometry_settle_time",
+            "max_liftoff_delay",
             "reach_down_speed",
             "reach_down_max",
         ):
@@ -211,6 +223,12 @@ def composite_inertia(robot: RobotParams, stance_height: float) -> tuple[float, 
 
 
 STANCE, SWING = 0, 1
+
+MIN_SWING = 0.6
+"""Shortest swing, as a fraction of the planned swing time (after a delayed lift-off)."""
+
+REACH_SHRINK = (1.0, 0.99, 0.98, 0.96, 0.94, 0.92, 0.9, 0.85, 0.8)
+"""Factors toward the hip tried for a target out of the leg's reach."""
 
 
 class BalanceController:
@@ -269,11 +287,15 @@ class BalanceController:
         self._ticks = 0
         self._early = 0
         self._late = 0
+        self._delayed = 0
+        self._unreachable = 0
 
     # ------------------------------------------------------------------ state
     def _reset_legs(self) -> None:
         self.phase = [STANCE] * 4
         self.planned_prev = [True] * 4
+        self.lift_due: list[float | None] = [None] * 4
+        self.swing_time = [self.T_sw] * 4
         self.x_cmd = 0.0
         self._t_prev = 0.0
         self.t_event = [0.0] * 4
@@ -289,7 +311,7 @@ class BalanceController:
         self.qp.reset()
         self._reset_legs()
         self.last_wrench = np.zeros(6)
-        self._ticks = self._early = self._late = 0
+        self._ticks = self._early = self._late = self._delayed = self._unreachable = 0
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> JointCommand:
@@ -304,15 +326,37 @@ class BalanceController:
         was = self.planned_prev
         self.planned_prev = planned
         for i in range(4):
-            # lift-off when the clock ends the planned stance (an early touchdown
-            # stays down until then)
             if self.phase[i] == STANCE and was[i] and not planned[i]:
+                self.lift_due[i] = t  # the clock ends this stance
+        for i in range(4):
+            # lift-off when the clock ends the planned stance (an early touchdown
+            # stays down until then), but, with contact events, not while fewer
+            # than two other feet are on the ground (a late touchdown), for at
+            # most max_liftoff_delay
+            due = self.lift_due[i]
+            if self.phase[i] == STANCE and due is not None:
+                # the feet that stay: on the ground and not about to lift off
+                others = sum(
+                    1
+                    for j in range(4)
+                    if j != i
+                    and self.phase[j] == STANCE
+                    and contact[j]
+                    and self.lift_due[j] is None
+                )
+                if not p.use_contact_events or others >= 2 or t - due >= p.max_liftoff_delay:
+                    self._delayed += int(t > due)
+                    self.lift_due[i] = None
+                else:
+                    continue
                 self.phase[i] = SWING
                 self.t_event[i] = t
+                # a delayed lift-off swings faster, to land on the clock
+                self.swing_time[i] = max(MIN_SWING * self.T_sw, self.T_sw - (t - due))
                 self.anchor_w[i] = None
                 self.lift_s[i] = (fk[i][0], fk[i][1], fk[i][2])
             elif self.phase[i] == SWING:
-                r = (t - self.t_event[i]) / self.T_sw
+                r = (t - self.t_event[i]) / self.swing_time[i]
                 if p.use_contact_events:
                     if contact[i] and r >= p.early_touchdown:
                         self.phase[i] = STANCE
@@ -325,7 +369,10 @@ class BalanceController:
         stance = [self.phase[i] == STANCE for i in range(4)]
         # feet that carry force: in stance and touching (the clock alone when off)
         loaded = [stance[i] and (contact[i] or not p.use_contact_events) for i in range(4)]
-        state = self.state.update(obs, loaded)
+        # leg odometry trusts a loaded foot once it has settled after touchdown
+        settle = p.odometry_settle_time
+        still = [loaded[i] and (t - self.t_event[i] >= settle or t < settle) for i in range(4)]
+        state = self.state.update(obs, still)
         R = state.R
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.ravel().tolist()
         px, py, pz = state.p.tolist()
@@ -402,7 +449,7 @@ class BalanceController:
         kp_sw, kd_sw = p.swing_kp, p.swing_kd
         kp_st = p.stance_kp if p.use_compliant_stance else kp_sw
         kd_st = p.stance_kd if p.use_compliant_stance else kd_sw
-        for i, leg in enumerate(self.legs):
+        for i in range(4):
             f_leg = fk[i]
             if stance[i]:
                 if self.anchor_w[i] is None:
@@ -433,10 +480,7 @@ class BalanceController:
                 target = self._swing_target(i, t, R, pz, (v_fwd, v_lat), (v_cmd, v_lat_cmd), yaw)
                 self.kp[i] = kp_sw
                 self.kd[i] = kd_sw
-            try:
-                q_des[i] = leg.ik_scalar(*target)
-            except FootUnreachable:
-                q_des[i] = self.q_prev[i] if self.q_prev is not None else qq[i]
+            q_des[i] = self._reachable_ik(i, target, qq[i])
         if self.q_prev is None:
             qd_des = np.zeros((4, 3))
         else:
@@ -461,7 +505,8 @@ class BalanceController:
     ) -> tuple[float, float, float]:
         """Swing foot target (3,) in {s}: compound cycloid from lift-off to the placement."""
         p = self.params
-        r = (t - self.t_event[i]) / self.T_sw
+        T_i = self.swing_time[i]
+        r = (t - self.t_event[i]) / T_i
         hx, hy, hz = self.hips[i]
         # placement in the heading frame, relative to the hip
         off_x = v_cmd[0] * self.T_st / 2.0
@@ -476,7 +521,7 @@ class BalanceController:
         cy, sy = math.cos(yaw), math.sin(yaw)
         reach = 0.0
         if r > 1.0:
-            reach = min(p.reach_down_max, p.reach_down_speed * (r - 1.0) * self.T_sw)
+            reach = min(p.reach_down_max, p.reach_down_speed * (r - 1.0) * T_i)
         td_w = np.array(
             (
                 h_w[0] + cy * off_x - sy * off_y,
@@ -495,6 +540,23 @@ class BalanceController:
             lift = 2.0 * (1.0 - rr + math.sin(2.0 * _TWO_PI * rr) / (2.0 * _TWO_PI))
         tx, ty, tz = td_s.tolist()
         return (lx + (tx - lx) * c, ly + (ty - ly) * c, lz + (tz - lz) * c + self.H * lift)
+
+    def _reachable_ik(
+        self, i: int, target: tuple[float, float, float], q_now: list[float]
+    ) -> tuple[float, float, float]:
+        """IK of a target; one out of reach is pulled toward the hip until it is
+        reachable (a large placement near the workspace's edge), so the foot still
+        goes toward it instead of freezing in the air."""
+        leg = self.legs[i]
+        hx, hy, hz = self.hips[i]
+        tx, ty, tz = target
+        for s in REACH_SHRINK:
+            try:
+                return leg.ik_scalar(hx + s * (tx - hx), hy + s * (ty - hy), hz + s * (tz - hz))
+            except FootUnreachable:
+                self._unreachable += int(s == 1.0)
+        prev = self.q_prev[i] if self.q_prev is not None else q_now
+        return (float(prev[0]), float(prev[1]), float(prev[2]))
 
     def log_values(self) -> list[float]:
         W = self.last_wrench
@@ -517,6 +579,8 @@ class BalanceController:
             "qp_fallbacks": self.qp.fallbacks,
             "early_touchdowns": self._early,
             "late_touchdowns": self._late,
+            "delayed_liftoffs": self._delayed,
+            "unreachable_targets": self._unreachable,
         }
 
 
