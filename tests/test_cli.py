@@ -66,10 +66,11 @@ def test_simulate_writes_a_run_and_refuses_to_overwrite_it(
 
 def test_simulate_with_force_overwrites(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    out.mkdir()
-    (out / "stale.txt").write_text("x")
-    assert cli.main(["simulate", "--duration", "0.2", "--out", str(out), "--force"]) == 0
-    assert not (out / "stale.txt").exists()
+    args = ["simulate", "--duration", "0.2", "--out", str(out)]
+    assert cli.main([*args, "--controller", "none"]) == 0
+    (out / "notes.txt").write_text("mine")  # a user's file beside the run
+    assert cli.main([*args, "--force"]) == 0
+    assert (out / "notes.txt").read_text() == "mine"  # --force removes only quadvmc's files
     # the default controller is the virtual spring-damper
     assert ExperimentConfig.from_toml(out / "config.toml").controller.name == "paper-vmc"
 

@@ -114,9 +114,19 @@ def test_an_existing_run_directory_needs_force(tmp_path: Path) -> None:
         run(cfg, out, figures=False)
     assert exc.value.field == "out" and str(out) in str(exc.value)
     assert (out / "old.txt").read_text() == "keep me"  # untouched
-    run(cfg, out, force=True, figures=False)
-    assert not (out / "old.txt").exists()
-    assert {p.name for p in out.iterdir()} >= {"config.toml", "log.csv", "metrics.json"}
+    # not a quadvmc run: even force does not touch it
+    with pytest.raises(ParameterError, match="not a quadvmc run"):
+        run(cfg, out, force=True, figures=False)
+    assert {p.name for p in out.iterdir()} == {"old.txt"}
+    # an earlier quadvmc run needs force, which replaces only the files quadvmc wrote
+    quad = tmp_path / "quad"
+    run(cfg, quad, figures=False)
+    (quad / "old.txt").write_text("keep me")
+    with pytest.raises(ParameterError, match="--force"):
+        run(cfg, quad, figures=False)
+    run(cfg, quad, force=True, figures=False)
+    assert (quad / "old.txt").read_text() == "keep me"
+    assert {p.name for p in quad.iterdir()} >= {"config.toml", "log.csv", "metrics.json"}
 
 
 def test_an_empty_existing_directory_is_used(tmp_path: Path) -> None:

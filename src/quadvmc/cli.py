@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from quadvmc.errors import ParameterError, QuadvmcError
+from quadvmc.errors import ParameterError, QuadvmcError, RunInterrupted
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -28,6 +28,20 @@ def _parse_push(text: str) -> tuple[float, float]:
         raise ParameterError("--push", text, "expected FORCE@TIME, e.g. 100@5.0") from None
 
 
+DEFAULT_CONTROLLER = "paper-vmc"
+"""The controller of ``simulate`` when neither --controller nor the config names one."""
+
+
+def _sets_controller_name(path: str) -> bool:
+    """Whether a (valid) TOML configuration names its controller."""
+    import tomllib
+
+    with open(path, "rb") as fh:
+        data = tomllib.load(fh)
+    table = data.get("controller")
+    return isinstance(table, dict) and "name" in table
+
+
 def _simulate(args: argparse.Namespace) -> int:
     import dataclasses
 
@@ -35,8 +49,12 @@ def _simulate(args: argparse.Namespace) -> int:
     from quadvmc.experiments import run
 
     cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
-    ctrl = dataclasses.replace(cfg.controller, name=args.controller)
-    cfg = cfg.replace(controller=ctrl)
+    # flags override the file only when given; with neither, the virtual spring-damper
+    name = args.controller
+    if name is None and not (args.config and _sets_controller_name(args.config)):
+        name = DEFAULT_CONTROLLER
+    if name is not None:
+        cfg = cfg.replace(controller=dataclasses.replace(cfg.controller, name=name))
     if args.duration is not None:
         cfg = cfg.replace(sim=dataclasses.replace(cfg.sim, duration=args.duration))
     if args.seed is not None:
@@ -45,12 +63,19 @@ def _simulate(args: argparse.Namespace) -> int:
         force, start = _parse_push(args.push)
         base = cfg.push if cfg.push is not None else PushParams()
         cfg = cfg.replace(push=dataclasses.replace(base, force=force, start=start))
-    out = Path(args.out) if args.out else Path("runs") / args.controller
-    print(f"simulating {cfg.sim.duration:.1f} s with controller {args.controller} -> {out}")
+    if cfg.push is not None and cfg.push.start >= cfg.sim.duration:
+        raise ParameterError(
+            "push.start",
+            cfg.push.start,
+            f"the push would start after the run ends at {cfg.sim.duration:g} s",
+        )
+    name = cfg.controller.name
+    out = Path(args.out) if args.out else Path("runs") / name
+    print(f"simulating {cfg.sim.duration:.1f} s with controller {name} -> {out}")
     result = run(cfg, out, force=args.force, progress=lambda m: print("  " + m, flush=True))
     m = result.metrics
     if m["fell"]:
-        print(f"FELL at t = {m['fall_time_s']:.2f} s: {m['fall_reason']}")
+        print(f"FELL at t = {m['fall_time_s']:.3f} s: {m['fall_reason']}")
     keys = (
         "roll_range_deg",
         "pitch_range_deg",
@@ -62,7 +87,9 @@ def _simulate(args: argparse.Namespace) -> int:
         "real_time_factor",
     )
     print(json.dumps({k: m[k] for k in keys}, indent=2))
-    print(f"wrote {out}/config.toml, log.csv, metrics.json and figures")
+    names = ("config.toml", "log.csv", "metrics.json", "attitude.png", "com.png", "status.json")
+    written = [n for n in names if (out / n).is_file()]
+    print(f"wrote {out}/: {', '.join(written)}")
     return 0
 
 
@@ -77,6 +104,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         out,
         cfg,
         force=args.force,
+        resume=args.resume,
         workers=args.workers,
         progress=lambda m: print("  " + m, flush=True),
     )
@@ -87,8 +115,22 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a positive integer, received {text!r}"
+        ) from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, received {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadvmc`` command."""
+    from quadvmc.control import CONTROLLERS
+
     p = argparse.ArgumentParser(
         prog="quadvmc",
         description="Quadruped trot with a virtual spring-damping body controller (MuJoCo).",
@@ -98,31 +140,109 @@ def build_parser() -> argparse.ArgumentParser:
     pi.add_argument("--config", help="TOML configuration file")
     pi.set_defaults(func=_info)
     ps = sub.add_parser("simulate", help="one closed-loop run")
-    ps.add_argument("--controller", choices=("none", "paper-vmc"), default="paper-vmc")
+    ps.add_argument(
+        "--controller",
+        choices=tuple(CONTROLLERS),
+        help=f"controller (default: the config's [controller] name, else {DEFAULT_CONTROLLER})",
+    )
     ps.add_argument("--duration", type=float, help="simulated time [s]")
     ps.add_argument("--push", help="FORCE@TIME, e.g. 100@5.0 (direction from the seed)")
     ps.add_argument("--seed", type=int)
     ps.add_argument("--config", help="TOML configuration file")
     ps.add_argument("--out", help="run directory (default runs/<controller>)")
-    ps.add_argument("--force", action="store_true", help="overwrite an existing run directory")
+    ps.add_argument(
+        "--force", action="store_true", help="replace an earlier run there (only its files)"
+    )
     ps.set_defaults(func=_simulate)
     pr = sub.add_parser("reproduce", help="both experiments of section 5, both controllers")
     pr.add_argument("--out", default="results", help="output directory (default results)")
     pr.add_argument("--config", help="TOML configuration file (base set-up)")
-    pr.add_argument("--workers", type=int, help="processes (default: CPU count)")
-    pr.add_argument("--force", action="store_true", help="overwrite an existing directory")
+    pr.add_argument("--workers", type=_positive_int, help="processes (default: CPU count)")
+    group = pr.add_mutually_exclusive_group()
+    group.add_argument(
+        "--force", action="store_true", help="replace an earlier reproduce there (only its files)"
+    )
+    group.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish an interrupted reproduce: rerun what is missing",
+    )
     pr.set_defaults(func=_reproduce)
     return p
 
 
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """``--push -100@2`` as ``--push=-100@2`` (argparse takes ``-100@2`` for an option)."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--push" and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+            nxt = argv[i + 1]
+            if nxt[1:2].isdigit() or nxt[1:2] == ".":
+                out.append(f"--push={nxt}")
+                i += 2
+                continue
+        out.append(a)
+        i += 1
+    return out
+
+
+class _Terminated(Exception):
+    """SIGTERM outside a run (a run handles it itself)."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise _Terminated
+
+
+EXIT_ERROR = 2
+"""Exit status of a refused input or a failed run."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``quadvmc`` command."""
-    args = build_parser().parse_args(argv)
+    """Entry point of the ``quadvmc`` command.
+
+    Exit status: 0 done (a run that fell is done too: its metrics say so), 2 an
+    error (``quadvmc: error: ...``), 128 + the signal number when stopped by a
+    signal (130 SIGINT, 143 SIGTERM), after writing what the run had.
+    """
+    import signal
+    import threading
+
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(_join_negative_values(raw))
+    old_term = None
+    if threading.current_thread() is threading.main_thread():
+        old_term = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return int(args.func(args))
+    except RunInterrupted as exc:
+        print(f"quadvmc: {exc}", file=sys.stderr)
+        if exc.out_dir:
+            hint = (
+                "quadvmc reproduce --resume finishes it"
+                if args.command == "reproduce"
+                else "rerun with --force to start it again"
+            )
+            print(f"quadvmc: status.json there says interrupted; {hint}", file=sys.stderr)
+        return exc.exit_code
     except QuadvmcError as exc:
         print(f"quadvmc: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_ERROR
+    except OSError as exc:
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"quadvmc: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("quadvmc: interrupted by SIGINT", file=sys.stderr)
+        return 128 + signal.SIGINT
+    except _Terminated:
+        print("quadvmc: interrupted by SIGTERM", file=sys.stderr)
+        return 128 + signal.SIGTERM
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -54,6 +54,10 @@ class PushParams:
         return self.force * self.duration
 
 
+MAX_DURATION = 3600.0
+"""Longest simulated run [s]: one hour, about 0.6 GB of series in memory at 1 kHz."""
+
+
 @dataclass(frozen=True)
 class SimParams:
     """Simulation settings.
@@ -83,6 +87,12 @@ class SimParams:
     def __post_init__(self) -> None:
         for name in ("duration", "control_period", "log_period", "fall_height", "fall_tilt_deg"):
             check_positive(f"sim.{name}", getattr(self, name))
+        if self.duration > MAX_DURATION:
+            raise ParameterError(
+                "sim.duration",
+                self.duration,
+                f"expected at most {MAX_DURATION:g} s (the run's series are kept in memory)",
+            )
         check_nonnegative("sim.metrics_start", self.metrics_start)
         ratio = self.control_period / self.mjcf.timestep
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -161,8 +171,14 @@ class ExperimentConfig:
                 data = tomllib.load(fh)
         except FileNotFoundError:
             raise ParameterError("config", str(path), "file not found") from None
+        except IsADirectoryError:
+            raise ParameterError("config", str(path), "is a directory, not a TOML file") from None
+        except UnicodeDecodeError:
+            raise ParameterError("config", str(path), "not a text (UTF-8) TOML file") from None
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError("config", str(path), f"not valid TOML: {exc}") from None
+        except OSError as exc:
+            raise ParameterError("config", str(path), f"cannot read: {exc.strerror}") from None
         return cls.from_dict(data)
 
 

@@ -74,7 +74,52 @@ class JointLimitError(QuadvmcError, ValueError):
 
 
 class SimulationError(QuadvmcError, RuntimeError):
-    """A simulation diverged (NaN, MuJoCo warning)."""
+    """A simulation diverged (NaN, MuJoCo warning).
+
+    Attributes:
+        time: Simulation time [s] at which it diverged (the start of the failing
+            physics step, before MuJoCo's automatic reset), or None if unknown.
+    """
+
+    def __init__(self, message: str, time: float | None = None) -> None:
+        self.time = time
+        super().__init__(message)
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (str(self), self.time))
+
+
+class RunInterrupted(QuadvmcError):
+    """A run was stopped by a signal (SIGINT, SIGTERM) after writing what it had.
+
+    Attributes:
+        signum: The signal number (2 = SIGINT, 15 = SIGTERM).
+        time: Simulation time [s] reached, or None (e.g. a whole ``reproduce``).
+        out_dir: The run directory that holds the partial results, or None.
+    """
+
+    def __init__(self, signum: int, time: float | None = None, out_dir: str | None = None) -> None:
+        self.signum = int(signum)
+        self.time = time
+        self.out_dir = out_dir
+        import signal
+
+        try:
+            name = signal.Signals(self.signum).name
+        except ValueError:
+            name = f"signal {self.signum}"
+        self.signal_name = name
+        at = f" at t = {time:.3f} s" if time is not None else ""
+        where = f"; {out_dir} holds the results up to then" if out_dir else ""
+        super().__init__(f"interrupted by {name}{at}{where}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.signum, self.time, self.out_dir))
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's convention for a process ended by a signal: 128 + signum."""
+        return 128 + self.signum
 
 
 def as_array(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:

@@ -7,10 +7,10 @@ or diverges still writes everything it has, and its metrics say when and why.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
-import shutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,10 +21,11 @@ import numpy as np
 
 from quadvmc.config import ExperimentConfig, PushParams
 from quadvmc.control import TrotController
-from quadvmc.errors import ParameterError, SimulationError
-from quadvmc.logs import COLUMNS, write_csv
+from quadvmc.errors import ParameterError, RunInterrupted, SimulationError
+from quadvmc.logs import COLUMNS, CsvLogWriter, RowBuffer
 from quadvmc.metrics import compute_metrics
 from quadvmc.quadruped import Quadruped
+from quadvmc.rundir import FINAL_STATES, RunDir, SignalStop, open_run_dir, read_status
 from quadvmc.sim.env import MujocoSim, SensorNoise
 
 __all__ = [
@@ -37,6 +38,9 @@ __all__ = [
 ]
 
 Progress = Callable[[str], None]
+
+RUN_FIGURES = ("attitude.png", "com.png")
+"""The figures of a run directory (written by :func:`quadvmc.plotting.save_run_figures`)."""
 
 
 @dataclass
@@ -69,16 +73,14 @@ def push_direction(config: ExperimentConfig) -> float:
 
 
 def prepare_out_dir(out_dir: str | Path, force: bool) -> Path:
-    """Create a run directory; an existing non-empty one needs ``force``."""
-    path = Path(out_dir)
-    if path.exists() and any(path.iterdir()):
-        if not force:
-            raise ParameterError(
-                "out", str(path), "directory exists and is not empty (use --force to overwrite)"
-            )
-        shutil.rmtree(path)
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    """Create a run directory (see :mod:`quadvmc.rundir`) and release it.
+
+    An empty or new directory is used; an earlier quadvmc run needs ``force``
+    (only the files quadvmc wrote are removed); any other non-empty directory is
+    refused.
+    """
+    with open_run_dir(out_dir, force=force) as rd:
+        return rd.path
 
 
 def run(
@@ -91,16 +93,54 @@ def run(
 ) -> RunResult:
     """Simulate one run and (optionally) write its directory.
 
+    The directory is locked while the run goes (a second run into it is
+    refused), ``log.csv`` grows as the run goes (flushed every simulated second),
+    and ``status.json`` says how far it got (:mod:`quadvmc.rundir`). SIGINT and
+    SIGTERM stop the run cleanly: the log, metrics up to then (``"interrupted":
+    true``) and the figures are written, then :class:`RunInterrupted` is raised.
+
     Args:
         config: The experiment configuration (controller name inside).
         out_dir: Run directory; None keeps everything in memory.
-        force: Overwrite a non-empty run directory.
+        force: Replace an earlier quadvmc run in ``out_dir`` (only its files).
         figures: Write attitude.png and com.png.
         progress: Called with short progress messages.
+
+    Raises:
+        ParameterError: The directory cannot be used (see :func:`open_run_dir`).
+        RunInterrupted: SIGINT or SIGTERM arrived; the results up to then are written.
     """
-    path = prepare_out_dir(out_dir, force) if out_dir is not None else None
-    if path is not None:
-        (path / "config.toml").write_text(config.to_toml())
+    rd = open_run_dir(out_dir, force=force) if out_dir is not None else None
+    try:
+        with SignalStop() as stop:
+            if rd is not None:
+                rd.set_status("running", 0.0)
+            result = _run_body(config, rd, figures, progress, stop)
+    except BaseException as exc:
+        if rd is not None and not isinstance(exc, RunInterrupted):
+            with contextlib.suppress(OSError):
+                rd.set_status("failed", message=f"{type(exc).__name__}: {exc}")
+        raise
+    finally:
+        if rd is not None:
+            rd.close()
+    if stop.signum is not None:
+        t_end = float(result.series["t"][-1]) if len(result.series["t"]) else 0.0
+        raise RunInterrupted(stop.signum, t_end, str(rd.path) if rd is not None else None)
+    return result
+
+
+def _run_body(
+    config: ExperimentConfig,
+    rd: RunDir | None,
+    figures: bool,
+    progress: Progress | None,
+    stop: SignalStop,
+) -> RunResult:
+    """The simulation loop of :func:`run` (``rd``: the open run directory or None)."""
+    path = rd.path if rd is not None else None
+    if rd is not None:
+        rd.write_text("config.toml", config.to_toml())
     t_wall = time.perf_counter()
     robot, gait, sim_p = config.robot, config.gait, config.sim
     sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=config.seed)
@@ -115,10 +155,13 @@ def run(
     n_ticks = int(round(sim_p.duration / sim_p.control_period))
     log_every = int(round(sim_p.log_period / sim_p.control_period))
     ncol = len(COLUMNS)
-    log = np.empty((n_ticks // log_every + 2, ncol))
-    series = np.empty((n_ticks + 1, 8))
-    n_log = 0
-    n_ser = 0
+    # [reliability] rows grow as the run goes (nothing allocated from the duration);
+    # the log streams to disk
+    log_rows = RowBuffer(ncol)
+    series_rows = RowBuffer(8)
+    writer = CsvLogWriter(rd.file("log.csv")) if rd is not None else None
+    interrupted = False
+    next_flush = 1.0  # [s] simulated: log flushed and status updated every second
 
     push_info: dict[str, Any] | None = None
     f_push = np.zeros(3)
@@ -143,6 +186,14 @@ def run(
     try:
         for k in range(n_ticks + 1):
             t = sim.time
+            if stop.signum is not None:  # [reliability] SIGINT / SIGTERM: stop cleanly
+                interrupted = True
+                break
+            if t >= next_flush:
+                if writer is not None and rd is not None:
+                    writer.flush()
+                    rd.set_status("running", t)
+                next_flush += 1.0
             want_push = t_push0 <= t < t_push1
             if want_push != pushing:
                 sim.set_external_force(f_push if want_push else np.zeros(3))
@@ -152,12 +203,13 @@ def run(
             assert truth is not None
             roll, pitch, yaw = truth.rpy
             x_plan = ctrl.gait.body_position(t)
-            series[n_ser] = (t, truth.p[0], truth.p[1], truth.p[2], roll, pitch, x_plan, yaw)
-            n_ser += 1
+            series_rows.append((t, truth.p[0], truth.p[1], truth.p[2], roll, pitch, x_plan, yaw))
             cmd = ctrl.step(obs)
             if k % log_every == 0:
-                log[n_log] = _row(sim, obs, ctrl, roll, pitch, yaw, x_plan, z0)
-                n_log += 1
+                row = _row(sim, obs, ctrl, roll, pitch, yaw, x_plan, z0)
+                log_rows.append(row)
+                if writer is not None:
+                    writer.write(row)
             if truth.p[2] < sim_p.fall_height:
                 fell, fall_time = True, t
                 fall_reason = f"trunk height {truth.p[2]:.4f} m below {sim_p.fall_height:.4f} m"
@@ -177,11 +229,14 @@ def run(
                 progress(f"t = {t:.0f} / {sim_p.duration:.0f} s")
                 next_report += 1.0
     except SimulationError as exc:
-        fell, fall_time, fall_reason = True, sim.time, f"divergence: {exc}"
+        # the time of the failing step: MuJoCo's automatic reset has zeroed sim.time
+        t_fail = exc.time if exc.time is not None else sim.time
+        fell, fall_time, fall_reason = True, t_fail, f"divergence: {exc}"
     finally:
         # Whatever happened, keep what was recorded.
-        log = log[:n_log]
-        ser = series[:n_ser]
+        log = log_rows.array()
+        ser = series_rows.array()
+        n_ser = len(ser)
         s = {
             "t": ser[:, 0],
             "x": ser[:, 1],
@@ -194,8 +249,16 @@ def run(
             "y_plan": np.zeros(n_ser),
             "z_plan": np.full(n_ser, z0),
         }
-        if path is not None:
-            write_csv(path / "log.csv", log)
+        if writer is not None:
+            writer.close()
+    if push_info is not None:
+        # [reliability] how much of the push the run reached: none when it ends first
+        t_reached = float(s["t"][-1]) + sim_p.control_period if n_ser else 0.0
+        applied_s = min(max(min(t_push1, t_reached) - t_push0, 0.0), t_push1 - t_push0)
+        push_info["applied"] = applied_s > 0.0
+        push_info["applied_impulse_Ns"] = push_info["force_N"] * applied_s
+        if not push_info["applied"] and progress is not None:
+            progress(f"warning: the push at {t_push0:g} s was not applied (the run ended first)")
     metrics = compute_metrics(
         s,
         metrics_start=sim_p.metrics_start,
@@ -211,18 +274,24 @@ def run(
     metrics["seed"] = config.seed
     wall = time.perf_counter() - t_wall
     metrics["wall_s"] = wall
-    metrics["real_time_factor"] = (float(s["t"][-1]) / wall) if wall > 0 else None
-    if path is not None:
-        (path / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
-        if figures and len(log) > 1:
+    metrics["real_time_factor"] = (float(s["t"][-1]) / wall) if wall > 0 and n_ser else None
+    metrics["interrupted"] = interrupted
+    if path is not None and rd is not None:
+        rd.write_text("metrics.json", json.dumps(_jsonable(metrics), indent=2) + "\n")
+        if figures and len(log) > 1 and not interrupted:  # a stopped run stops quickly
             try:
                 from quadvmc.logs import COLUMN_INDEX
                 from quadvmc.plotting import save_run_figures
 
                 cols = {name: log[:, i] for name, i in COLUMN_INDEX.items()}
+                for name in RUN_FIGURES:
+                    rd.file(name)
                 save_run_figures(cols, path, config.controller.name)
             except ImportError:  # pragma: no cover - matplotlib is a dependency
                 pass
+        t_end = float(s["t"][-1]) if n_ser else 0.0
+        state = "interrupted" if interrupted else "fell" if fell else "complete"
+        rd.set_status(state, t_end, message=fall_reason)
     return RunResult(metrics, log, s, path, wall)
 
 
@@ -385,11 +454,86 @@ def _run_task(args: tuple[ExperimentConfig, str, bool]) -> dict[str, Any]:
     return run(config, out_dir, force=True, figures=figures).metrics
 
 
+# ------------------------------------------------------- reproduce's workers
+PARENT_POLL_S = 0.1
+"""How often [s] a worker checks that the process that started it is alive."""
+
+STOP_GRACE_S = 2.0
+"""How long [s] stopped workers get to write their partial results before SIGKILL."""
+
+
+def _watch_parent(parent_pid: int, poll: float = PARENT_POLL_S) -> None:
+    """In a worker: when the parent dies, stop the run (SIGTERM to itself), then exit."""
+    import os
+    import signal
+
+    while os.getppid() == parent_pid:
+        time.sleep(poll)
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(STOP_GRACE_S)
+    os._exit(143)  # the run did not stop in time
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Initializer of reproduce's worker processes.
+
+    Ctrl-C goes to the whole process group: the workers ignore SIGINT and leave
+    the decision to the parent, which stops them with SIGTERM. A thread watches
+    the parent, so that a worker whose parent was killed (SIGKILL) stops too.
+    """
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+
+
+def _worker_task(args: tuple[ExperimentConfig, str, bool]) -> dict[str, Any]:
+    """One run in a worker; a worker whose run was stopped by a signal exits."""
+    import os
+
+    try:
+        return _run_task(args)
+    except RunInterrupted as exc:
+        os._exit(exc.exit_code)  # the run wrote its partial results; take no more work
+
+
+def _stop_pool(pool: Any, grace: float = STOP_GRACE_S) -> None:
+    """Cancel pending runs and stop the workers (SIGTERM, then SIGKILL after ``grace``)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.terminate()
+    deadline = time.monotonic() + grace
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+    for p in procs:
+        if p.is_alive():
+            p.kill()
+            p.join(1.0)
+
+
+def _finished_run(d: Path, config: ExperimentConfig) -> dict[str, Any] | None:
+    """The metrics of a run directory that finished with ``config``, else None."""
+    st = read_status(d)
+    if st is None or st.get("state") not in FINAL_STATES:
+        return None
+    try:
+        if (d / "config.toml").read_text() != config.to_toml():
+            return None
+        m = json.loads((d / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return m if isinstance(m, dict) and "fell" in m else None
+
+
 def reproduce(
     out_dir: str | Path,
     base: ExperimentConfig | None = None,
     *,
     force: bool = False,
+    resume: bool = False,
     workers: int | None = None,
     progress: Progress | None = None,
     recovery_time: float = RECOVERY_TIME,
@@ -398,57 +542,143 @@ def reproduce(
     """Both experiments of section 5 with both controllers; writes report.md and figures.
 
     Layout: ``DIR/<experiment>/<controller>/`` (config.toml, log.csv,
-    metrics.json, figures), ``DIR/figures/`` (figures 5-8), ``DIR/results.json``
-    and ``DIR/report.md``.
+    metrics.json, status.json, figures), ``DIR/figures/`` (figures 5-8),
+    ``DIR/results.json`` and ``DIR/report.md``.
+
+    SIGINT or SIGTERM cancels the runs not started, stops the running ones
+    (they keep their partial results and say ``interrupted`` in status.json)
+    within :data:`STOP_GRACE_S`, and raises :class:`RunInterrupted`; ``resume``
+    then reruns only the runs that did not finish.
 
     Args:
-        out_dir: Output directory (must be empty or absent unless ``force``).
+        out_dir: Output directory (new, empty, or an earlier reproduce with
+            ``force`` or ``resume``).
         base: Base configuration (default: the paper's set-up).
-        force: Overwrite a non-empty output directory.
-        workers: Processes to use (default: the machine's CPU count).
+        force: Replace an earlier reproduce there (only the files quadvmc wrote).
+        resume: Keep the finished runs of an earlier reproduce there, run the rest.
+        workers: Processes to use, >= 1 (default: the machine's CPU count).
         progress: Called with progress messages.
         recovery_time: How long [s] the push runs go on after the push starts.
         phase_run_after: How long [s] the push-phase runs go on after their push.
-    """
-    import multiprocessing
-    import os
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
+    Raises:
+        ParameterError: Bad ``workers`` or an unusable ``out_dir``.
+        RunInterrupted: Stopped by SIGINT or SIGTERM.
+    """
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise ParameterError("workers", workers, "expected a positive integer")
+    if force and resume:
+        raise ParameterError("resume", True, "--force and --resume exclude each other")
     t0 = time.perf_counter()
     base = base if base is not None else ExperimentConfig()
-    root = prepare_out_dir(out_dir, force)
-    (root / "config.toml").write_text(base.to_toml())
+    rd = open_run_dir(out_dir, force=force, resume=resume, kind="reproduce")
+    try:
+        with SignalStop() as stop:
+            saved = rd.path / "config.toml"
+            if resume and saved.exists() and saved.read_text() != base.to_toml():
+                raise ParameterError(
+                    "out",
+                    rd.given,
+                    "--resume: the directory was made with another configuration "
+                    "(use --force to start over)",
+                )
+            rd.set_status("running")
+            summary = _reproduce_in(
+                rd, base, resume, workers, progress, recovery_time, phase_run_after, stop, t0
+            )
+    except RunInterrupted:
+        with contextlib.suppress(OSError):
+            rd.set_status("interrupted", message="stopped by a signal; --resume finishes it")
+        raise
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            rd.set_status("failed", message=f"{type(exc).__name__}: {exc}")
+        raise
+    finally:
+        rd.close()
+    return summary
+
+
+def _reproduce_in(
+    rd: RunDir,
+    base: ExperimentConfig,
+    resume: bool,
+    workers: int | None,
+    progress: Progress | None,
+    recovery_time: float,
+    phase_run_after: float,
+    stop: SignalStop,
+    t0: float,
+) -> dict[str, Any]:
+    """The body of :func:`reproduce` in its open output directory."""
+    import multiprocessing
+    import os
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    root = rd.path
+    rd.write_text("config.toml", base.to_toml())
     configs = experiment_configs(base, recovery_time, phase_run_after)
     tasks: dict[tuple[str, str], tuple[ExperimentConfig, str, bool]] = {}
     for exp, by_ctrl in configs.items():
         for ctrl, cfg in by_ctrl.items():
             if exp.startswith("push_phase_"):
-                d = root / "push" / "phases" / ctrl / exp.removeprefix("push_")
+                rel = f"push/phases/{ctrl}/{exp.removeprefix('push_')}"
             elif exp.startswith("trot_noise_"):
-                d = root / "trot" / "noise" / ctrl / f"seed_{exp.removeprefix('trot_noise_')}"
+                rel = f"trot/noise/{ctrl}/seed_{exp.removeprefix('trot_noise_')}"
             else:
-                d = root / exp / ctrl
+                rel = f"{exp}/{ctrl}"
+            d = rd.subdir(rel)
             minor = exp.startswith(("push_phase_", "trot_noise_"))
             tasks[(exp, ctrl)] = (cfg, str(d), not minor)
     n_workers = workers if workers is not None else max(1, os.cpu_count() or 1)
     results: dict[tuple[str, str], dict[str, Any]] = {}
     say = progress or (lambda _m: None)
-    say(f"running {len(tasks)} simulations on {n_workers} process(es)")
+    if resume:
+        for key, (cfg, run_dir, _fig) in tasks.items():
+            m = _finished_run(Path(run_dir), cfg)
+            if m is not None:
+                results[key] = m
+        say(f"resuming: {len(results)} of {len(tasks)} runs already finished")
+    todo = {key: task for key, task in tasks.items() if key not in results}
+    say(f"running {len(todo)} simulations on {n_workers} process(es)")
     if n_workers == 1:
-        for i, (key, task) in enumerate(tasks.items()):
+        for i, (key, task) in enumerate(todo.items()):
+            if stop.signum is not None:
+                raise RunInterrupted(stop.signum, None, str(root))
             results[key] = _run_task(task)
-            say(f"[{i + 1}/{len(tasks)}] {key[0]} / {key[1]} done")
-    else:
+            say(f"[{i + 1}/{len(todo)}] {key[0]} / {key[1]} done")
+    elif todo:
         # "spawn": no fork of a process that may hold threads (MuJoCo, BLAS)
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx) as pool:
-            futs = {pool.submit(_run_task, task): key for key, task in tasks.items()}
-            for i, fut in enumerate(as_completed(futs)):
-                key = futs[fut]
-                results[key] = fut.result()
-                m = results[key]
-                state = f"fell at {m['fall_time_s']:.2f} s" if m["fell"] else "ok"
-                say(f"[{i + 1}/{len(tasks)}] {key[0]} / {key[1]}: {state}")
+        pool = ProcessPoolExecutor(
+            max_workers=n_workers,
+            mp_context=ctx,
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
+        )
+        try:
+            futs = {pool.submit(_worker_task, task): key for key, task in todo.items()}
+            pending = set(futs)
+            i = 0
+            while pending and stop.signum is None:
+                done, pending = wait(pending, timeout=PARENT_POLL_S, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    key = futs[fut]
+                    results[key] = fut.result()
+                    m = results[key]
+                    state = f"fell at {m['fall_time_s']:.2f} s" if m["fell"] else "ok"
+                    i += 1
+                    say(f"[{i}/{len(todo)}] {key[0]} / {key[1]}: {state}")
+            if stop.signum is not None:
+                raise RunInterrupted(stop.signum, None, str(root))
+        except BaseException:
+            _stop_pool(pool)
+            raise
+        pool.shutdown(wait=True)
+    if stop.signum is not None:
+        raise RunInterrupted(stop.signum, None, str(root))
     summary: dict[str, Any] = {}
     for exp in ("trot", "push", "push_lateral"):
         summary[exp] = {ctrl: results[(exp, ctrl)] for ctrl in ("none", "paper-vmc")}
@@ -478,10 +708,21 @@ def reproduce(
     summary["config"] = base.to_dict()
     summary["timing"] = {"wall_s": time.perf_counter() - t0, "workers": n_workers}
     say("writing figures and report")
+    rd.subdir("figures")
+    for name in (*REPRODUCE_FIGURES, "report.md", "results.json"):
+        rd.file(name)
     _figures_and_report(root, summary)
     summary["timing"]["wall_s"] = time.perf_counter() - t0
     (root / "results.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+    rd.set_status("complete")
     return summary
+
+
+REPRODUCE_FIGURES = tuple(
+    f"figures/{name}.png"
+    for name in ("fig5_attitude_trot", "fig6_com_trot", "fig7_attitude_push", "fig8_com_push")
+)
+"""The figures of ``reproduce`` (relative to its directory)."""
 
 
 def _figures_and_report(root: Path, summary: dict[str, Any]) -> None:

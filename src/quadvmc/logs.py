@@ -18,7 +18,9 @@ convert to degrees and millimetres. Columns, in order:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -73,6 +75,93 @@ def write_csv(path: str | Path, rows: np.ndarray) -> None:
     if rows.ndim != 2 or rows.shape[1] != len(COLUMNS):
         raise ValueError(f"rows: expected shape (N, {len(COLUMNS)}), received {rows.shape}")
     np.savetxt(path, rows, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
+
+
+_NUMBER_FORMAT = "%.17g"
+"""Every number of the log, exactly (the format :func:`write_csv` gives numpy)."""
+
+
+class CsvLogWriter:
+    """A log written as the run goes: header first, then rows appended.
+
+    The bytes are those :func:`write_csv` writes for the same rows, so
+    :func:`read_csv` reads it and the same seed gives the same file. Rows sit in
+    Python's file buffer until :meth:`flush` (the run loop flushes every
+    simulated second), so a killed run loses at most the last second.
+
+    Args:
+        path: The CSV file (created or truncated).
+        columns: Column names (default :data:`COLUMNS`).
+    """
+
+    def __init__(self, path: str | Path, columns: Sequence[str] = COLUMNS) -> None:
+        self.path = Path(path)
+        self.columns = tuple(columns)
+        self._fmt = ",".join([_NUMBER_FORMAT] * len(self.columns)) + "\n"
+        self._fh: IO[str] | None = open(self.path, "w")
+        self._fh.write(",".join(self.columns) + "\n")
+        self.rows = 0
+
+    def write(self, row: Sequence[float]) -> None:
+        """Append one row (len(columns) numbers)."""
+        if self._fh is None:
+            raise ValueError(f"{self.path}: log already closed")
+        if len(row) != len(self.columns):
+            raise ValueError(f"row: expected {len(self.columns)} values, received {len(row)}")
+        self._fh.write(self._fmt % tuple(row))
+        self.rows += 1
+
+    def flush(self) -> None:
+        """Hand the rows written so far to the operating system."""
+        if self._fh is not None:
+            self._fh.flush()
+
+    def close(self) -> None:
+        """Flush and close (again: nothing)."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def __enter__(self) -> CsvLogWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class RowBuffer:
+    """Rows of floats that grow as a run goes, in fixed-size numpy chunks.
+
+    Memory follows the rows actually recorded (8 bytes a number), not the
+    configured duration.
+
+    Args:
+        width: Numbers per row.
+        chunk: Rows per chunk.
+    """
+
+    def __init__(self, width: int, chunk: int = 4096) -> None:
+        self.width = int(width)
+        self._chunk = int(chunk)
+        self._full: list[np.ndarray] = []
+        self._cur = np.empty((self._chunk, self.width))
+        self._n = 0
+
+    def append(self, row: Sequence[float]) -> None:
+        """Add one row."""
+        if self._n == self._chunk:
+            self._full.append(self._cur)
+            self._cur = np.empty((self._chunk, self.width))
+            self._n = 0
+        self._cur[self._n] = row
+        self._n += 1
+
+    def __len__(self) -> int:
+        return len(self._full) * self._chunk + self._n
+
+    def array(self) -> np.ndarray:
+        """All rows as one (N, width) array (a copy)."""
+        return np.concatenate([*self._full, self._cur[: self._n]], axis=0)
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:

@@ -143,26 +143,41 @@ class MujocoSim:
         ctrl = cmd.q_des + (cmd.tau_ff + self._kd * cmd.qd_des) / self._kp
         if not np.all(np.isfinite(ctrl)):
             raise SimulationError(
-                f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}"
+                f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
+                float(self.data.time),
             )
         self.data.ctrl[self._aid] = ctrl.reshape(-1)
 
     def step(self, n: int = 1) -> None:
-        """Advance n physics steps; raise SimulationError on divergence."""
-        self._mj.mj_step(self.model, self.data, nstep=n)
-        self.check()
+        """Advance n physics steps; raise SimulationError on divergence.
 
-    def check(self) -> None:
-        """Raise :class:`SimulationError` on NaN state or a MuJoCo instability warning."""
+        One step at a time, each checked: on a bad acceleration MuJoCo resets the
+        data (time back to 0) inside the step, so the time of the failing step is
+        read before it.
+        """
+        mj, m, d = self._mj, self.model, self.data
+        for _ in range(n):
+            t_before = float(d.time)
+            mj.mj_step(m, d)
+            self.check(t_before)
+
+    def check(self, t_step: float | None = None) -> None:
+        """Raise :class:`SimulationError` on NaN state or a MuJoCo instability warning.
+
+        Args:
+            t_step: Time [s] at the start of the step just taken (the time MuJoCo's
+                warning names); default the data's time now.
+        """
         d = self.data
         w = d.warning
+        t = float(d.time) if t_step is None else t_step
         for kind, name in self._warnings:
             if w[kind].number > 0:
-                raise SimulationError(f"MuJoCo warning {name} at t = {d.time:.3f} s (divergence)")
+                raise SimulationError(f"MuJoCo warning {name} at t = {t:.3f} s (divergence)", t)
         if not math.isfinite(float(d.qpos[self._root_q + 2])) or not np.all(
             np.isfinite(d.qvel[: self._root_v + 6])
         ):
-            raise SimulationError(f"non-finite state at t = {d.time:.3f} s")
+            raise SimulationError(f"non-finite state at t = {t:.3f} s", t)
 
     def observe(self) -> Observation:
         """Sensor readings (with noise if configured) and the ground truth.
