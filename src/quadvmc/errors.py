@@ -122,6 +122,10 @@ class RunInterrupted(QuadvmcError):
         return 128 + self.signum
 
 
+REAL_KINDS = "biuf"
+"""numpy dtype kinds accepted as real numbers (bool, signed, unsigned, float)."""
+
+
 def as_array(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
     """Convert to a float array of a given shape, rejecting NaN and inf.
 
@@ -133,10 +137,20 @@ def as_array(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
     Raises:
         ShapeError: When the shape differs or a value is not finite.
     """
+    raw = x if isinstance(x, np.ndarray) else None
+    if raw is None:
+        try:
+            raw = np.asarray(x)
+        except (TypeError, ValueError):  # ragged nesting
+            raw = None
+    if raw is not None and raw.dtype.kind not in REAL_KINDS + "O":
+        raise ShapeError(
+            name, f"a real array of shape {shape}", f"dtype {raw.dtype}, shape {raw.shape}"
+        )
     try:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ShapeError(name, f"a float array of shape {shape}", repr(x)) from exc
+        raise ShapeError(name, f"a real array of shape {shape}", repr(x)) from exc
     if arr.ndim != len(shape) or any(
         s != -1 and s != a for s, a in zip(shape, arr.shape, strict=False)
     ):

@@ -33,7 +33,7 @@ from quadvmc.errors import FootUnreachable, JointLimitError, ShapeError, as_arra
 from quadvmc.params import JOINT_NAMES, RobotParams, leg_signs
 
 SINGULAR_TOL = 1e-9
-"""Distance [m] below which a foot target on the hip axis is treated as singular."""
+"""Distance [m] from the hip axis below which the hip angle is undetermined (taken as 0)."""
 
 
 def _theta3(theta: object) -> tuple[float, float, float]:
@@ -324,14 +324,16 @@ class LegKinematics:
         px, py, pz = self._ph
         dx, dy, dz = x - px, y - py, z - pz
         r_yz = math.hypot(dy, dz)
-        if r_yz < SINGULAR_TOL:
-            raise FootUnreachable(self.name, 0.0, self.reach)
         if flip:
             t1 = math.atan2(self.m * dy, dz)
             D = -r_yz - self.l1
         else:
             t1 = math.atan2(-self.m * dy, -dz)
             D = r_yz - self.l1
+        if r_yz < SINGULAR_TOL:
+            # on the hip axis every hip angle puts the foot there: the leg plane
+            # straight down (theta_1 = 0), or up on the other branch (pi)
+            t1 = math.pi if flip else 0.0
         X = self.iota * dx
         d2 = X * X + D * D
         d = math.sqrt(d2)
@@ -438,6 +440,7 @@ class LegKinematics:
         else:
             t1 = np.arctan2(-self.m * d[:, 1], -d[:, 2])
             D = r_yz - self.l1
+        t1 = np.where(r_yz < SINGULAR_TOL, np.pi if flip else 0.0, t1)  # on the hip axis (ik)
         X = self.iota * d[:, 0]
         d2 = X * X + D * D
         dist = np.sqrt(d2)
@@ -448,7 +451,7 @@ class LegKinematics:
         t2 = np.where(t2 <= -np.pi, t2 + 2 * np.pi, np.where(t2 > np.pi, t2 - 2 * np.pi, t2))
         out = np.column_stack([t1, t2, t3])
         lo, hi = self.reach
-        bad_reach = (dist > hi + 1e-12) | (dist < lo - 1e-12) | (r_yz < SINGULAR_TOL)
+        bad_reach = (dist > hi + 1e-12) | (dist < lo - 1e-12)
         bad_lim = np.zeros(len(P), dtype=bool)
         if check_limits:
             lim = self.limits
@@ -458,9 +461,11 @@ class LegKinematics:
 
 def _vec3(p: object, name: str = "p_foot_in_body") -> tuple[float, float, float]:
     """Fast validation of a 3-vector for the per-tick paths."""
+    if isinstance(p, np.ndarray) and p.dtype.kind not in "fiub":
+        raise ShapeError(name, "a real array of shape (3,)", f"dtype {p.dtype}, shape {p.shape}")
     try:
         if isinstance(p, np.ndarray):
-            if p.shape != (3,) or p.dtype.kind not in "fiu":
+            if p.shape != (3,):
                 raise ValueError
             x, y, z = p.tolist()
         else:
@@ -470,6 +475,8 @@ def _vec3(p: object, name: str = "p_foot_in_body") -> tuple[float, float, float]
             x, y, z = float(vals[0]), float(vals[1]), float(vals[2])
     except (TypeError, ValueError):
         arr = np.asarray(p, dtype=object)
+        if arr.shape == (3,):
+            raise ShapeError(name, "three real numbers", repr(p)) from None
         raise ShapeError(name, "shape (3,)", f"shape {arr.shape}") from None
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         raise ShapeError(name, "finite values", f"{[x, y, z]}")

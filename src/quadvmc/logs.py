@@ -85,9 +85,10 @@ class CsvLogWriter:
     """A log written as the run goes: header first, then rows appended.
 
     The bytes are those :func:`write_csv` writes for the same rows, so
-    :func:`read_csv` reads it and the same seed gives the same file. Rows sit in
-    Python's file buffer until :meth:`flush` (the run loop flushes every
-    simulated second), so a killed run loses at most the last second.
+    :func:`read_csv` reads it and the same seed gives the same file. Rows are
+    held until :meth:`flush` (the run loop flushes every simulated second) and
+    then written whole, so a killed run loses at most its last second and its
+    file never ends in half a row.
 
     Args:
         path: The CSV file (created or truncated).
@@ -100,6 +101,8 @@ class CsvLogWriter:
         self._fmt = ",".join([_NUMBER_FORMAT] * len(self.columns)) + "\n"
         self._fh: IO[str] | None = open(self.path, "w")
         self._fh.write(",".join(self.columns) + "\n")
+        self._fh.flush()
+        self._pending: list[str] = []  # whole lines, so the file never ends mid-row
         self.rows = 0
 
     def write(self, row: Sequence[float]) -> None:
@@ -108,17 +111,20 @@ class CsvLogWriter:
             raise ValueError(f"{self.path}: log already closed")
         if len(row) != len(self.columns):
             raise ValueError(f"row: expected {len(self.columns)} values, received {len(row)}")
-        self._fh.write(self._fmt % tuple(row))
+        self._pending.append(self._fmt % tuple(row))
         self.rows += 1
 
     def flush(self) -> None:
         """Hand the rows written so far to the operating system."""
         if self._fh is not None:
+            self._fh.write("".join(self._pending))
+            self._pending.clear()
             self._fh.flush()
 
     def close(self) -> None:
         """Flush and close (again: nothing)."""
         if self._fh is not None:
+            self.flush()
             self._fh.close()
             self._fh = None
 

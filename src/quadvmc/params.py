@@ -75,6 +75,20 @@ def leg_signs(leg: str) -> LegSigns:
         raise ParameterError("leg", leg, f"expected one of {LEG_NAMES}") from None
 
 
+def _three_numbers(v: object) -> bool:
+    """Whether ``v`` is a sequence of three real numbers (not strings, not booleans)."""
+    if isinstance(v, (str, bytes)):
+        return False
+    try:
+        items = list(v)  # type: ignore[call-overload]
+    except TypeError:
+        return False
+    return len(items) == 3 and all(
+        isinstance(c, (int, float, np.integer, np.floating)) and not isinstance(c, bool)
+        for c in items
+    )
+
+
 @dataclass(frozen=True)
 class LinkInertia:
     """Mass properties of one rigid link.
@@ -93,9 +107,11 @@ class LinkInertia:
 
     def __post_init__(self) -> None:
         check_positive("mass", self.mass)
-        if len(self.com) != 3 or not all(math.isfinite(c) for c in self.com):
+        if not _three_numbers(self.com) or not all(math.isfinite(c) for c in self.com):
             raise ParameterError("com", self.com, "expected three finite numbers [m]")
-        if len(self.inertia) != 3 or not all(math.isfinite(i) and i > 0 for i in self.inertia):
+        if not _three_numbers(self.inertia) or not all(
+            math.isfinite(i) and i > 0 for i in self.inertia
+        ):
             raise ParameterError("inertia", self.inertia, "expected three positive numbers")
         ixx, iyy, izz = self.inertia
         if ixx + iyy < izz - 1e-12 or iyy + izz < ixx - 1e-12 or izz + ixx < iyy - 1e-12:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from quadvmc.dynamics import STANDARD_GRAVITY, LegDynamics
-from quadvmc.errors import as_array
+from quadvmc.errors import as_array, check_positive
 from quadvmc.params import LEG_NAMES, RobotParams, paper_robot
 
 
@@ -30,7 +30,12 @@ class Quadruped:
         return self.legs[leg_signs(name).name]
 
     def nominal_feet(self, stance_height: float) -> np.ndarray:
-        """Foot centres (4, 3) in {s} directly below the hips, stance_height [m] below them."""
+        """Foot centres (4, 3) in {s} directly below the hips, stance_height [m] below them.
+
+        Raises:
+            ParameterError: ``stance_height`` is not a positive finite number.
+        """
+        stance_height = check_positive("stance_height", stance_height)
         return np.array(
             [self.robot.hip_position(n) + np.array([0.0, 0.0, -stance_height]) for n in LEG_NAMES]
         )
