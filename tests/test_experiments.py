@@ -29,6 +29,7 @@ from quadvmc.experiments import (
     run,
 )
 from quadvmc.logs import COLUMNS, read_csv
+from quadvmc.rundir import open_run_dir, read_status
 from quadvmc.sim.env import SensorNoise
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -306,6 +307,45 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
     # an existing output directory is not overwritten without force
     with pytest.raises(ParameterError, match="--force"):
         reproduce(out, base, workers=1, recovery_time=0.6, phase_run_after=0.3)
+    assert read_status(out)["state"] == "complete"  # type: ignore[index]
+
+    # --resume reruns only what did not finish
+    stopped = out / "push" / "phases" / "none" / "phase_3"
+    (stopped / "status.json").write_text('{"state": "interrupted", "time_s": 0.5}')
+    kept = out / "trot" / "none" / "log.csv"
+    mtime = kept.stat().st_mtime_ns
+    messages.clear()
+    again = reproduce(
+        out,
+        base,
+        resume=True,
+        workers=1,
+        progress=messages.append,
+        recovery_time=0.6,
+        phase_run_after=0.3,
+    )
+    assert "resuming: 27 of 28 runs already finished" in messages
+    assert "running 1 simulations on 1 process(es)" in messages
+    assert kept.stat().st_mtime_ns == mtime  # not rerun
+    assert read_status(stopped)["state"] in ("complete", "fell")  # type: ignore[index]
+    assert again["push_phases"]["none"]["total"] == PHASES
+    # --resume with another configuration is refused
+    with pytest.raises(ParameterError, match="another configuration"):
+        reproduce(out, base.replace(seed=9), resume=True, workers=1)
+
+    # --force replaces only what quadvmc wrote, in the runs below too
+    (out / "mine.txt").write_text("x")
+    (out / "trot" / "none" / "mine.txt").write_text("x")
+    with open_run_dir(out, force=True, kind="reproduce"):
+        pass
+    left = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    assert left == [
+        ".quadvmc-run.json",
+        "mine.txt",
+        "trot",
+        "trot/none",
+        "trot/none/mine.txt",
+    ]
 
 
 @pytest.mark.parametrize("controller", ["none", "paper-vmc"])
