@@ -301,6 +301,7 @@ def open_run_dir(
     except OSError as exc:
         raise ParameterError("out", given, f"cannot create the directory: {exc.strerror}") from None
     fd: int | None = None
+    locked = False
     try:
         if not os.access(path, os.W_OK | os.X_OK):
             raise ParameterError("out", given, "the directory is not writable")
@@ -314,6 +315,7 @@ def open_run_dir(
                 f"another quadvmc run{pid} is writing into this directory; "
                 "wait for it to finish or choose another --out",
             )
+        locked = True
         entries = os.listdir(path)
         manifest = _read_manifest(path)
         if entries and manifest is None:
@@ -338,13 +340,15 @@ def open_run_dir(
         keep = manifest if manifest is not None else {"files": [], "dirs": []}
         return RunDir(path, given, fd, kind, keep)
     except BaseException:
-        if fd is not None:
-            os.close(fd)
-        if created:
+        # leave nothing that blocks the next attempt; but a directory another run
+        # holds (we did not get the lock) is theirs, even if we created it
+        if locked and created:
             with contextlib.suppress(OSError):
                 for leftover in (MANIFEST_NAME, MANIFEST_NAME + _TMP_SUFFIX):
                     (path / leftover).unlink(missing_ok=True)
                 path.rmdir()
+        if fd is not None:
+            os.close(fd)
         raise
 
 
