@@ -96,8 +96,9 @@ def run(
     The directory is locked while the run goes (a second run into it is
     refused), ``log.csv`` grows as the run goes (flushed every simulated second),
     and ``status.json`` says how far it got (:mod:`quadvmc.rundir`). SIGINT and
-    SIGTERM stop the run cleanly: the log, metrics up to then (``"interrupted":
-    true``) and the figures are written, then :class:`RunInterrupted` is raised.
+    SIGTERM stop the run cleanly at the next control tick: the log and metrics up
+    to then (``"interrupted": true``) are written (no figures, so that it stops
+    fast), status ``interrupted``, then :class:`RunInterrupted` is raised.
 
     Args:
         config: The experiment configuration (controller name inside).
@@ -186,10 +187,7 @@ def _run_body(
     try:
         for k in range(n_ticks + 1):
             t = sim.time
-            if stop.signum is not None:  # [reliability] SIGINT / SIGTERM: stop cleanly
-                interrupted = True
-                break
-            if t >= next_flush:
+            if t >= next_flush:  # [reliability] the log on disk at most 1 s behind
                 if writer is not None and rd is not None:
                     writer.flush()
                     rd.set_status("running", t)
@@ -220,6 +218,9 @@ def _run_body(
                     f"tilt roll {math.degrees(roll):.1f} deg, pitch "
                     f"{math.degrees(pitch):.1f} deg beyond {sim_p.fall_tilt_deg} deg"
                 )
+                break
+            if stop.signum is not None:  # [reliability] SIGINT / SIGTERM: stop cleanly
+                interrupted = True
                 break
             if k == n_ticks:
                 break
@@ -256,7 +257,10 @@ def _run_body(
         t_reached = float(s["t"][-1]) + sim_p.control_period if n_ser else 0.0
         applied_s = min(max(min(t_push1, t_reached) - t_push0, 0.0), t_push1 - t_push0)
         push_info["applied"] = applied_s > 0.0
-        push_info["applied_impulse_Ns"] = push_info["force_N"] * applied_s
+        whole = applied_s >= (t_push1 - t_push0) - 1e-12
+        push_info["applied_impulse_Ns"] = (
+            push_info["impulse_Ns"] if whole else push_info["force_N"] * applied_s
+        )
         if not push_info["applied"] and progress is not None:
             progress(f"warning: the push at {t_push0:g} s was not applied (the run ended first)")
     metrics = compute_metrics(
