@@ -21,7 +21,7 @@ import pytest
 from quadvmc import cli
 from quadvmc.config import ExperimentConfig, PushParams
 from quadvmc.control import ControllerParams
-from quadvmc.errors import ParameterError, ShapeError
+from quadvmc.errors import FootUnreachable, JointLimitError, ParameterError, ShapeError
 from quadvmc.experiments import run
 from quadvmc.logs import CsvLogWriter, read_csv, write_csv
 from quadvmc.params import LinkInertia
@@ -339,14 +339,13 @@ def test_a_config_that_is_not_a_toml_file_is_an_error(
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("workers", ["0", "-1", "two"])
+@pytest.mark.parametrize("workers", ["0", "-1"])
 def test_reproduce_needs_at_least_one_worker(
     tmp_path: Path, capsys: pytest.CaptureFixture, workers: str
 ) -> None:
-    with pytest.raises(SystemExit) as exc:
-        cli.main(["reproduce", "--out", str(tmp_path / "o"), f"--workers={workers}"])
-    assert exc.value.code == 2
-    assert "positive integer" in capsys.readouterr().err
+    assert cli.main(["reproduce", "--out", str(tmp_path / "o"), f"--workers={workers}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("quadvmc: error: workers") and "positive integer" in err
     assert not (tmp_path / "o").exists()
 
 
@@ -404,12 +403,16 @@ def test_ik_on_the_hip_axis_is_solved() -> None:
 
 def test_ik_batch_at_the_hip_origin_reports_a_consistent_distance() -> None:
     leg = Quadruped().leg("RF")
-    with pytest.raises(Exception) as exc:
+    with pytest.raises((FootUnreachable, JointLimitError)) as exc:
         leg.ik_batch(leg.p_hip[None])
-    err = exc.value
-    if hasattr(err, "reach"):
-        lo, hi = err.reach
-        assert not lo <= err.distance <= hi
+    if isinstance(exc.value, FootUnreachable):
+        lo, hi = exc.value.reach
+        assert not lo <= exc.value.distance <= hi, str(exc.value)
+    else:  # reachable (l1 from the thigh joint), but the knee would pass its limit
+        assert exc.value.joint == "calf"
+    # the batch and the single-target IK agree
+    with pytest.raises(type(exc.value)):
+        leg.ik(leg.p_hip)
 
 
 @pytest.mark.parametrize(

@@ -115,18 +115,6 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a positive integer, received {text!r}"
-        ) from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, received {text!r}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadvmc`` command."""
     from quadvmc.control import CONTROLLERS
@@ -157,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr = sub.add_parser("reproduce", help="both experiments of section 5, both controllers")
     pr.add_argument("--out", default="results", help="output directory (default results)")
     pr.add_argument("--config", help="TOML configuration file (base set-up)")
-    pr.add_argument("--workers", type=_positive_int, help="processes (default: CPU count)")
+    pr.add_argument("--workers", type=int, help="processes, >= 1 (default: CPU count)")
     group = pr.add_mutually_exclusive_group()
     group.add_argument(
         "--force", action="store_true", help="replace an earlier reproduce there (only its files)"
