@@ -328,12 +328,12 @@ def open_run_dir(
             )
         if manifest is not None and not resume:
             if not force:
-                extra = " or --resume to finish it" if manifest.get("kind") == "reproduce" else ""
+                extra = "--resume to finish it, or " if manifest.get("kind") == "reproduce" else ""
                 raise ParameterError(
                     "out",
                     given,
-                    f"directory exists and {_describe(read_status(path))} (use {hint} to "
-                    f"replace it: only the files quadvmc wrote are removed{extra})",
+                    f"directory exists and {_describe(read_status(path))} (use {extra}{hint} "
+                    "to replace it: only the files quadvmc wrote are removed)",
                 )
             _clear(path, manifest, given)
             manifest = None
