@@ -16,6 +16,7 @@ from quadvmc.errors import (
     JointLimitError,
     ParameterError,
     QuadvmcError,
+    RunInterrupted,
     ShapeError,
     SimulationError,
 )
@@ -36,6 +37,7 @@ __all__ = [
     "Quadruped",
     "QuadvmcError",
     "RobotParams",
+    "RunInterrupted",
     "ShapeError",
     "SimulationError",
     "paper_robot",
