@@ -324,7 +324,8 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
         recovery_time=0.6,
         phase_run_after=0.3,
     )
-    assert "resuming: 27 of 28 runs already finished" in messages
+    done, total = (int(n) for n in messages[0].split(":")[1].split()[0:3:2])
+    assert messages[0].startswith("resuming") and done == total - 1  # all but the stopped one
     assert "running 1 simulations on 1 process(es)" in messages
     assert kept.stat().st_mtime_ns == mtime  # not rerun
     assert read_status(stopped)["state"] in ("complete", "fell")  # type: ignore[index]

@@ -20,7 +20,6 @@ import pytest
 
 from quadvmc import cli
 from quadvmc.config import ExperimentConfig, PushParams
-from quadvmc.control import ControllerParams
 from quadvmc.errors import FootUnreachable, JointLimitError, ParameterError, ShapeError
 from quadvmc.experiments import run
 from quadvmc.logs import CsvLogWriter, read_csv, write_csv
@@ -279,10 +278,8 @@ def test_the_streamed_log_is_the_log_write_csv_writes(tmp_path: Path) -> None:
 # --------------------------------------------------- item 7: divergence time
 def test_divergence_is_reported_when_it_happened(tmp_path: Path) -> None:
     # --push 1e9@1: MuJoCo warns of a bad acceleration at t = 1.002 s and resets its data
-    cfg = ExperimentConfig(
-        controller=ControllerParams(name="paper-vmc"),
-        push=PushParams(force=1e9, start=1.0, duration=0.2),
-    )
+    cfg = ExperimentConfig.from_dict({"controller": {"name": "paper-vmc"}})
+    cfg = cfg.replace(push=PushParams(force=1e9, start=1.0, duration=0.2))
     cfg = cfg.replace(sim=cfg.sim.__class__(duration=3.0))
     m = run(cfg, None, figures=False).metrics
     assert m["fell"] is True and "divergence" in m["fall_reason"]
