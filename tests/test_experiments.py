@@ -32,6 +32,7 @@ from quadvmc.experiments import (
     variant_config,
 )
 from quadvmc.logs import log_columns, read_csv
+from quadvmc.rundir import open_run_dir, read_status
 from quadvmc.sim.env import SensorNoise
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -119,9 +120,19 @@ def test_an_existing_run_directory_needs_force(tmp_path: Path) -> None:
         run(cfg, out, figures=False)
     assert exc.value.field == "out" and str(out) in str(exc.value)
     assert (out / "old.txt").read_text() == "keep me"  # untouched
-    run(cfg, out, force=True, figures=False)
-    assert not (out / "old.txt").exists()
-    assert {p.name for p in out.iterdir()} >= {"config.toml", "log.csv", "metrics.json"}
+    # not a quadvmc run: even force does not touch it
+    with pytest.raises(ParameterError, match="not a quadvmc run"):
+        run(cfg, out, force=True, figures=False)
+    assert {p.name for p in out.iterdir()} == {"old.txt"}
+    # an earlier quadvmc run needs force, which replaces only the files quadvmc wrote
+    quad = tmp_path / "quad"
+    run(cfg, quad, figures=False)
+    (quad / "old.txt").write_text("keep me")
+    with pytest.raises(ParameterError, match="--force"):
+        run(cfg, quad, figures=False)
+    run(cfg, quad, force=True, figures=False)
+    assert (quad / "old.txt").read_text() == "keep me"
+    assert {p.name for p in quad.iterdir()} >= {"config.toml", "log.csv", "metrics.json"}
 
 
 def test_an_empty_existing_directory_is_used(tmp_path: Path) -> None:
@@ -301,6 +312,46 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
     # an existing output directory is not overwritten without force
     with pytest.raises(ParameterError, match="--force"):
         reproduce(out, base, workers=1, recovery_time=0.6, phase_run_after=0.3)
+    assert read_status(out)["state"] == "complete"  # type: ignore[index]
+
+    # --resume reruns only what did not finish
+    stopped = out / "push" / "phases" / "none" / "phase_3"
+    (stopped / "status.json").write_text('{"state": "interrupted", "time_s": 0.5}')
+    kept = out / "trot" / "none" / "log.csv"
+    mtime = kept.stat().st_mtime_ns
+    messages.clear()
+    again = reproduce(
+        out,
+        base,
+        resume=True,
+        workers=1,
+        progress=messages.append,
+        recovery_time=0.6,
+        phase_run_after=0.3,
+    )
+    done, total = (int(n) for n in messages[0].split(":")[1].split()[0:3:2])
+    assert messages[0].startswith("resuming") and done == total - 1  # all but the stopped one
+    assert "running 1 simulations on 1 process(es)" in messages
+    assert kept.stat().st_mtime_ns == mtime  # not rerun
+    assert read_status(stopped)["state"] in ("complete", "fell")  # type: ignore[index]
+    assert again["push_phases"]["none"]["total"] == PHASES
+    # --resume with another configuration is refused
+    with pytest.raises(ParameterError, match="another configuration"):
+        reproduce(out, base.replace(seed=9), resume=True, workers=1)
+
+    # --force replaces only what quadvmc wrote, in the runs below too
+    (out / "mine.txt").write_text("x")
+    (out / "trot" / "none" / "mine.txt").write_text("x")
+    with open_run_dir(out, force=True, kind="reproduce"):
+        pass
+    left = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    assert left == [
+        ".quadvmc-run.json",
+        "mine.txt",
+        "trot",
+        "trot/none",
+        "trot/none/mine.txt",
+    ]
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
