@@ -10,7 +10,8 @@ Definitions (also in docs/experiments.md):
 * ``steady_*_range_*``: the same four ranges from ``steady_start`` (the end of
   the ramp plus one gait cycle) on: the steady trot, without the start-up transient.
 * ``yaw_final_deg``: heading at the end; ``lateral_offset_end_mm`` the lateral
-  CoM deviation from the planned path at the end (the drift).
+  CoM deviation from the planned path at the end, ``lateral_drift_mm`` its mean
+  over the last gait cycle (the drift, without the sway within a step).
 * ``distance_m``: forward CoM displacement x(end) - x(0); ``planned_distance_m``
   the plan's over the same time.
 * ``recovery_lateral_s``, ``recovery_vertical_s`` (push runs): each signal is
@@ -122,6 +123,9 @@ def compute_metrics(
         if "yaw" in series and len(t)
         else None,
         "lateral_offset_end_mm": float(1000.0 * dy[-1]) if len(t) else None,
+        "lateral_drift_mm": (
+            float(1000.0 * np.mean(dy[t >= t[-1] - cycle_time])) if len(t) else None
+        ),
         "duration_s": float(t[-1]) if len(t) else 0.0,
         "metrics_start_s": metrics_start,
         "fell": bool(fell),

@@ -62,12 +62,13 @@ class BodyGains:
         kp_x: Forward position gain [1/s^2] toward the integral of the commanded
             speed (keeps the distance walked on plan).
         max_x_error: Saturation of the forward position error [m].
-        kp_y: Lateral position stiffness [1/s^2]. 0 by default: on two diagonal
-            feet a sideways force comes with a roll moment about the support line,
-            so asking the stance feet for one costs attitude (measured: the roll
-            width doubles); foot placement and its path command hold the body's
-            lateral position instead.
-        kd_y: Lateral velocity damping [1/s]; 0 by default, for the same reason.
+        kp_y: Lateral position stiffness [1/s^2], with three or four feet down.
+        kd_y: Lateral velocity damping [1/s], with three or four feet down.
+        two_foot_lateral_scale: Share [0, 1] of the lateral terms on two feet.
+            0 by default: on two diagonal feet a sideways force comes with a roll
+            moment about the support line, so asking for one costs attitude
+            (measured: the roll width doubles); foot placement and its path
+            command hold the lateral position while trotting.
         max_y_error: Saturation of the lateral position error [m].
         kp_z: Height stiffness [1/s^2].
         kd_z: Vertical damping [1/s].
@@ -81,8 +82,9 @@ class BodyGains:
     kd_x: float = 15.0
     kp_x: float = 10.0
     max_x_error: float = 0.1
-    kp_y: float = 0.0
-    kd_y: float = 0.0
+    kp_y: float = 30.0
+    kd_y: float = 10.0
+    two_foot_lateral_scale: float = 0.0
     max_y_error: float = 0.1
     kp_z: float = 600.0
     kd_z: float = 50.0
@@ -103,7 +105,11 @@ class BalanceParams:
 
     Attributes:
         gains: Body wrench gains.
-        qp: Force QP settings.
+        qp: Force QP settings (its force weights apply on two feet).
+        many_feet_force_weights: The QP's force weights with three or four feet
+            down, where the feet can make a moment without a sideways force: with
+            the two-foot weights the standing robot slid sideways under 0.001 rad
+            of IMU attitude noise (0.9 m in 2 s).
         contact: Foot-sensor contact thresholds.
         stance_kp: Stance joint stiffness [N m/rad] (compliant).
         stance_kd: Stance joint damping [N m s/rad].
@@ -135,6 +141,7 @@ class BalanceParams:
 
     gains: BodyGains = field(default_factory=BodyGains)
     qp: ForceQpParams = field(default_factory=ForceQpParams)
+    many_feet_force_weights: tuple[float, float, float] = (100.0, 100.0, 100.0)
     contact: ContactParams = field(default_factory=ContactParams)
     stance_kp: float = 400.0
     stance_kd: float = 10.0
@@ -182,6 +189,15 @@ class BalanceParams:
             check_nonnegative("placement_clip", v)
         check_nonnegative("path_gain", self.path_gain)
         check_nonnegative("max_path_speed", self.max_path_speed)
+        if len(self.many_feet_force_weights) != 3:
+            raise ParameterError(
+                "many_feet_force_weights", self.many_feet_force_weights, "expected three"
+            )
+        object.__setattr__(
+            self, "many_feet_force_weights", tuple(float(v) for v in self.many_feet_force_weights)
+        )
+        for v in self.many_feet_force_weights:
+            check_nonnegative("many_feet_force_weights", v)
         if self.inertia is not None:
             if len(self.inertia) != 3:
                 raise ParameterError("inertia", self.inertia, "expected three moments")
@@ -260,6 +276,7 @@ class BalanceController:
         self.state = StateSource(robot, cfg.state_source, cfg.estimator)
         self.contacts = ContactDetector(params.contact)
         self.qp = ForceDistributionQP(params.qp)
+        self._S_many = np.array((*params.qp.moment_weights, *params.many_feet_force_weights))
         self.mass = robot.total_mass
         self.g = cfg.estimator.gravity
         self.inertia = (
@@ -404,7 +421,11 @@ class BalanceController:
         e_x = max(-G.max_x_error, min(G.max_x_error, self.x_cmd - x_fwd))
         a_x = G.kd_x * (v_cmd - v_fwd) + G.kp_x * e_x
         e_y = max(-G.max_y_error, min(G.max_y_error, -y_lat)) if p.use_drift_correction else 0.0
-        a_y = G.kp_y * e_y + G.kd_y * (0.0 - v_lat)
+        # on two diagonal feet a sideways force comes with a roll moment about the
+        # support line: the lateral terms act (scaled) only there
+        n_loaded = sum(loaded)
+        lat = 1.0 if n_loaded >= 3 else G.two_foot_lateral_scale
+        a_y = lat * (G.kp_y * e_y + G.kd_y * (0.0 - v_lat))
         a_z = G.kp_z * (self.z_des - pz) + G.kd_z * (0.0 - vz) + self.g
         f_h = (m * a_x, m * a_y, m * a_z)
         F_w = (cy * f_h[0] - sy * f_h[1], sy * f_h[0] + cy * f_h[1], f_h[2])
@@ -436,7 +457,9 @@ class BalanceController:
         # 4. force distribution
         loaded_a = np.array(loaded)
         if p.use_qp:
-            f = self.qp.solve(r_w, loaded_a, wrench)
+            f = self.qp.solve(
+                r_w, loaded_a, wrench, weights=self._S_many if n_loaded >= 3 else None
+            )
             self.last_fallback = 1.0 if self.qp.last_status == "fallback" else 0.0
         else:
             q_ = p.qp

@@ -180,6 +180,7 @@ class ForceDistributionQP:
         *,
         fz_min: float | None = None,
         fz_max: float | None = None,
+        weights: np.ndarray | None = None,
     ) -> np.ndarray:
         """Foot forces (4, 3) [N] (world axes, ground on foot) that best give ``wrench``.
 
@@ -188,6 +189,7 @@ class ForceDistributionQP:
             stance: (4,) bool, feet that may push.
             wrench: Desired body wrench [m; f] (6,) [N m, N] in world axes.
             fz_min, fz_max: Override the normal force bounds for this solve.
+            weights: Override S (6,), moment rows then force rows.
         """
         p = self.params
         lo = p.fz_min if fz_min is None else fz_min
@@ -201,7 +203,7 @@ class ForceDistributionQP:
             self.last_status = "no stance"
             return out
         A = wrench_matrix(np.asarray(r, dtype=float)[idx])
-        AtS = A.T * self._S
+        AtS = A.T * (self._S if weights is None else weights)
         H = AtS @ A
         H.flat[:: 3 * n + 1] += p.regularization + p.smoothing
         g = -(AtS @ wrench + p.smoothing * self.f_prev[idx].reshape(-1))
