@@ -225,16 +225,18 @@ def test_experiment_configs_cover_section_5(tmp_path: Path) -> None:
         {"trot", "push", "push_lateral"}
         | {f"push_phase_{k}" for k in range(PHASES)}
         | {f"trot_noise_{s}" for s in NOISE_SEEDS}
+        | {f"push_noise_{s}" for s in NOISE_SEEDS}
     )
-    assert set(configs) == expected and PHASES == 8
+    assert set(configs) == expected and PHASES == 8 and len(NOISE_SEEDS) >= 5
     for name, by_ctrl in configs.items():
         assert set(by_ctrl) == set(VARIANTS)
         for ctrl, cfg in by_ctrl.items():
             assert cfg.controller.name == VARIANTS[ctrl][0]
             assert cfg.robot == base.robot and cfg.gait == base.gait
-            if name.startswith("trot_noise_"):
-                seed = int(name.removeprefix("trot_noise_"))
-                assert cfg.seed == seed and cfg.push is None
+            if name.startswith(("trot_noise_", "push_noise_")):
+                seed = int(name.split("_")[-1])
+                assert cfg.seed == seed
+                assert (cfg.push is None) == name.startswith("trot_")
                 assert cfg.sim.noise == REALISTIC_NOISE
                 # the floor friction is perturbed per seed, within +/-10 %
                 f = cfg.sim.mjcf.friction

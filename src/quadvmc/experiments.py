@@ -444,6 +444,7 @@ def experiment_configs(
     ``push_lateral`` (90 deg), both running ``recovery_time`` past the push's
     start, ``push_phase_k`` for k = 0..7 (the push started k/8 of a gait cycle
     later, lateral, each run ending ``phase_run_after`` after the push), and
+    ``push_noise_<seed>`` (the seeded push with that noise and friction), and
     ``trot_noise_<seed>``: the trot with :data:`REALISTIC_NOISE` on the sensors and
     the floor friction drawn within +/-10 % of its value, one run per seed in
     :data:`NOISE_SEEDS` (the same trot, slightly perturbed: does the comparison
@@ -470,6 +471,13 @@ def experiment_configs(
             sim = dataclasses.replace(base.sim, noise=REALISTIC_NOISE, mjcf=mjcf)
             out.setdefault(f"trot_noise_{seed}", {})[ctrl] = c.replace(
                 push=None, sim=sim, seed=seed
+            )
+            # the paper's push with the same noise and friction, its direction
+            # drawn from the seed
+            long_noisy = dataclasses.replace(sim, duration=long.duration)
+            seeded = PushParams(push.force, push.start, push.duration, None)
+            out.setdefault(f"push_noise_{seed}", {})[ctrl] = c.replace(
+                push=seeded, sim=long_noisy, seed=seed
             )
     return out
 
@@ -663,10 +671,12 @@ def _reproduce_in(
                 rel = f"push/phases/{ctrl}/{exp.removeprefix('push_')}"
             elif exp.startswith("trot_noise_"):
                 rel = f"trot/noise/{ctrl}/seed_{exp.removeprefix('trot_noise_')}"
+            elif exp.startswith("push_noise_"):
+                rel = f"push/noise/{ctrl}/seed_{exp.removeprefix('push_noise_')}"
             else:
                 rel = f"{exp}/{ctrl}"
             d = rd.subdir(rel)
-            minor = exp.startswith(("push_phase_", "trot_noise_"))
+            minor = exp.startswith(("push_phase_", "trot_noise_", "push_noise_"))
             tasks[(exp, ctrl)] = (cfg, str(d), not minor)
     n_workers = workers if workers is not None else max(1, os.cpu_count() or 1)
     results: dict[tuple[str, str], dict[str, Any]] = {}
@@ -738,6 +748,13 @@ def _reproduce_in(
             "noise": dataclasses.asdict(REALISTIC_NOISE),
             "friction": [perturbed_friction(base, s) for s in NOISE_SEEDS],
             "runs": [results[(f"trot_noise_{s}", ctrl)] for s in NOISE_SEEDS],
+        }
+        for ctrl in VARIANTS
+    }
+    summary["push_noise"] = {
+        ctrl: {
+            "seeds": list(NOISE_SEEDS),
+            "runs": [results[(f"push_noise_{s}", ctrl)] for s in NOISE_SEEDS],
         }
         for ctrl in VARIANTS
     }
@@ -822,18 +839,45 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             if sn_ and sv_
             else ""
         )
+        wider = sv_ is not None and sn_ is not None and sv_ >= sn_
+        why = (
+            "The paper's model has no roll or pitch element (eq. 40): it damps CoM velocity "
+            "in x and y and holds the height. A trot stands on two diagonal point feet, "
+            "which cannot make a moment about the line joining them; the horizontal damping "
+            f"forces are applied at the feet, {com_height:.2f} m below the CoM, so they also "
+            "roll and pitch the body."
+        )
+        outcome = (
+            " In this run the steady roll is wider with the model than without it."
+            if wider
+            else " In this run the steady roll is narrower with it: damping toward the "
+            "commanded walking speed (section 3.3) no longer fights the stance profile's "
+            "planned speed swings (0.1.0 damped toward those, `paper-vmc-planned`, and made "
+            "roll wider). Whether it holds beyond one run: the seeds table above."
+        )
         notes.append(
             f"Undisturbed trot: the roll range with the virtual spring-damper is {rv:.1f} deg "
             f"against {rn:.1f} deg without it ({verdict}; after 2.3 s as in the paper, which "
-            f"includes our ramp into the trot{steady}). The paper's model has no roll or "
-            "pitch element (eq. 40): it damps CoM velocity in x and y and holds the height. "
-            "A trot stands on two diagonal point feet, which cannot make a moment about the "
-            "line joining them; the horizontal damping forces are applied at the feet, "
-            f"{com_height:.2f} m below the CoM, so they also roll and pitch the body. The "
-            "paper's claim "
-            "that roll and pitch shrink in the trot is therefore not reproduced by the model "
-            "as written."
+            f"includes our ramp into the trot{steady}). " + why + outcome
         )
+    tb = summary["trot"].get("balance")
+    if tb:
+        parts = []
+        for key, label, unit in (
+            ("steady_roll_range_deg", "roll", "deg"),
+            ("steady_pitch_range_deg", "pitch", "deg"),
+            ("steady_vertical_range_mm", "height", "mm"),
+        ):
+            a, b = _span(tn.get(key)), _span(tb.get(key))
+            if a is not None and b is not None:
+                parts.append(f"{label} {b:.2f} {unit} against {a:.2f} {unit}")
+        if parts:
+            notes.append(
+                "`balance` (quadvmc's controller, docs/controllers.md) adds what eq. 40 lacks: "
+                "attitude terms in the body wrench, a force QP that distributes it within "
+                "the friction cones, compliant stance legs, contact-timed steps and foot "
+                "placement. Steady-trot widths against `none`: " + "; ".join(parts) + "."
+            )
     pn, pv = summary.get("push", {}).get("none"), summary.get("push", {}).get("paper-vmc")
     if pn and pv:
         parts = []

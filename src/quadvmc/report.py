@@ -133,7 +133,7 @@ _EXPERIMENTS: dict[str, tuple[str, str | None, tuple[_Row, ...]]] = {
         _PUSH_ROWS,
     ),
 }
-_NOT_EXPERIMENTS = ("config", "timing", "push_phases", "trot_noise")
+_NOT_EXPERIMENTS = ("config", "timing", "push_phases", "trot_noise", "push_noise", "variants")
 
 
 # --------------------------------------------------------------------------------------
@@ -466,6 +466,75 @@ def _noise_section(noise: Mapping[str, Any], baseline: str, controller: str) -> 
     return lines
 
 
+_CLAIMS = (
+    ("trot_noise", "steady_roll_range_deg", "span", "narrower roll in the trot", "lower"),
+    ("trot_noise", "steady_pitch_range_deg", "span", "narrower pitch in the trot", "lower"),
+    ("trot_noise", "steady_vertical_range_mm", "span", "narrower height in the trot", "lower"),
+    ("trot_noise", "distance_m", "value", "a longer walk", "higher"),
+    ("push_noise", "push_roll_range_deg", "span", "smaller roll range after the push", "lower"),
+    ("push_noise", "push_pitch_range_deg", "span", "smaller pitch range after the push", "lower"),
+)
+
+
+def _seed_values(exp: Mapping[str, Any], ctrl: str, key: str, kind: str) -> list[float | None]:
+    runs = (exp.get(ctrl) or {}).get("runs") or []
+    out: list[float | None] = []
+    for m in runs:
+        v = m.get(key) if isinstance(m, Mapping) and not m.get("fell") else None
+        if kind == "span":
+            r = _as_range(v)
+            out.append(None if r is None else r[1] - r[0])
+        else:
+            out.append(float(v) if _is_number(v) else None)
+    return out
+
+
+def _claims_section(results: Mapping[str, Any], baseline: str, controller: str) -> list[str]:
+    """Each effect the paper reports, over the noise seeds: reproduced in direction?"""
+    if not all(isinstance(results.get(e), Mapping) for e in ("trot_noise", "push_noise")):
+        return []
+    others = [c for c in results["trot_noise"] if c != baseline]
+    if controller in others:
+        others.remove(controller)
+        others.insert(0, controller)
+    seeds = (results["trot_noise"].get(baseline) or {}).get("seeds") or []
+    lines = [
+        "## The paper's claims, over the noise seeds (ours)",
+        "",
+        f"Each effect the paper reports for its controller, measured over seeds "
+        f"{', '.join(str(s) for s in seeds)} (sensor noise, friction ±10 %, the push's "
+        f"direction drawn per seed): mean (min … max) for `{baseline}` and for each "
+        f"controller, and in how many seeds the controller beat `{baseline}` in the "
+        "paper's direction. *Reproduced* means better in the mean; a run that fell is "
+        "left out of its column.",
+        "",
+    ]
+    rows: list[list[str]] = []
+    for exp, key, kind, label, better in _CLAIMS:
+        base_v = _seed_values(results[exp], baseline, key, kind)
+        b_ok = [v for v in base_v if v is not None]
+        row = [label, _spread(b_ok, 2)]
+        for c in others:
+            vals = _seed_values(results[exp], c, key, kind)
+            ok = [v for v in vals if v is not None]
+            if not ok or not b_ok:
+                row.append(DASH)
+                continue
+            mean_c, mean_b = sum(ok) / len(ok), sum(b_ok) / len(b_ok)
+            wins = sum(
+                1
+                for a, b in zip(vals, base_v, strict=False)
+                if a is not None and b is not None and ((a < b) if better == "lower" else (a > b))
+            )
+            good = mean_c < mean_b if better == "lower" else mean_c > mean_b
+            verdict = "reproduced" if good else "not reproduced"
+            row.append(f"{_spread(ok, 2)}; {verdict}, {wins} of {len(ok)} seeds")
+        rows.append(row)
+    lines += _table(["paper's effect", baseline, *others], rows)
+    lines.append("")
+    return lines
+
+
 _ALL_ROWS = (
     ("trot", "steady_roll_range_deg", "trot: roll width, steady [deg]", "span", 2),
     ("trot", "steady_pitch_range_deg", "trot: pitch width, steady [deg]", "span", 2),
@@ -604,6 +673,7 @@ def build_report(
         lines += _phase_section(results["push_phases"], baseline, controller)
     if isinstance(results.get("trot_noise"), Mapping) and results["trot_noise"]:
         lines += _noise_section(results["trot_noise"], baseline, controller)
+    lines += _claims_section(results, baseline, controller)
     lines += _all_controllers_section(results, baseline)
     lines += ["## What differs and why", ""]
     if notes:
