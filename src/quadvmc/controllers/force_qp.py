@@ -60,7 +60,7 @@ class ForceQpParams:
     force_weights: tuple[float, float, float] = (20.0, 20.0, 50.0)
     regularization: float = 1e-3
     smoothing: float = 1e-3
-    mu: float = 0.3
+    mu: float = 0.25
     fz_min: float = 10.0
     fz_max: float = 800.0
     max_iter: int = 200
