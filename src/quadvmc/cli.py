@@ -7,8 +7,12 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from quadvmc.errors import ParameterError, QuadvmcError
+
+if TYPE_CHECKING:
+    from quadvmc.render import VideoOptions
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -63,6 +67,29 @@ def _simulate(args: argparse.Namespace) -> int:
     )
     print(json.dumps({k: m[k] for k in keys}, indent=2))
     print(f"wrote {out}/config.toml, log.csv, metrics.json and figures")
+    if args.video:
+        _film(out, args)
+    return 0
+
+
+def _video_options(args: argparse.Namespace) -> VideoOptions:
+    from quadvmc.render import VideoOptions
+
+    return VideoOptions(width=args.width, height=args.height, fps=args.fps)
+
+
+def _film(run_dir: Path, args: argparse.Namespace) -> Path:
+    from quadvmc.render import render_run
+
+    opt = _video_options(args)
+    out = Path(args.video_out) if getattr(args, "video_out", None) else None
+    path = render_run(run_dir, out, opt)
+    print(f"wrote {path} ({opt.width}x{opt.height}, {opt.fps:g} fps)")
+    return path
+
+
+def _render(args: argparse.Namespace) -> int:
+    _film(Path(args.run_dir), args)
     return 0
 
 
@@ -87,6 +114,12 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _video_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    p.add_argument("--width", type=int, default=640, help="video width [px] (default 640)")
+    p.add_argument("--height", type=int, default=360, help="video height [px] (default 360)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadvmc`` command."""
     p = argparse.ArgumentParser(
@@ -105,7 +138,14 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--config", help="TOML configuration file")
     ps.add_argument("--out", help="run directory (default runs/<controller>)")
     ps.add_argument("--force", action="store_true", help="overwrite an existing run directory")
+    ps.add_argument("--video", action="store_true", help="also write video.mp4 of the run")
+    _video_arguments(ps)
     ps.set_defaults(func=_simulate)
+    pv = sub.add_parser("render", help="film a run directory again from its log (video.mp4)")
+    pv.add_argument("run_dir", help="a run directory (config.toml and log.csv)")
+    pv.add_argument("--video-out", help="video file (default RUN_DIR/video.mp4)")
+    _video_arguments(pv)
+    pv.set_defaults(func=_render)
     pr = sub.add_parser("reproduce", help="both experiments of section 5, both controllers")
     pr.add_argument("--out", default="results", help="output directory (default results)")
     pr.add_argument("--config", help="TOML configuration file (base set-up)")

@@ -1,0 +1,558 @@
+"""Headless video of a run: replay the logged state through the generated model.
+
+A run directory holds everything needed to film it again: ``config.toml``
+rebuilds the model (:func:`quadvmc.sim.mjcf.build_mjcf`) and ``log.csv`` holds
+the trunk pose (``x y z qw qx qy qz``) and the joint angles (``q_<leg>_<joint>``)
+at full double precision. :func:`render_run` samples the log at the video frame
+rate, writes those into ``data.qpos``, calls ``mj_forward`` and renders the
+``track`` camera with :class:`mujoco.Renderer`. Nothing is simulated again.
+
+On the frame: the push as a red arrow ending at the trunk's CoM while it acts
+(length proportional to the force), a green disc under each foot in contact,
+and a line of text with the time, the gait phase, the controller and the push.
+
+OpenGL: MuJoCo picks its GL backend from the environment variable ``MUJOCO_GL``
+when it creates a context. If ``MUJOCO_GL`` is unset, :func:`select_gl_backend`
+tries EGL, then OSMesa (each probed once in a child process) and uses the first
+that works; if it is set, that backend alone is used. When none works,
+:class:`RenderBackendError` names ``MUJOCO_GL`` and the system packages to install.
+
+MuJoCo, imageio-ffmpeg and Pillow are imported inside the functions that use them.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import os
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from quadvmc.errors import ParameterError, QuadvmcError, check_positive
+from quadvmc.params import JOINT_NAMES, LEG_NAMES
+
+if TYPE_CHECKING:
+    import mujoco
+
+    from quadvmc.config import ExperimentConfig
+
+__all__ = [
+    "GL_BACKENDS",
+    "RenderBackendError",
+    "SceneMarks",
+    "VideoOptions",
+    "FrameRenderer",
+    "LogReplay",
+    "frame_times",
+    "render_log",
+    "render_run",
+    "replay_qpos",
+    "sample_log",
+    "select_gl_backend",
+    "write_mp4",
+]
+
+GL_BACKENDS: tuple[str, ...] = ("egl", "osmesa")
+"""Headless backends tried, in order, when ``MUJOCO_GL`` is unset."""
+
+VIDEO_NAME = "video.mp4"
+"""File name of a run's video inside its run directory."""
+
+POSE_COLUMNS: tuple[str, ...] = ("x", "y", "z", "qw", "qx", "qy", "qz")
+"""Log columns of the trunk's free joint, in MuJoCo qpos order."""
+
+JOINT_COLUMNS: tuple[str, ...] = tuple(f"q_{leg}_{j}" for leg in LEG_NAMES for j in JOINT_NAMES)
+"""Log columns of the joint angles, in the generated model's qpos order."""
+
+TRACK_LIGHT = "track_light"
+"""The generated model's spot light that follows the trunk (rendered without shadow)."""
+
+ARROW_WIDTH = 0.04  # [m] shaft width of the push arrow
+CONTACT_DISC = (0.06, 0.002)  # [m] radius and half height of a contact marker
+
+FRAME_TIME_TOLERANCE = 1e-6  # [frames]
+
+_PROBE_TIMEOUT = 60.0  # [s] a backend probe that takes longer counts as failed
+
+
+class RenderBackendError(QuadvmcError, RuntimeError):
+    """No headless OpenGL backend works.
+
+    Attributes:
+        attempts: (backend, error message) for each backend tried.
+    """
+
+    def __init__(self, attempts: list[tuple[str, str]]) -> None:
+        self.attempts = attempts
+        tried = "; ".join(f"MUJOCO_GL={name}: {msg}" for name, msg in attempts)
+        super().__init__(
+            f"no headless OpenGL backend works ({tried}). Install EGL "
+            "(Debian: apt-get install libegl1 libgl1-mesa-dri) or OSMesa "
+            "(apt-get install libosmesa6), or set MUJOCO_GL to a backend that works here "
+            "(egl, osmesa, glfw with a display)"
+        )
+
+
+@dataclass(frozen=True)
+class VideoOptions:
+    """Settings of a rendered video (validated on construction).
+
+    Attributes:
+        width: Frame width [px] (even, for H.264 with 4:2:0 chroma).
+        height: Frame height [px] (even).
+        fps: Frames per second [1/s].
+        camera: Name of the model camera (the generated ``track`` camera follows
+            the trunk's CoM).
+        shadows: Render the sun's shadow (about 1.7x the rendering time with software GL).
+        overlay: Write time, gait phase, controller and push on the frame.
+        arrow_scale: Push arrow length per newton [m/N].
+        quality: imageio-ffmpeg quality, 0 (worst) to 10 (best).
+    """
+
+    width: int = 640
+    height: int = 360
+    fps: float = 30.0
+    camera: str = "track"
+    shadows: bool = True
+    overlay: bool = True
+    arrow_scale: float = 0.01
+    quality: float = 7.0
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 16 or v % 2:
+                raise ParameterError(f"video.{name}", v, "expected an even integer >= 16 [px]")
+        check_positive("video.fps", self.fps)
+        check_positive("video.arrow_scale", self.arrow_scale)
+        if not 0.0 <= self.quality <= 10.0:
+            raise ParameterError("video.quality", self.quality, "expected 0 ... 10")
+
+
+@dataclass(frozen=True)
+class SceneMarks:
+    """What is drawn on one frame besides the robot.
+
+    Attributes:
+        t: Time [s].
+        push: Force on the trunk (3,) [N] in {w} (zeros: no arrow).
+        contact: (4,) bool, feet in contact in LEG_NAMES order.
+        text: The overlay line ("" for none).
+    """
+
+    t: float
+    push: np.ndarray
+    contact: np.ndarray
+    text: str = ""
+
+
+# --------------------------------------------------------------------------- GL backend
+
+_selected: str | None = None
+
+
+def _probe(backend: str) -> str | None:
+    """Try a tiny offscreen render with a backend in a child process; None if it works."""
+    code = (
+        "import mujoco\n"
+        'm = mujoco.MjModel.from_xml_string(\'<mujoco><worldbody><geom size="1"/>'
+        "</worldbody></mujoco>')\n"
+        "r = mujoco.Renderer(m, 16, 16)\n"
+        "r.update_scene(mujoco.MjData(m))\n"
+        "r.render()\n"
+    )
+    env = dict(os.environ, MUJOCO_GL=backend)
+    env.pop("PYOPENGL_PLATFORM", None)
+    try:
+        res = subprocess.run(
+            [sys.executable, "-c", code],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=_PROBE_TIMEOUT,
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        return f"no answer within {_PROBE_TIMEOUT:.0f} s"
+    if res.returncode == 0:
+        return None
+    lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else f"exit status {res.returncode}"
+
+
+def select_gl_backend() -> str:
+    """The headless GL backend to render with; sets ``MUJOCO_GL`` accordingly.
+
+    ``MUJOCO_GL`` set: that backend, unprobed. Unset: the first of
+    :data:`GL_BACKENDS` whose probe succeeds. The choice is made once per process.
+    If MuJoCo was imported before the choice, its context factory is re-read
+    so that :class:`mujoco.Renderer` uses the chosen backend.
+
+    Raises:
+        RenderBackendError: No backend works.
+    """
+    global _selected
+    requested = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if _selected is not None and requested == _selected:
+        return _selected
+    if requested:
+        choice = requested
+    else:
+        attempts: list[tuple[str, str]] = []
+        for name in GL_BACKENDS:
+            err = _probe(name)
+            if err is None:
+                break
+            attempts.append((name, err))
+        else:
+            raise RenderBackendError(attempts)
+        choice = name
+        os.environ["MUJOCO_GL"] = choice
+    _reload_gl_context()
+    _selected = choice
+    return choice
+
+
+def _reload_gl_context() -> None:
+    """Make an already imported MuJoCo pick its GL context class from MUJOCO_GL again."""
+    if "mujoco" not in sys.modules:
+        return
+    for mod in ("mujoco.rendering.classic.gl_context", "mujoco.gl_context"):
+        if mod in sys.modules:
+            module = sys.modules[mod]
+            chosen = getattr(module, "_MUJOCO_GL", None)
+            if chosen != os.environ.get("MUJOCO_GL", "").strip().lower():
+                importlib.reload(module)
+
+
+# --------------------------------------------------------------------------- log replay
+
+
+def frame_times(t_start: float, t_end: float, fps: float) -> np.ndarray:
+    """Frame times [s] from t_start to t_end at fps; t_end is included if a frame
+    falls within ``FRAME_TIME_TOLERANCE`` frames of it (logged times carry rounding)."""
+    check_positive("fps", fps)
+    n = int(math.floor((t_end - t_start) * fps + FRAME_TIME_TOLERANCE)) + 1
+    return t_start + np.arange(max(n, 1)) / fps
+
+
+def replay_qpos(log: dict[str, np.ndarray], times: np.ndarray) -> np.ndarray:
+    """qpos rows (len(times), 7 + 12) of the free trunk and the joints at given times.
+
+    Positions and joint angles are linearly interpolated between log rows; the
+    quaternion is interpolated linearly and normalised (rows 10 ms apart turn
+    little). At a logged time the logged values come back exactly.
+    """
+    t_log = np.asarray(log["time"], dtype=float)
+    times = np.asarray(times, dtype=float)
+    cols = [*POSE_COLUMNS, *JOINT_COLUMNS]
+    missing = [c for c in cols if c not in log]
+    if missing:
+        raise ParameterError("log", missing, "log lacks the pose columns")
+    data = np.column_stack([np.asarray(log[c], dtype=float) for c in cols])
+    i = np.clip(np.searchsorted(t_log, times, side="right") - 1, 0, len(t_log) - 1)
+    j = np.minimum(i + 1, len(t_log) - 1)
+    dt = t_log[j] - t_log[i]
+    w = np.zeros(len(times))
+    inside = dt > 0
+    w[inside] = np.clip((times[inside] - t_log[i][inside]) / dt[inside], 0.0, 1.0)
+    a, b = data[i], data[j].copy()
+    # q and -q are one rotation: blend towards the one in the earlier row's hemisphere
+    flip = np.sum(a[:, 3:7] * b[:, 3:7], axis=1) < 0
+    b[flip, 3:7] *= -1.0
+    out = a + w[:, None] * (b - a)
+    out[:, 3:7] /= np.linalg.norm(out[:, 3:7], axis=1, keepdims=True)
+    exact = w == 0.0
+    out[exact] = a[exact]  # a logged time gives the logged row, bit for bit
+    return out
+
+
+def sample_log(log: dict[str, np.ndarray], times: np.ndarray, name: str) -> np.ndarray:
+    """A column held from the last row at or before each time (push, contact)."""
+    t_log = np.asarray(log["time"], dtype=float)
+    i = np.clip(np.searchsorted(t_log, times, side="right") - 1, 0, len(t_log) - 1)
+    return np.asarray(log[name], dtype=float)[i]
+
+
+# --------------------------------------------------------------------------- renderer
+
+
+class FrameRenderer:
+    """Renders frames of the generated model with marks and an overlay.
+
+    Args:
+        model: The MuJoCo model (from :func:`~quadvmc.sim.mjcf.build_mjcf`).
+        options: Video settings.
+    """
+
+    def __init__(self, model: mujoco.MjModel, options: VideoOptions | None = None) -> None:
+        select_gl_backend()
+        import mujoco
+
+        from quadvmc.sim.mjcf import foot_names
+
+        self._mj = mujoco
+        self.options = opt = options if options is not None else VideoOptions()
+        self.model = model
+        # Software GL: no multisampling and a smaller shadow map keep a frame near 50 ms.
+        model.vis.quality.offsamples = 0
+        model.vis.quality.shadowsize = min(int(model.vis.quality.shadowsize), 1024)
+        # one shadow pass (the sun's) instead of two: the trunk's spot light lights only
+        track_light = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_LIGHT, TRACK_LIGHT)
+        if track_light >= 0:
+            model.light_castshadow[track_light] = 0
+        model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), opt.width)
+        model.vis.global_.offheight = max(int(model.vis.global_.offheight), opt.height)
+        try:
+            self.renderer = mujoco.Renderer(model, opt.height, opt.width)
+        except Exception as exc:  # the backend failed at context creation
+            raise RenderBackendError(
+                [(os.environ.get("MUJOCO_GL", ""), f"{type(exc).__name__}: {exc}")]
+            ) from exc
+        cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, opt.camera)
+        if cam < 0:
+            raise ParameterError("video.camera", opt.camera, "no such camera in the model")
+        self.camera = cam
+        self._feet = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n) for n in foot_names()]
+        self._trunk = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+        self._font: Any = None
+
+    def close(self) -> None:
+        """Free the GL context."""
+        self.renderer.close()
+
+    def __enter__(self) -> FrameRenderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def render(self, data: mujoco.MjData, marks: SceneMarks | None = None) -> np.ndarray:
+        """One frame (height, width, 3) uint8 of ``data`` (after mj_forward)."""
+        mj = self._mj
+        r = self.renderer
+        r.update_scene(data, self.camera)
+        scn = r.scene
+        if not self.options.shadows:
+            scn.flags[mj.mjtRndFlag.mjRND_SHADOW] = 0
+        if marks is not None:
+            self._add_marks(data, marks)
+        img = r.render()
+        if marks is not None and marks.text and self.options.overlay:
+            img = self._overlay(img, marks.text)
+        return img
+
+    def _add_geom(self) -> Any:
+        scn = self.renderer.scene
+        if scn.ngeom >= scn.maxgeom:
+            return None
+        g = scn.geoms[scn.ngeom]
+        scn.ngeom += 1
+        return g
+
+    def _add_marks(self, data: mujoco.MjData, marks: SceneMarks) -> None:
+        mj = self._mj
+        eye = np.eye(3).reshape(-1)
+        f = np.asarray(marks.push, dtype=float)
+        fn = float(np.linalg.norm(f))
+        if fn > 0:
+            tip = np.array(data.xipos[self._trunk], dtype=float)
+            tail = tip - self.options.arrow_scale * f
+            g = self._add_geom()
+            if g is not None:
+                mj.mjv_initGeom(
+                    g,
+                    mj.mjtGeom.mjGEOM_ARROW,
+                    np.zeros(3),
+                    np.zeros(3),
+                    eye,
+                    np.array((0.9, 0.1, 0.1, 1.0), dtype=np.float32),
+                )
+                mj.mjv_connector(g, mj.mjtGeom.mjGEOM_ARROW, ARROW_WIDTH, tail, tip)
+        for k, site in enumerate(self._feet):
+            if not marks.contact[k]:
+                continue
+            p = np.array(data.site_xpos[site], dtype=float)
+            p[2] = CONTACT_DISC[1]
+            g = self._add_geom()
+            if g is not None:
+                mj.mjv_initGeom(
+                    g,
+                    mj.mjtGeom.mjGEOM_CYLINDER,
+                    np.array((CONTACT_DISC[0], CONTACT_DISC[0], CONTACT_DISC[1])),
+                    p,
+                    eye,
+                    np.array((0.1, 0.9, 0.2, 0.9), dtype=np.float32),
+                )
+
+    def _overlay(self, img: np.ndarray, text: str) -> np.ndarray:
+        from PIL import Image, ImageDraw, ImageFont
+
+        if self._font is None:
+            size = max(10, self.options.height // 24)
+            try:
+                self._font = ImageFont.load_default(size=size)
+            except TypeError:  # Pillow < 10.1: fixed-size bitmap font
+                self._font = ImageFont.load_default()
+        im = Image.fromarray(img)
+        draw = ImageDraw.Draw(im)
+        x0, y0, x1, y1 = draw.textbbox((8, 6), text, font=self._font)
+        draw.rectangle((x0 - 4, y0 - 3, x1 + 4, y1 + 3), fill=(0, 0, 0))
+        draw.text((8, 6), text, fill=(255, 255, 255), font=self._font)
+        return np.asarray(im)
+
+
+# --------------------------------------------------------------------------- video
+
+
+def _overlay_text(t: float, phase: float, controller: str, contact: np.ndarray, f: float) -> str:
+    feet = " ".join(leg if c else "-" * len(leg) for leg, c in zip(LEG_NAMES, contact, strict=True))
+    push = f"   push {f:.0f} N" if f > 0 else ""
+    return f"t = {t:5.2f} s   phase {phase:.2f}   {controller}   contact {feet}{push}"
+
+
+class LogReplay:
+    """A run's logged state posed on its generated model, at any time of the log.
+
+    Args:
+        config: The run's configuration (robot and model options).
+        log: The run's log columns (:func:`quadvmc.logs.read_csv`).
+    """
+
+    def __init__(self, config: ExperimentConfig, log: dict[str, np.ndarray]) -> None:
+        import mujoco
+
+        from quadvmc.sim.mjcf import ModelIndex, build_mjcf
+
+        if len(log.get("time", ())) == 0:
+            raise ParameterError("log", "empty", "nothing to replay")
+        self._mj = mujoco
+        self.config = config
+        self.log = log
+        self.model = mujoco.MjModel.from_xml_string(build_mjcf(config.robot, config.sim.mjcf))
+        self.data = mujoco.MjData(self.model)
+        ix = ModelIndex.from_model(self.model)
+        if ix.root_qpos_adr is None:
+            raise ParameterError("sim.mjcf.fixed_base", True, "a replay needs the free trunk")
+        self._root = slice(ix.root_qpos_adr, ix.root_qpos_adr + 7)
+        self._joints = ix.qpos_adr.reshape(-1)
+        t = np.asarray(log["time"], dtype=float)
+        self.t_start, self.t_end = float(t[0]), float(t[-1])
+
+    def pose(self, qpos: np.ndarray) -> mujoco.MjData:
+        """Write one row of :func:`replay_qpos` into the data and run ``mj_forward``."""
+        d = self.data
+        d.qpos[self._root] = qpos[:7]
+        d.qpos[self._joints] = qpos[7:]
+        self._mj.mj_forward(self.model, d)
+        return d
+
+    def at(self, t: float) -> mujoco.MjData:
+        """The model posed as logged at time t [s] (interpolated between rows)."""
+        return self.pose(replay_qpos(self.log, np.array([t]))[0])
+
+
+def _frames(
+    replay: LogReplay,
+    options: VideoOptions,
+    progress: Callable[[int, int], None] | None,
+) -> Iterator[np.ndarray]:
+    from quadvmc.gait import TrotGait
+
+    log, config = replay.log, replay.config
+    times = frame_times(replay.t_start, replay.t_end, options.fps)
+    qpos = replay_qpos(log, times)
+    push = np.column_stack([sample_log(log, times, f"push_f{a}") for a in "xyz"])
+    contact = np.column_stack([sample_log(log, times, f"contact_{leg}") for leg in LEG_NAMES]) > 0.5
+    gait = TrotGait(config.gait, config.robot)
+    name = config.controller.name
+    with FrameRenderer(replay.model, options) as fr:
+        for k, t in enumerate(times.tolist()):
+            data = replay.pose(qpos[k])
+            fk = float(np.linalg.norm(push[k]))
+            text = _overlay_text(t, gait.phase(t), name, contact[k], fk)
+            yield fr.render(data, SceneMarks(t, push[k], contact[k], text))
+            if progress is not None:
+                progress(k + 1, len(times))
+
+
+def write_mp4(path: str | Path, frames: Iterator[np.ndarray], options: VideoOptions) -> int:
+    """Encode frames (height, width, 3) uint8 as H.264 MP4; returns the frame count."""
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(
+        str(path),
+        (options.width, options.height),
+        fps=options.fps,
+        codec="libx264",
+        pix_fmt_out="yuv420p",
+        quality=options.quality,
+        macro_block_size=2,
+        ffmpeg_log_level="error",
+    )
+    writer.send(None)
+    n = 0
+    try:
+        for frame in frames:
+            writer.send(np.ascontiguousarray(frame))
+            n += 1
+    finally:
+        writer.close()
+    return n
+
+
+def render_log(
+    config: ExperimentConfig,
+    log: dict[str, np.ndarray],
+    out: str | Path,
+    options: VideoOptions | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> Path:
+    """Render a logged run (columns as read by :func:`quadvmc.logs.read_csv`) to ``out``.
+
+    Returns:
+        The path written.
+    """
+    opt = options if options is not None else VideoOptions()
+    replay = LogReplay(config, log)
+    path = Path(out)
+    write_mp4(path, _frames(replay, opt, progress), opt)
+    return path
+
+
+def render_run(
+    run_dir: str | Path,
+    out: str | Path | None = None,
+    options: VideoOptions | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> Path:
+    """Film a run directory again from its ``config.toml`` and ``log.csv``.
+
+    Args:
+        run_dir: A directory written by :func:`quadvmc.experiments.run`.
+        out: Video file (default ``run_dir/video.mp4``).
+        options: Video settings.
+        progress: Called with (frames done, frames in all).
+
+    Returns:
+        The path of the video.
+    """
+    from quadvmc.config import ExperimentConfig
+    from quadvmc.logs import read_csv
+
+    d = Path(run_dir)
+    for name in ("config.toml", "log.csv"):
+        if not (d / name).is_file():
+            raise ParameterError("run_dir", str(d), f"no {name} (not a quadvmc run directory)")
+    config = ExperimentConfig.from_toml(d / "config.toml")
+    log = read_csv(d / "log.csv")
+    target = out if out is not None else d / VIDEO_NAME
+    return render_log(config, log, target, options, progress=progress)
