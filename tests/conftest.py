@@ -73,3 +73,14 @@ def random_gravity(rng: np.random.Generator) -> np.ndarray:
 def random_wrench(rng: np.random.Generator) -> np.ndarray:
     """A random foot wrench [m; f] of realistic size."""
     return np.concatenate([rng.normal(scale=5.0, size=3), rng.normal(scale=80.0, size=3)])
+
+
+@pytest.fixture(scope="session")
+def gl_backend() -> str:
+    """The headless OpenGL backend; skips, saying why, where none works."""
+    from quadvmc.render import RenderBackendError, select_gl_backend
+
+    try:
+        return select_gl_backend()
+    except RenderBackendError as exc:
+        pytest.skip(f"no headless OpenGL backend (install libegl1 libgl1-mesa-dri): {exc}")

@@ -24,22 +24,10 @@ from quadvmc.sim.mjcf import foot_name
 
 
 @pytest.fixture(scope="module")
-def gl() -> str:
-    try:
-        return render.select_gl_backend()
-    except render.RenderBackendError as exc:
-        pytest.skip(f"no headless OpenGL backend (install libegl1 libgl1-mesa-dri): {exc}")
-
-
-@pytest.fixture(scope="module")
-def push_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def push_run(tmp_path_factory: pytest.TempPathFactory, gl_backend: str) -> Path:
     """The issue's command: paper-vmc, 4 s, 100 N at 2 s, with --video."""
     out = tmp_path_factory.mktemp("video") / "run"
     argv = ["simulate", "--controller", "paper-vmc", "--duration", "4", "--push", "100@2"]
-    try:
-        render.select_gl_backend()
-    except render.RenderBackendError as exc:
-        pytest.skip(f"no headless OpenGL backend (install libegl1 libgl1-mesa-dri): {exc}")
     assert cli.main([*argv, "--video", "--out", str(out)]) == 0
     return out
 
@@ -137,9 +125,7 @@ def test_simulate_video_writes_a_playable_mp4(push_run: Path) -> None:
     assert red(during) > 100 > red(before)  # the push arrow shows while the push acts
 
 
-def test_render_films_an_existing_run_at_the_requested_size(
-    push_run: Path, tmp_path: Path, gl: str
-) -> None:
+def test_render_films_an_existing_run_at_the_requested_size(push_run: Path, tmp_path: Path) -> None:
     import imageio.v2 as iio
 
     out = tmp_path / "small.mp4"

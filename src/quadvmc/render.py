@@ -52,6 +52,7 @@ __all__ = [
     "frame_times",
     "render_log",
     "render_run",
+    "overlay_text",
     "replay_qpos",
     "sample_log",
     "select_gl_backend",
@@ -411,7 +412,8 @@ class FrameRenderer:
 # --------------------------------------------------------------------------- video
 
 
-def _overlay_text(t: float, phase: float, controller: str, contact: np.ndarray, f: float) -> str:
+def overlay_text(t: float, phase: float, controller: str, contact: np.ndarray, f: float) -> str:
+    """The text line of a frame: time [s], gait phase, controller, feet in contact, push [N]."""
     feet = " ".join(leg if c else "-" * len(leg) for leg, c in zip(LEG_NAMES, contact, strict=True))
     push = f"   push {f:.0f} N" if f > 0 else ""
     return f"t = {t:5.2f} s   phase {phase:.2f}   {controller}   contact {feet}{push}"
@@ -476,7 +478,7 @@ def _frames(
         for k, t in enumerate(times.tolist()):
             data = replay.pose(qpos[k])
             fk = float(np.linalg.norm(push[k]))
-            text = _overlay_text(t, gait.phase(t), name, contact[k], fk)
+            text = overlay_text(t, gait.phase(t), name, contact[k], fk)
             yield fr.render(data, SceneMarks(t, push[k], contact[k], text))
             if progress is not None:
                 progress(k + 1, len(times))
