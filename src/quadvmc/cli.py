@@ -93,6 +93,15 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _view(args: argparse.Namespace) -> int:
+    from quadvmc.config import ExperimentConfig
+    from quadvmc.viewer import run_viewer
+
+    cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
+    run_viewer(cfg, args.controller, force=args.push_force)
+    return 0
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from quadvmc.config import ExperimentConfig
     from quadvmc.experiments import reproduce
@@ -146,6 +155,11 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("--video-out", help="video file (default RUN_DIR/video.mp4)")
     _video_arguments(pv)
     pv.set_defaults(func=_render)
+    pw = sub.add_parser("view", help="MuJoCo's viewer, the controller in real time, push by keys")
+    pw.add_argument("--controller", choices=("none", "paper-vmc"), default="paper-vmc")
+    pw.add_argument("--config", help="TOML configuration file")
+    pw.add_argument("--push-force", type=float, default=100.0, help="push force [N] (default 100)")
+    pw.set_defaults(func=_view)
     pr = sub.add_parser("reproduce", help="both experiments of section 5, both controllers")
     pr.add_argument("--out", default="results", help="output directory (default results)")
     pr.add_argument("--config", help="TOML configuration file (base set-up)")

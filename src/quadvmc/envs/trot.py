@@ -38,13 +38,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from quadvmc.config import ExperimentConfig, PushParams
+from quadvmc.config import ExperimentConfig
 from quadvmc.control import ControllerParams, JointCommand, TrotController
 from quadvmc.errors import ParameterError, SimulationError, check_positive
 from quadvmc.estimation import Observation
 from quadvmc.gait import GaitParams
 from quadvmc.params import RobotParams
 from quadvmc.quadruped import Quadruped
+from quadvmc.scenarios import PushScenario, bench_push_scenarios
 from quadvmc.sim.env import MujocoSim
 
 __all__ = ["OBS_DIM", "PushScenario", "RewardWeights", "TrotEnv", "bench_push_scenarios"]
@@ -102,35 +103,6 @@ class RewardWeights:
         for f in dataclasses.fields(self):
             if not getattr(self, f.name) >= 0.0:
                 raise ParameterError(f"reward.{f.name}", getattr(self, f.name), "expected >= 0")
-
-
-@dataclass(frozen=True)
-class PushScenario:
-    """One push of an episode.
-
-    Attributes:
-        name: Label (the bench experiment's name).
-        push: The push (direction resolved, in [deg]).
-        duration: Episode length [s].
-    """
-
-    name: str
-    push: PushParams
-    duration: float
-
-
-def bench_push_scenarios(base: ExperimentConfig) -> tuple[PushScenario, ...]:
-    """The push runs of ``quadvmc reproduce`` as scenarios: seeded, lateral, 8 phases."""
-    from quadvmc.experiments import experiment_configs, push_direction
-
-    out = []
-    for exp, by_ctrl in experiment_configs(base).items():
-        cfg = next(iter(by_ctrl.values()))
-        if cfg.push is None:
-            continue
-        push = dataclasses.replace(cfg.push, direction_deg=push_direction(cfg))
-        out.append(PushScenario(exp, push, cfg.sim.duration))
-    return tuple(out)
 
 
 class TrotEnv(gym.Env[np.ndarray, np.ndarray]):

@@ -1,0 +1,97 @@
+"""Interactive viewer: keys push, pause, step, reset and switch scenario, with no display."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quadvmc import cli, viewer
+from quadvmc.viewer import KEYS, Action, InteractiveSim, KeyMap
+
+
+@pytest.fixture(scope="module")
+def isim() -> InteractiveSim:
+    return InteractiveSim(controller="paper-vmc", force=100.0)
+
+
+def test_the_keypad_gives_eight_push_directions_45_degrees_apart() -> None:
+    km = KeyMap()
+    dirs = sorted(
+        a.value for code in KEYS if (a := km.action(code)) is not None and a.kind == "push"
+    )
+    assert dirs == [45.0 * k for k in range(8)]
+    assert km.action(viewer.KEY_KP_8) == Action("push", 0.0)  # forward: +x
+    assert km.action(viewer.KEY_KP_4) == Action("push", 90.0)  # left: +y
+    assert km.action(ord("A")) is None  # letters stay MuJoCo's
+    kinds = {a.kind for a in (km.action(c) for c in KEYS) if a is not None}
+    assert kinds == {"push", "force", "pause", "step", "reset", "scenario"}
+
+
+def test_a_key_push_acts_for_its_duration_in_its_direction(isim: InteractiveSim) -> None:
+    isim.reset()
+    isim.paused = False
+    isim.advance(0.05)
+    t0 = isim.sim.time
+    isim.handle_key(viewer.KEY_KP_ADD)  # 125 N
+    isim.handle_key(viewer.KEY_KP_7)  # forward-left
+    isim.tick()
+    f = isim.sim.external_force
+    assert np.linalg.norm(f) == pytest.approx(125.0)
+    assert math.degrees(math.atan2(f[1], f[0])) == pytest.approx(45.0)
+    while isim.sim.time < t0 + isim.push_duration + 0.01:
+        isim.tick()
+    isim.tick()
+    assert np.all(isim.sim.external_force == 0.0)
+    isim.handle_key(viewer.KEY_KP_SUBTRACT)
+    assert isim.force == pytest.approx(100.0)
+
+
+def test_pause_step_reset(isim: InteractiveSim) -> None:
+    isim.reset()
+    isim.paused = False
+    assert isim.advance(0.02) == 20  # 1 ms control period: real time
+    isim.handle_key(viewer.KEY_KP_0)
+    assert isim.paused and isim.advance(0.05) == 0
+    t = isim.sim.time
+    isim.handle_key(viewer.KEY_KP_DECIMAL)
+    assert isim.sim.time == pytest.approx(t + isim.control_period)
+    isim.handle_key(viewer.KEY_KP_ENTER)
+    assert isim.sim.time == 0.0
+    isim.handle_key(viewer.KEY_KP_0)
+    assert not isim.paused
+
+
+def test_switching_scenario_cycles_and_resets(isim: InteractiveSim) -> None:
+    isim.reset()
+    isim.advance(0.01)
+    n = len(isim.scenarios)
+    assert isim.scenario_name == "trot" and n == 1 + 2 + 8  # trot, push, lateral, 8 phases
+    isim.handle_key(viewer.KEY_KP_MULTIPLY)
+    assert isim.scenario_name == "push" and isim.sim.time == 0.0
+    s = isim.scenario
+    assert s is not None
+    assert np.linalg.norm(isim.push_force(s.push.start + 0.01)) == pytest.approx(s.push.force)
+    isim.handle_key(viewer.KEY_KP_DIVIDE)
+    isim.handle_key(viewer.KEY_KP_DIVIDE)
+    assert isim.scenario_index == n - 1
+    assert "scenario push_phase_7" in isim.status()
+    isim.handle_key(viewer.KEY_KP_MULTIPLY)
+
+
+def test_view_without_a_display_says_so_and_exits_2(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(viewer.sys, "platform", "linux")
+    assert cli.main(["view", "--controller", "none"]) == 2
+    assert "needs a display" in capsys.readouterr().err
+
+
+def test_every_key_is_listed_in_the_help() -> None:
+    shown = " ".join(k for k, _ in viewer.KEY_HELP)
+    for label, _ in KEYS.values():
+        key = label.removeprefix("keypad ")
+        assert key in shown, label
