@@ -163,3 +163,38 @@ def test_no_backend_names_mujoco_gl(
     run(cfg, tmp_path / "run", figures=False)
     assert cli.main(["render", str(tmp_path / "run")]) == 2
     assert "MUJOCO_GL" in capsys.readouterr().err
+
+
+def test_reproduce_video_films_the_push_runs_side_by_side_and_links_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, gl_backend: str
+) -> None:
+    """`reproduce --video` on a stand-in reproduction (two short push runs, a report)."""
+    import imageio.v2 as iio
+
+    import quadvmc.experiments as experiments
+
+    def fake_reproduce(out: Path, base: ExperimentConfig, **_: object) -> dict:
+        for ctrl in ("none", "paper-vmc"):
+            cfg = base.replace(
+                controller=ControllerParams(name=ctrl),
+                sim=SimParams(duration=1.5),
+                push=PushParams(force=100.0, start=1.2, duration=0.2, direction_deg=90.0),
+            )
+            for exp in ("push", "push_lateral"):
+                run(cfg, Path(out) / exp / ctrl, force=True, figures=False)
+        (Path(out) / "report.md").write_text("# Report\n\ntext\n")
+        return {"timing": {"wall_s": 0.0}}
+
+    monkeypatch.setattr(experiments, "reproduce", fake_reproduce)
+    out = tmp_path / "results"
+    argv = ["reproduce", "--out", str(out), "--video", "--fps", "10"]
+    for _ in range(2):  # filming again replaces the report's section
+        assert cli.main([*argv, "--width", "160", "--height", "90"]) == 0
+    report = (out / "report.md").read_text()
+    assert report.count("## Videos") == 1 and "(videos/push_lateral.mp4)" in report
+    reader = iio.get_reader(str(out / "videos" / "push.mp4"))
+    try:
+        assert tuple(reader.get_meta_data()["size"]) == (320, 90)  # two panels
+        assert reader.count_frames() == 14  # from 1 s before the push (1.2 s) to 1.5 s, 10 fps
+    finally:
+        reader.close()

@@ -120,6 +120,13 @@ def _reproduce(args: argparse.Namespace) -> int:
     print(f"report:  {out / 'report.md'}")
     print(f"figures: {out / 'figures'}")
     print(f"runs:    {out}/<experiment>/<controller>/")
+    if args.video:
+        from quadvmc.render import film_reproduction
+
+        paths = film_reproduction(
+            out, _video_options(args), progress=lambda m: print("  " + m, flush=True)
+        )
+        print(f"videos:  {', '.join(str(p) for p in paths)} (linked from report.md)")
     return 0
 
 
@@ -165,6 +172,10 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--config", help="TOML configuration file (base set-up)")
     pr.add_argument("--workers", type=int, help="processes (default: CPU count)")
     pr.add_argument("--force", action="store_true", help="overwrite an existing directory")
+    pr.add_argument(
+        "--video", action="store_true", help="also film the push runs side by side (videos/)"
+    )
+    _video_arguments(pr)
     pr.set_defaults(func=_reproduce)
     return p
 

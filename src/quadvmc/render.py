@@ -27,7 +27,7 @@ import math
 import os
 import subprocess
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -51,7 +51,9 @@ __all__ = [
     "LogReplay",
     "frame_times",
     "render_log",
+    "film_reproduction",
     "render_run",
+    "render_side_by_side",
     "overlay_text",
     "replay_qpos",
     "sample_log",
@@ -446,6 +448,9 @@ class LogReplay:
         self._joints = ix.qpos_adr.reshape(-1)
         t = np.asarray(log["time"], dtype=float)
         self.t_start, self.t_end = float(t[0]), float(t[-1])
+        from quadvmc.gait import TrotGait
+
+        self._gait = TrotGait(config.gait, config.robot)
 
     def pose(self, qpos: np.ndarray) -> mujoco.MjData:
         """Write one row of :func:`replay_qpos` into the data and run ``mj_forward``."""
@@ -459,38 +464,51 @@ class LogReplay:
         """The model posed as logged at time t [s] (interpolated between rows)."""
         return self.pose(replay_qpos(self.log, np.array([t]))[0])
 
+    def marks(self, t: float, note: str = "") -> SceneMarks:
+        """Push, contacts and the overlay line at time t [s] (held from the last row)."""
+        tt = np.array([t])
+        push = np.array([sample_log(self.log, tt, f"push_f{a}")[0] for a in "xyz"])
+        contact = np.array([sample_log(self.log, tt, f"contact_{g}")[0] for g in LEG_NAMES]) > 0.5
+        f = float(np.linalg.norm(push))
+        text = overlay_text(t, self._gait.phase(t), self.config.controller.name, contact, f)
+        return SceneMarks(t, push, contact, text + note)
+
 
 def _frames(
-    replay: LogReplay,
+    replays: list[LogReplay],
+    times: np.ndarray,
     options: VideoOptions,
     progress: Callable[[int, int], None] | None,
 ) -> Iterator[np.ndarray]:
-    from quadvmc.gait import TrotGait
+    """Frames at the given times, one panel per replay side by side.
 
-    log, config = replay.log, replay.config
-    times = frame_times(replay.t_start, replay.t_end, options.fps)
-    qpos = replay_qpos(log, times)
-    push = np.column_stack([sample_log(log, times, f"push_f{a}") for a in "xyz"])
-    contact = np.column_stack([sample_log(log, times, f"contact_{leg}") for leg in LEG_NAMES]) > 0.5
-    gait = TrotGait(config.gait, config.robot)
-    name = config.controller.name
-    with FrameRenderer(replay.model, options) as fr:
+    A replay that ends before a frame time (a run that fell) holds its last pose.
+    """
+    renderers = [FrameRenderer(r.model, options) for r in replays]
+    try:
         for k, t in enumerate(times.tolist()):
-            data = replay.pose(qpos[k])
-            fk = float(np.linalg.norm(push[k]))
-            text = overlay_text(t, gait.phase(t), name, contact[k], fk)
-            yield fr.render(data, SceneMarks(t, push[k], contact[k], text))
+            panels = []
+            for r, fr in zip(replays, renderers, strict=True):
+                tk = min(max(t, r.t_start), r.t_end)
+                note = "   (run ended)" if t > r.t_end + 0.5 / options.fps else ""
+                panels.append(fr.render(r.at(tk), r.marks(tk, note)))
+            yield panels[0] if len(panels) == 1 else np.hstack(panels)
             if progress is not None:
                 progress(k + 1, len(times))
+    finally:
+        for fr in renderers:
+            fr.close()
 
 
-def write_mp4(path: str | Path, frames: Iterator[np.ndarray], options: VideoOptions) -> int:
-    """Encode frames (height, width, 3) uint8 as H.264 MP4; returns the frame count."""
+def write_mp4(
+    path: str | Path, frames: Iterator[np.ndarray], options: VideoOptions, width: int
+) -> int:
+    """Encode frames (options.height, width, 3) uint8 as H.264 MP4; returns the frame count."""
     import imageio_ffmpeg
 
     writer = imageio_ffmpeg.write_frames(
         str(path),
-        (options.width, options.height),
+        (width, options.height),
         fps=options.fps,
         codec="libx264",
         pix_fmt_out="yuv420p",
@@ -524,8 +542,9 @@ def render_log(
     """
     opt = options if options is not None else VideoOptions()
     replay = LogReplay(config, log)
+    times = frame_times(replay.t_start, replay.t_end, opt.fps)
     path = Path(out)
-    write_mp4(path, _frames(replay, opt, progress), opt)
+    write_mp4(path, _frames([replay], times, opt, progress), opt, opt.width)
     return path
 
 
@@ -547,14 +566,112 @@ def render_run(
     Returns:
         The path of the video.
     """
+    d = Path(run_dir)
+    replay = _load(d)
+    target = out if out is not None else d / VIDEO_NAME
+    return render_log(replay.config, replay.log, target, options, progress=progress)
+
+
+def _load(run_dir: Path) -> LogReplay:
     from quadvmc.config import ExperimentConfig
     from quadvmc.logs import read_csv
 
-    d = Path(run_dir)
     for name in ("config.toml", "log.csv"):
-        if not (d / name).is_file():
-            raise ParameterError("run_dir", str(d), f"no {name} (not a quadvmc run directory)")
-    config = ExperimentConfig.from_toml(d / "config.toml")
-    log = read_csv(d / "log.csv")
-    target = out if out is not None else d / VIDEO_NAME
-    return render_log(config, log, target, options, progress=progress)
+        if not (run_dir / name).is_file():
+            raise ParameterError(
+                "run_dir", str(run_dir), f"no {name} (not a quadvmc run directory)"
+            )
+    return LogReplay(
+        ExperimentConfig.from_toml(run_dir / "config.toml"), read_csv(run_dir / "log.csv")
+    )
+
+
+def render_side_by_side(
+    run_dirs: Sequence[str | Path],
+    out: str | Path,
+    options: VideoOptions | None = None,
+    *,
+    t_from: float | None = None,
+    t_to: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Path:
+    """One video of several runs side by side (one panel of options' size each).
+
+    Args:
+        run_dirs: Run directories, left to right.
+        out: Video file.
+        options: Size and rate of one panel.
+        t_from: First frame time [s] (default: the earliest log start).
+        t_to: Last frame time [s] (default: the latest log end).
+        progress: Called with (frames done, frames in all).
+    """
+    opt = options if options is not None else VideoOptions()
+    replays = [_load(Path(d)) for d in run_dirs]
+    if not replays:
+        raise ParameterError("run_dirs", run_dirs, "expected at least one run directory")
+    t0 = min(r.t_start for r in replays) if t_from is None else t_from
+    t1 = max(r.t_end for r in replays) if t_to is None else t_to
+    times = frame_times(t0, t1, opt.fps)
+    path = Path(out)
+    write_mp4(path, _frames(replays, times, opt, progress), opt, opt.width * len(replays))
+    return path
+
+
+REPRODUCE_VIDEOS: tuple[str, ...] = ("push", "push_lateral")
+"""The experiments of ``quadvmc reproduce`` filmed by ``reproduce --video``."""
+
+VIDEO_SECTION = "\n## Videos\n"
+"""The heading under which ``film_reproduction`` links its videos in report.md."""
+
+PUSH_LEAD = 1.0  # [s] the videos of the push runs start this long before the push
+
+
+def _film_job(job: tuple[list[Path], Path, VideoOptions | None, float | None]) -> Path:
+    dirs, path, options, t_from = job
+    return render_side_by_side(dirs, path, options, t_from=t_from)
+
+
+def film_reproduction(
+    root: str | Path,
+    options: VideoOptions | None = None,
+    *,
+    experiments: tuple[str, ...] = REPRODUCE_VIDEOS,
+    controllers: tuple[str, ...] = ("none", "paper-vmc"),
+    lead: float = PUSH_LEAD,
+    progress: Callable[[str], None] | None = None,
+) -> list[Path]:
+    """Side-by-side videos of a reproduction's push runs, linked from its report.md.
+
+    Writes ``root/videos/<experiment>.mp4`` (one panel per controller, from
+    ``lead`` [s] before the push to the end) and appends a "Videos" section to
+    ``root/report.md``.
+    """
+    from quadvmc.config import ExperimentConfig
+
+    base = Path(root)
+    (base / "videos").mkdir(exist_ok=True)
+    jobs = []
+    lines = ["", VIDEO_SECTION.strip(), ""]
+    for exp in experiments:
+        dirs = [base / exp / c for c in controllers]
+        cfg = ExperimentConfig.from_toml(dirs[0] / "config.toml")
+        t_from = max(0.0, cfg.push.start - lead) if cfg.push is not None else None
+        jobs.append((dirs, base / "videos" / f"{exp}.mp4", options, t_from))
+        what = f"push {cfg.push.force:g} N at {cfg.push.start:g} s" if cfg.push else "run"
+        lines.append(
+            f"* [{exp}](videos/{exp}.mp4): {what}, side by side, left to right "
+            + ", ".join(f"`{c}`" for c in controllers)
+            + "."
+        )
+    if progress is not None:
+        progress(f"filming {', '.join(experiments)}: {' | '.join(controllers)} side by side")
+    # One process: software GL already spreads a frame over all cores (measured: two
+    # processes filming the two videos took as long as one after the other).
+    paths = [_film_job(job) for job in jobs]
+    report = base / "report.md"
+    if report.is_file():
+        text = report.read_text()
+        cut = text.find(VIDEO_SECTION)  # filmed before: replace the section
+        text = (text[:cut] if cut >= 0 else text).rstrip("\n") + "\n"
+        report.write_text(text + "\n".join(lines) + "\n")
+    return paths
