@@ -34,6 +34,7 @@ lint: $(VENV)/.dev-installed
 bench: $(VENV)/.dev-installed
 	$(BIN)/python benchmarks/kinematics.py
 	$(BIN)/python benchmarks/closed_loop.py
+	$(BIN)/python benchmarks/render.py
 
 clean:
 	rm -rf $(VENV) $(OUT) runs

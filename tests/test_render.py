@@ -198,3 +198,20 @@ def test_reproduce_video_films_the_push_runs_side_by_side_and_links_them(
         assert reader.count_frames() == 14  # from 1 s before the push (1.2 s) to 1.5 s, 10 fps
     finally:
         reader.close()
+
+
+def test_render_benchmark_emits_its_figures(capsys: pytest.CaptureFixture, gl_backend: str) -> None:
+    import importlib.util
+    import json
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "render.py"
+    spec = importlib.util.spec_from_file_location("_bench_render", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(["--duration", "0.5", "--json"])
+    data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert data["frames"] == 16 and data["gl_backend"] == gl_backend
+    assert data["render_wall_s"] > 0 and isinstance(
+        data["targets"]["render_12s_run_s"]["pass"], bool
+    )
