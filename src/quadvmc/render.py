@@ -192,10 +192,11 @@ def _probe(backend: str) -> str | None:
 def select_gl_backend() -> str:
     """The headless GL backend to render with; sets ``MUJOCO_GL`` accordingly.
 
-    ``MUJOCO_GL`` set: that backend, unprobed. Unset: the first of
-    :data:`GL_BACKENDS` whose probe succeeds. The choice is made once per process.
-    If MuJoCo was imported before the choice, its context factory is re-read
-    so that :class:`mujoco.Renderer` uses the chosen backend.
+    ``MUJOCO_GL`` set: that backend, unprobed. Unset, on Linux: the first of
+    :data:`GL_BACKENDS` whose probe succeeds; elsewhere MuJoCo's default. The
+    choice is made once per process. If MuJoCo was imported before the choice,
+    its context factory is re-read so that :class:`mujoco.Renderer` uses the
+    chosen backend.
 
     Raises:
         RenderBackendError: No backend works.
@@ -206,6 +207,8 @@ def select_gl_backend() -> str:
         return _selected
     if requested:
         choice = requested
+    elif not sys.platform.startswith("linux"):
+        choice = ""  # macOS, Windows: MuJoCo's own default (CGL, WGL/GLFW)
     else:
         attempts: list[tuple[str, str]] = []
         for name in GL_BACKENDS:
