@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -95,3 +96,61 @@ def test_every_key_is_listed_in_the_help() -> None:
     for label, _ in KEYS.values():
         key = label.removeprefix("keypad ")
         assert key in shown, label
+
+
+def test_run_viewer_steps_in_real_time_and_feeds_keys(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The viewer loop with a stand-in for mujoco.viewer.launch_passive (no window)."""
+    import contextlib
+    import types
+
+    calls: dict[str, object] = {"texts": None, "syncs": 0}
+
+    class FakeHandle:
+        def __init__(self, key_callback) -> None:  # type: ignore[no-untyped-def]
+            self.key_callback = key_callback
+            self.frames = 0
+
+        def __enter__(self) -> FakeHandle:
+            return self
+
+        def __exit__(self, *exc: object) -> None:
+            pass
+
+        def is_running(self) -> bool:
+            self.frames += 1
+            if self.frames == 3:
+                self.key_callback(viewer.KEY_KP_6)  # push right
+                self.key_callback(ord("W"))  # one of MuJoCo's own keys: ignored
+            return self.frames <= 12
+
+        def lock(self) -> contextlib.AbstractContextManager[None]:
+            return contextlib.nullcontext()
+
+        def sync(self) -> None:
+            calls["syncs"] = int(calls["syncs"]) + 1  # type: ignore[call-overload]
+
+        def set_texts(self, texts: list) -> None:
+            calls["texts"] = texts
+
+    handles: list[FakeHandle] = []
+
+    def launch_passive(model, data, *, key_callback):  # type: ignore[no-untyped-def]
+        handles.append(FakeHandle(key_callback))
+        calls["data"] = data
+        return handles[-1]
+
+    import mujoco
+
+    fake = types.ModuleType("mujoco.viewer")
+    fake.launch_passive = launch_passive  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "mujoco.viewer", fake)
+    monkeypatch.setattr(mujoco, "viewer", fake, raising=False)
+    monkeypatch.setattr(viewer, "has_display", lambda: True)
+    viewer.run_viewer(controller="none", force=80.0)
+    assert calls["syncs"] == 12
+    data = calls["data"]
+    # 12 frames at 60 Hz of real time, about 0.2 s; at most 0.1 s caught up a frame
+    assert 0.1 < data.time <= 12 * viewer.REAL_TIME_CATCH_UP + 0.01
+    status, keys = calls["texts"]  # type: ignore[misc]
+    assert "none" in status[2] and "push force 80 N" in status[2]
+    assert "keypad Enter" in keys[2]
