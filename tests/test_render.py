@@ -146,6 +146,13 @@ def test_a_bad_run_dir_and_a_bad_size_stop_with_exit_2(
     assert "no config.toml" in capsys.readouterr().err
     with pytest.raises(ValueError, match="even integer"):
         render.VideoOptions(width=321)
+    # simulate --video checks the video settings before it simulates
+    out = tmp_path / "not_written"
+    assert (
+        cli.main(["simulate", "--duration", "0.1", "--video", "--height", "7", "--out", str(out)])
+        == 2
+    )
+    assert "video.height = 7" in capsys.readouterr().err and not out.exists()
 
 
 def test_no_backend_names_mujoco_gl(

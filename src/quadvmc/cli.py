@@ -50,6 +50,11 @@ def _simulate(args: argparse.Namespace) -> int:
         base = cfg.push if cfg.push is not None else PushParams()
         cfg = cfg.replace(push=dataclasses.replace(base, force=force, start=start))
     out = Path(args.out) if args.out else Path("runs") / args.controller
+    if args.video:  # fail before simulating: the size and the GL backend
+        from quadvmc.render import select_gl_backend
+
+        _video_options(args)
+        select_gl_backend()
     print(f"simulating {cfg.sim.duration:.1f} s with controller {args.controller} -> {out}")
     result = run(cfg, out, force=args.force, progress=lambda m: print("  " + m, flush=True))
     m = result.metrics
@@ -83,8 +88,15 @@ def _film(run_dir: Path, args: argparse.Namespace) -> Path:
 
     opt = _video_options(args)
     out = Path(args.video_out) if getattr(args, "video_out", None) else None
-    path = render_run(run_dir, out, opt)
-    print(f"wrote {path} ({opt.width}x{opt.height}, {opt.fps:g} fps)")
+    every = max(1, int(round(opt.fps)))
+
+    def progress(done: int, total: int) -> None:
+        if done % every == 0 or done == total:
+            print(f"  frame {done} / {total}", flush=True)
+
+    print(f"filming {run_dir} ({opt.width}x{opt.height}, {opt.fps:g} fps)", flush=True)
+    path = render_run(run_dir, out, opt, progress=progress)
+    print(f"wrote {path}")
     return path
 
 

@@ -292,6 +292,10 @@ def sample_log(log: dict[str, np.ndarray], times: np.ndarray, name: str) -> np.n
 class FrameRenderer:
     """Renders frames of the generated model with marks and an overlay.
 
+    For speed with software GL it sets the model's visual options: no
+    multisampling, a 1024 shadow map, no shadow from the trunk's spot light
+    (visual settings only: the dynamics do not change).
+
     Args:
         model: The MuJoCo model (from :func:`~quadvmc.sim.mjcf.build_mjcf`).
         options: Video settings.
