@@ -79,6 +79,7 @@ TRACK_LIGHT = "track_light"
 ARROW_WIDTH = 0.04  # [m] shaft width of the push arrow
 CONTACT_DISC = (0.06, 0.002)  # [m] radius and half height of a contact marker
 
+X264_PRESET = "veryfast"  # half the encoder's CPU of "medium", files as small here
 FRAME_TIME_TOLERANCE = 1e-6  # [frames]
 
 _PROBE_TIMEOUT = 60.0  # [s] a backend probe that takes longer counts as failed
@@ -113,6 +114,7 @@ class VideoOptions:
         camera: Name of the model camera (the generated ``track`` camera follows
             the trunk's CoM).
         shadows: Render the sun's shadow (about 1.7x the rendering time with software GL).
+        reflection: Render the floor's reflection (about 1.3x the rendering time).
         overlay: Write time, gait phase, controller and push on the frame.
         arrow_scale: Push arrow length per newton [m/N].
         quality: imageio-ffmpeg quality, 0 (worst) to 10 (best).
@@ -123,6 +125,7 @@ class VideoOptions:
     fps: float = 30.0
     camera: str = "track"
     shadows: bool = True
+    reflection: bool = False
     overlay: bool = True
     arrow_scale: float = 0.01
     quality: float = 7.0
@@ -351,6 +354,8 @@ class FrameRenderer:
         scn = r.scene
         if not self.options.shadows:
             scn.flags[mj.mjtRndFlag.mjRND_SHADOW] = 0
+        if not self.options.reflection:
+            scn.flags[mj.mjtRndFlag.mjRND_REFLECTION] = 0
         if marks is not None:
             self._add_marks(data, marks)
         img = r.render()
@@ -522,6 +527,7 @@ def write_mp4(
         quality=options.quality,
         macro_block_size=2,
         ffmpeg_log_level="error",
+        output_params=["-preset", X264_PRESET],
     )
     writer.send(None)
     n = 0
