@@ -30,7 +30,6 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     args = p.parse_args(argv)
 
     from quadvmc.config import ExperimentConfig, PushParams, SimParams
-    from quadvmc.control import ControllerParams
     from quadvmc.experiments import run
     from quadvmc.logs import read_csv
     from quadvmc.render import VideoOptions, frame_times, render_run, select_gl_backend
@@ -40,8 +39,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
             run_dir = Path(args.run_dir)
         else:
             run_dir = Path(tmp) / "run"
-            cfg = ExperimentConfig(
-                controller=ControllerParams(name="paper-vmc"),
+            cfg = ExperimentConfig.from_dict({"controller": {"name": "paper-vmc"}}).replace(
                 sim=SimParams(duration=args.duration),
                 push=PushParams(force=100.0, start=min(5.0, args.duration / 2)),
             )

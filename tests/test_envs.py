@@ -14,7 +14,6 @@ gym = pytest.importorskip("gymnasium", reason="Gymnasium is the optional extra q
 
 import quadvmc.envs  # noqa: E402,F401  (registers the ids)
 from quadvmc.config import ExperimentConfig, SimParams  # noqa: E402
-from quadvmc.control import ControllerParams  # noqa: E402
 from quadvmc.envs.trot import OBS_DIM, TrotEnv, bench_push_scenarios  # noqa: E402
 from quadvmc.experiments import run  # noqa: E402
 
@@ -46,7 +45,9 @@ def test_check_env_passes_with_rgb_array_rendering(gl_backend: str) -> None:
 
 def test_zero_residual_reproduces_the_base_controller_run() -> None:
     """Zero action: the trunk follows run()'s logged path exactly (same loop, same order)."""
-    cfg = SHORT.replace(controller=ControllerParams(name="paper-vmc"))
+    cfg = ExperimentConfig.from_dict({"controller": {"name": "paper-vmc"}}).replace(
+        sim=SimParams(duration=1.0)
+    )
     log = run(cfg).log
     env = TrotEnv(cfg, base_controller="paper-vmc")
     obs, _ = env.reset(seed=0)

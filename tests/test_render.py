@@ -15,7 +15,6 @@ import pytest
 
 from quadvmc import cli, render
 from quadvmc.config import ExperimentConfig, PushParams, SimParams
-from quadvmc.control import ControllerParams
 from quadvmc.experiments import run
 from quadvmc.logs import read_csv
 from quadvmc.params import LEG_NAMES
@@ -83,8 +82,7 @@ def test_replayed_poses_equal_the_simulated_ones(
             return super().observe()
 
     monkeypatch.setattr("quadvmc.experiments.MujocoSim", RecordingSim)
-    cfg = ExperimentConfig(
-        controller=ControllerParams(name="paper-vmc"),
+    cfg = ExperimentConfig.from_dict({"controller": {"name": "paper-vmc"}}).replace(
         sim=SimParams(duration=2.0),
         push=PushParams(force=100.0, start=1.5, duration=0.2, direction_deg=60.0),
     )
@@ -182,8 +180,7 @@ def test_reproduce_video_films_the_push_runs_side_by_side_and_links_them(
 
     def fake_reproduce(out: Path, base: ExperimentConfig, **_: object) -> dict:
         for ctrl in ("none", "paper-vmc"):
-            cfg = base.replace(
-                controller=ControllerParams(name=ctrl),
+            cfg = ExperimentConfig.from_dict({"controller": {"name": ctrl}}).replace(
                 sim=SimParams(duration=1.5),
                 push=PushParams(force=100.0, start=1.2, duration=0.2, direction_deg=90.0),
             )

@@ -175,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     _video_arguments(pv)
     pv.set_defaults(func=_render)
     pw = sub.add_parser("view", help="MuJoCo's viewer, the controller in real time, push by keys")
-    pw.add_argument("--controller", choices=("none", "paper-vmc"), default="paper-vmc")
+    pw.add_argument("--controller", default="paper-vmc", help="controller name (default paper-vmc)")
     pw.add_argument("--config", help="TOML configuration file")
     pw.add_argument("--push-force", type=float, default=100.0, help="push force [N] (default 100)")
     pw.set_defaults(func=_view)

@@ -1,14 +1,59 @@
-"""Push scenarios: the bench's pushes as data, shared by the Gymnasium environment and
-the interactive viewer."""
+"""What the interactive viewer and the Gymnasium environment share with
+:func:`quadvmc.experiments.run`: the bench's push runs as data, the controller
+built by name, the pose a run starts from.
+
+:func:`build_controller` is the one place outside ``run()`` that builds a
+controller: the viewer and the environments call it, nothing else does.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
 
 from quadvmc.config import ExperimentConfig, PushParams
 
-__all__ = ["PushScenario", "bench_push_scenarios"]
+__all__ = [
+    "ClosedLoopController",
+    "PushScenario",
+    "bench_push_scenarios",
+    "build_controller",
+    "start_pose",
+]
+
+
+class ClosedLoopController(Protocol):
+    """What the viewer and the environments use of a controller."""
+
+    def reset(self, p0: np.ndarray) -> None: ...
+
+    def step(self, obs: Any) -> Any: ...
+
+
+def build_controller(config: ExperimentConfig, name: str | None = None) -> ClosedLoopController:
+    """A controller by name (None: the configuration's), as ``run()`` builds it.
+
+    Raises:
+        ParameterError: No controller of that name.
+    """
+    from quadvmc.control import make_controller
+
+    chosen = name if name is not None else config.controller.name
+    return make_controller(chosen, config.robot, config.gait, config.controller)
+
+
+def start_pose(config: ExperimentConfig) -> tuple[np.ndarray, float]:
+    """Joint angles (4, 3) [rad] and trunk height [m] of a run's start, as in ``run()``:
+    standing on the nominal feet at the planned CoM height, at rest."""
+    from quadvmc.gait import TrotGait
+    from quadvmc.quadruped import Quadruped
+
+    quad = Quadruped(config.robot)
+    q0 = quad.ik(quad.nominal_feet(config.gait.stance_height))
+    return q0, TrotGait(config.gait, config.robot).nominal_com_height
 
 
 @dataclass(frozen=True)

@@ -39,12 +39,8 @@ from typing import Any
 import numpy as np
 
 from quadvmc.config import ExperimentConfig
-from quadvmc.control import ControllerParams, TrotController
 from quadvmc.errors import ParameterError, QuadvmcError, SimulationError, check_positive
-from quadvmc.gait import GaitParams
-from quadvmc.params import RobotParams
-from quadvmc.quadruped import Quadruped
-from quadvmc.scenarios import PushScenario, bench_push_scenarios
+from quadvmc.scenarios import PushScenario, bench_push_scenarios, build_controller, start_pose
 from quadvmc.sim.env import MujocoSim
 
 __all__ = [
@@ -142,14 +138,6 @@ def has_display() -> bool:
     return True
 
 
-def _make_controller(
-    name: str, robot: RobotParams, gait: GaitParams, params: ControllerParams
-) -> TrotController:
-    from quadvmc.control import make_controller
-
-    return make_controller(name, robot, gait, params)
-
-
 class InteractiveSim:
     """The closed loop of :func:`quadvmc.experiments.run`, driven by keys and the clock.
 
@@ -185,8 +173,7 @@ class InteractiveSim:
         self.sim = MujocoSim(c.robot, c.sim.mjcf, c.sim.noise, seed=c.seed)
         self._n_sub = int(round(c.sim.control_period / self.sim.timestep))
         self.control_period = c.sim.control_period
-        quad = Quadruped(c.robot)
-        self._q0 = quad.ik(quad.nominal_feet(c.gait.stance_height))
+        self._q0, self._z0 = start_pose(c)
         self._fall_tilt = math.radians(c.sim.fall_tilt_deg)
         self.fell: str | None = None
         self.last_push: tuple[float, float] | None = None  # (force [N], direction [deg])
@@ -204,11 +191,9 @@ class InteractiveSim:
 
     def reset(self) -> None:
         """The robot standing at rest, time 0, as at the start of a run."""
-        c = self.config
-        self.ctrl = _make_controller(self.controller_name, c.robot, c.gait, c.controller)
-        z0 = self.ctrl.z_des
-        self.sim.reset(self._q0, z0)
-        self.ctrl.reset(np.array([0.0, 0.0, z0]))
+        self.ctrl = build_controller(self.config, self.controller_name)
+        self.sim.reset(self._q0, self._z0)
+        self.ctrl.reset(np.array([0.0, 0.0, self._z0]))
         self._manual: tuple[np.ndarray, float] | None = None  # (force, until [s])
         self.fell = None
 

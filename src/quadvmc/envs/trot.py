@@ -39,13 +39,16 @@ import numpy as np
 from gymnasium import spaces
 
 from quadvmc.config import ExperimentConfig
-from quadvmc.control import ControllerParams, JointCommand, TrotController
 from quadvmc.errors import ParameterError, SimulationError, check_positive
 from quadvmc.estimation import Observation
-from quadvmc.gait import GaitParams
-from quadvmc.params import RobotParams
-from quadvmc.quadruped import Quadruped
-from quadvmc.scenarios import PushScenario, bench_push_scenarios
+from quadvmc.gait import TrotGait
+from quadvmc.scenarios import (
+    ClosedLoopController,
+    PushScenario,
+    bench_push_scenarios,
+    build_controller,
+    start_pose,
+)
 from quadvmc.sim.env import MujocoSim
 
 __all__ = ["OBS_DIM", "PushScenario", "RewardWeights", "TrotEnv", "bench_push_scenarios"]
@@ -68,15 +71,6 @@ OBS_HIGH = np.array(
     dtype=np.float32,
 )
 """Observation bounds (symmetric); readings beyond them are clipped."""
-
-
-def make_base_controller(
-    name: str, robot: RobotParams, gait: GaitParams, params: ControllerParams
-) -> TrotController:
-    """The base controller by name (the one place the environment builds it)."""
-    from quadvmc.control import make_controller
-
-    return make_controller(name, robot, gait, params)
 
 
 @dataclass(frozen=True)
@@ -142,9 +136,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         check_positive("action_period", action_period)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ParameterError("render_mode", render_mode, "expected None or 'rgb_array'")
-        self.config = base.replace(
-            controller=dataclasses.replace(base.controller, name=base_controller), push=None
-        )
+        self.config = base.replace(push=None)
         self.base_controller = base_controller
         if scenarios is None:
             scenarios = bench_push_scenarios(self.config) if pushes else ()
@@ -164,8 +156,8 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         self._ticks = int(round(ticks))
         self.dt = self._ticks * sim_p.control_period
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.dt}
-        quad = Quadruped(self.config.robot)
-        self._q0 = quad.ik(quad.nominal_feet(self.config.gait.stance_height))
+        self._plan = TrotGait(self.config.gait, self.config.robot)
+        self._q0, self._z0 = start_pose(self.config)
         self._fall_tilt = math.radians(sim_p.fall_tilt_deg)
         self.action_space = spaces.Box(-1.0, 1.0, (12,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_HIGH, OBS_HIGH, dtype=np.float32)
@@ -179,9 +171,8 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # ------------------------------------------------------------------ episode
 
-    def _new_controller(self) -> TrotController:
-        c = self.config
-        return make_base_controller(self.base_controller, c.robot, c.gait, c.controller)
+    def _new_controller(self) -> ClosedLoopController:
+        return build_controller(self.config, self.base_controller)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -209,9 +200,8 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
             self._f_push = p.force * np.array((math.cos(ang), math.sin(ang), 0.0))
         self._sim.rng = np.random.default_rng(int(rng.integers(2**63)))
         self._ctrl = self._new_controller()
-        z0 = self._ctrl.z_des
-        self._sim.reset(self._q0, z0)
-        self._ctrl.reset(np.array([0.0, 0.0, z0]))
+        self._sim.reset(self._q0, self._z0)
+        self._ctrl.reset(np.array([0.0, 0.0, self._z0]))
         self._obs = self._sim.observe()
         return self._observation(self._obs), self._info(False, None)
 
@@ -231,7 +221,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
             sim.set_external_force(self._f_push if self._pushing(t) else np.zeros(3))
             cmd = ctrl.step(self._obs)
             try:
-                sim.apply(JointCommand(cmd.q_des + residual, cmd.qd_des, cmd.tau_ff))
+                sim.apply(dataclasses.replace(cmd, q_des=cmd.q_des + residual))
                 sim.step(self._n_sub)
             except SimulationError as exc:
                 fall_reason = f"divergence: {exc}"
@@ -246,9 +236,9 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         roll, pitch, yaw = obs.truth.rpy
         cy, sy = math.cos(yaw), math.sin(yaw)
         vx, vy, _ = obs.truth.v.tolist()
-        v_cmd = ctrl.gait.body_velocity(obs.t)
+        v_cmd = self._plan.body_velocity(obs.t)
         err_v = (cy * vx + sy * vy - v_cmd) ** 2 + (-sy * vx + cy * vy) ** 2
-        err_z = (float(obs.truth.p[2]) - ctrl.z_des) ** 2
+        err_z = (float(obs.truth.p[2]) - self._z0) ** 2
         reward = (
             w.alive
             - w.velocity * err_v
@@ -278,7 +268,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         return None
 
     def _observation(self, obs: Observation) -> np.ndarray:
-        gait = self._ctrl.gait
+        gait = self._plan
         phi = 2.0 * math.pi * gait.phase(obs.t)
         vec = np.concatenate(
             (
@@ -325,7 +315,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         contact = sim.contacts()
         f = sim.external_force
         text = overlay_text(
-            t, self._ctrl.gait.phase(t), self.base_controller, contact, float(np.linalg.norm(f))
+            t, self._plan.phase(t), self.base_controller, contact, float(np.linalg.norm(f))
         )
         frame: np.ndarray = self._renderer.render(d, SceneMarks(t, f.copy(), contact, text))
         return frame
