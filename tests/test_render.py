@@ -179,13 +179,13 @@ def test_reproduce_video_films_the_push_runs_side_by_side_and_links_them(
     import quadvmc.experiments as experiments
 
     def fake_reproduce(out: Path, base: ExperimentConfig, **_: object) -> dict:
-        for ctrl in ("none", "paper-vmc"):
+        for label, ctrl in (("paper-vmc", "paper-vmc"), ("none", "none"), ("a-variant", "none")):
             cfg = ExperimentConfig.from_dict({"controller": {"name": ctrl}}).replace(
                 sim=SimParams(duration=1.5),
                 push=PushParams(force=100.0, start=1.2, duration=0.2, direction_deg=90.0),
             )
             for exp in ("push", "push_lateral"):
-                run(cfg, Path(out) / exp / ctrl, force=True, figures=False)
+                run(cfg, Path(out) / exp / label, force=True, figures=False)
         (Path(out) / "report.md").write_text("# Report\n\ntext\n")
         return {"timing": {"wall_s": 0.0}}
 
@@ -196,9 +196,10 @@ def test_reproduce_video_films_the_push_runs_side_by_side_and_links_them(
         assert cli.main([*argv, "--width", "160", "--height", "90"]) == 0
     report = (out / "report.md").read_text()
     assert report.count("## Videos") == 1 and "(videos/push_lateral.mp4)" in report
+    assert "top to bottom): `none`, `a-variant`, `paper-vmc`." in report  # baseline first
     reader = iio.get_reader(str(out / "videos" / "push.mp4"))
     try:
-        assert tuple(reader.get_meta_data()["size"]) == (320, 90)  # two panels
+        assert tuple(reader.get_meta_data()["size"]) == (320, 180)  # 3 panels in a 2 x 2 grid
         assert reader.count_frames() == 14  # from 1 s before the push (1.2 s) to 1.5 s, 10 fps
     finally:
         reader.close()

@@ -504,7 +504,7 @@ def _frames(
                 tk = min(max(t, r.t_start), r.t_end)
                 note = "   (run ended)" if t > r.t_end + 0.5 / options.fps else ""
                 panels.append(fr.render(r.at(tk), r.marks(tk, note)))
-            yield panels[0] if len(panels) == 1 else np.hstack(panels)
+            yield _tile(panels)
             if progress is not None:
                 progress(k + 1, len(times))
     finally:
@@ -512,15 +512,45 @@ def _frames(
             fr.close()
 
 
+PANEL_COLUMNS = 2
+"""Panels per row of a side-by-side video (3 or 4 runs make a 2 x 2 grid)."""
+
+
+def grid_shape(n: int) -> tuple[int, int]:
+    """(rows, columns) of the panel grid for n runs."""
+    cols = min(n, PANEL_COLUMNS)
+    return -(-n // cols), cols
+
+
+def _tile(panels: list[np.ndarray]) -> np.ndarray:
+    if len(panels) == 1:
+        return panels[0]
+    rows, cols = grid_shape(len(panels))
+    blank = np.zeros_like(panels[0])
+    cells = panels + [blank] * (rows * cols - len(panels))
+    return np.vstack([np.hstack(cells[r * cols : (r + 1) * cols]) for r in range(rows)])
+
+
 def write_mp4(
-    path: str | Path, frames: Iterator[np.ndarray], options: VideoOptions, width: int
+    path: str | Path,
+    frames: Iterator[np.ndarray],
+    options: VideoOptions,
+    size: tuple[int, int] | None = None,
 ) -> int:
-    """Encode frames (options.height, width, 3) uint8 as H.264 MP4; returns the frame count."""
+    """Encode frames (height, width, 3) uint8 as H.264 MP4; returns the frame count.
+
+    Args:
+        path: Video file.
+        frames: The frames.
+        options: Frame rate and quality (and the size, unless given).
+        size: (width, height) [px] of the frames, default the options' size.
+    """
+    width, height = size if size is not None else (options.width, options.height)
     import imageio_ffmpeg
 
     writer = imageio_ffmpeg.write_frames(
         str(path),
-        (width, options.height),
+        (width, height),
         fps=options.fps,
         codec="libx264",
         pix_fmt_out="yuv420p",
@@ -557,7 +587,7 @@ def render_log(
     replay = LogReplay(config, log)
     times = frame_times(replay.t_start, replay.t_end, opt.fps)
     path = Path(out)
-    write_mp4(path, _frames([replay], times, opt, progress), opt, opt.width)
+    write_mp4(path, _frames([replay], times, opt, progress), opt)
     return path
 
 
@@ -608,7 +638,8 @@ def render_side_by_side(
     t_to: float | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> Path:
-    """One video of several runs side by side (one panel of options' size each).
+    """One video of several runs side by side (one panel of options' size each,
+    :data:`PANEL_COLUMNS` to a row).
 
     Args:
         run_dirs: Run directories, left to right.
@@ -626,7 +657,9 @@ def render_side_by_side(
     t1 = max(r.t_end for r in replays) if t_to is None else t_to
     times = frame_times(t0, t1, opt.fps)
     path = Path(out)
-    write_mp4(path, _frames(replays, times, opt, progress), opt, opt.width * len(replays))
+    rows, cols = grid_shape(len(replays))
+    size = (opt.width * cols, opt.height * rows)
+    write_mp4(path, _frames(replays, times, opt, progress), opt, size)
     return path
 
 
@@ -639,6 +672,13 @@ VIDEO_SECTION = "\n## Videos\n"
 PUSH_LEAD = 1.0  # [s] the videos of the push runs start this long before the push
 
 
+def _run_names(exp_dir: Path) -> tuple[str, ...]:
+    names = sorted(p.name for p in exp_dir.iterdir() if (p / "log.csv").is_file())
+    if not names:
+        raise ParameterError("reproduction", str(exp_dir), "no run directories to film")
+    return tuple(sorted(names, key=lambda n: (n != "none", n)))
+
+
 def _film_job(job: tuple[list[Path], Path, VideoOptions | None, float | None]) -> Path:
     dirs, path, options, t_from = job
     return render_side_by_side(dirs, path, options, t_from=t_from)
@@ -649,7 +689,7 @@ def film_reproduction(
     options: VideoOptions | None = None,
     *,
     experiments: tuple[str, ...] = REPRODUCE_VIDEOS,
-    controllers: tuple[str, ...] = ("none", "paper-vmc"),
+    controllers: tuple[str, ...] | None = None,
     lead: float = PUSH_LEAD,
     progress: Callable[[str], None] | None = None,
 ) -> list[Path]:
@@ -657,7 +697,8 @@ def film_reproduction(
 
     Writes ``root/videos/<experiment>.mp4`` (one panel per controller, from
     ``lead`` [s] before the push to the end) and appends a "Videos" section to
-    ``root/report.md``.
+    ``root/report.md``. ``controllers`` None: every run directory under
+    ``root/<experiment>/``, ``none`` (the baseline) first, then by name.
     """
     from quadvmc.config import ExperimentConfig
 
@@ -666,18 +707,21 @@ def film_reproduction(
     jobs = []
     lines = ["", VIDEO_SECTION.strip(), ""]
     for exp in experiments:
-        dirs = [base / exp / c for c in controllers]
+        names = controllers if controllers is not None else _run_names(base / exp)
+        dirs = [base / exp / c for c in names]
         cfg = ExperimentConfig.from_toml(dirs[0] / "config.toml")
         t_from = max(0.0, cfg.push.start - lead) if cfg.push is not None else None
         jobs.append((dirs, base / "videos" / f"{exp}.mp4", options, t_from))
         what = f"push {cfg.push.force:g} N at {cfg.push.start:g} s" if cfg.push else "run"
         lines.append(
-            f"* [{exp}](videos/{exp}.mp4): {what}, side by side, left to right "
-            + ", ".join(f"`{c}`" for c in controllers)
+            f"* [{exp}](videos/{exp}.mp4): {what}, side by side (left to right"
+            + (", top to bottom" if len(names) > PANEL_COLUMNS else "")
+            + "): "
+            + ", ".join(f"`{c}`" for c in names)
             + "."
         )
     if progress is not None:
-        progress(f"filming {', '.join(experiments)}: {' | '.join(controllers)} side by side")
+        progress(f"filming {', '.join(experiments)} side by side")
     # One process: software GL already spreads a frame over all cores (measured: two
     # processes filming the two videos took as long as one after the other).
     paths = [_film_job(job) for job in jobs]
