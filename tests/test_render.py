@@ -197,6 +197,9 @@ def test_reproduce_video_films_the_push_runs_side_by_side_and_links_them(
     report = (out / "report.md").read_text()
     assert report.count("## Videos") == 1 and "(videos/push_lateral.mp4)" in report
     assert "top to bottom): `none`, `a-variant`, `paper-vmc`." in report  # baseline first
+    # a panel is named after its run directory where that is not the controller's name
+    assert "a-variant (none)" in render._load(out / "push" / "a-variant", True).marks(1.3).text
+    assert "   paper-vmc   " in render._load(out / "push" / "paper-vmc", True).marks(1.3).text
     reader = iio.get_reader(str(out / "videos" / "push.mp4"))
     try:
         assert tuple(reader.get_meta_data()["size"]) == (320, 180)  # 3 panels in a 2 x 2 grid

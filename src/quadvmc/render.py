@@ -439,9 +439,12 @@ class LogReplay:
     Args:
         config: The run's configuration (robot and model options).
         log: The run's log columns (:func:`quadvmc.logs.read_csv`).
+        label: Name written on the frame (default: the controller's name).
     """
 
-    def __init__(self, config: ExperimentConfig, log: dict[str, np.ndarray]) -> None:
+    def __init__(
+        self, config: ExperimentConfig, log: dict[str, np.ndarray], label: str | None = None
+    ) -> None:
         import mujoco
 
         from quadvmc.sim.mjcf import ModelIndex, build_mjcf
@@ -451,6 +454,7 @@ class LogReplay:
         self._mj = mujoco
         self.config = config
         self.log = log
+        self.label = label if label is not None else config.controller.name
         self.model = mujoco.MjModel.from_xml_string(build_mjcf(config.robot, config.sim.mjcf))
         self.data = mujoco.MjData(self.model)
         ix = ModelIndex.from_model(self.model)
@@ -482,7 +486,7 @@ class LogReplay:
         push = np.array([sample_log(self.log, tt, f"push_f{a}")[0] for a in "xyz"])
         contact = np.array([sample_log(self.log, tt, f"contact_{g}")[0] for g in LEG_NAMES]) > 0.5
         f = float(np.linalg.norm(push))
-        text = overlay_text(t, self._gait.phase(t), self.config.controller.name, contact, f)
+        text = overlay_text(t, self._gait.phase(t), self.label, contact, f)
         return SceneMarks(t, push, contact, text + note)
 
 
@@ -615,7 +619,9 @@ def render_run(
     return render_log(replay.config, replay.log, target, options, progress=progress)
 
 
-def _load(run_dir: Path) -> LogReplay:
+def _load(run_dir: Path, label_by_dir: bool = False) -> LogReplay:
+    """A run directory's replay; ``label_by_dir``: named after the directory when its
+    name is not the controller's (a variant of a controller, in ``reproduce``)."""
     from quadvmc.config import ExperimentConfig
     from quadvmc.logs import read_csv
 
@@ -624,9 +630,10 @@ def _load(run_dir: Path) -> LogReplay:
             raise ParameterError(
                 "run_dir", str(run_dir), f"no {name} (not a quadvmc run directory)"
             )
-    return LogReplay(
-        ExperimentConfig.from_toml(run_dir / "config.toml"), read_csv(run_dir / "log.csv")
-    )
+    config = ExperimentConfig.from_toml(run_dir / "config.toml")
+    ctrl = config.controller.name
+    label = f"{run_dir.name} ({ctrl})" if label_by_dir and run_dir.name != ctrl else None
+    return LogReplay(config, read_csv(run_dir / "log.csv"), label)
 
 
 def render_side_by_side(
@@ -650,7 +657,7 @@ def render_side_by_side(
         progress: Called with (frames done, frames in all).
     """
     opt = options if options is not None else VideoOptions()
-    replays = [_load(Path(d)) for d in run_dirs]
+    replays = [_load(Path(d), label_by_dir=True) for d in run_dirs]
     if not replays:
         raise ParameterError("run_dirs", run_dirs, "expected at least one run directory")
     t0 = min(r.t_start for r in replays) if t_from is None else t_from
