@@ -27,13 +27,14 @@ test: $(VENV)/.dev-installed
 	$(BIN)/python -m pytest
 
 lint: $(VENV)/.dev-installed
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff format --check src tests benchmarks examples
 	$(BIN)/mypy
 
 bench: $(VENV)/.dev-installed
 	$(BIN)/python benchmarks/kinematics.py
 	$(BIN)/python benchmarks/closed_loop.py
+	$(BIN)/python benchmarks/render.py
 
 clean:
 	rm -rf $(VENV) $(OUT) runs

@@ -7,8 +7,12 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from quadvmc.errors import ParameterError, QuadvmcError, RunInterrupted
+
+if TYPE_CHECKING:
+    from quadvmc.render import VideoOptions
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -53,6 +57,11 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     name = cfg.controller.name
     out = Path(args.out) if args.out else Path("runs") / name
+    if args.video:  # fail before simulating: the size and the GL backend
+        from quadvmc.render import select_gl_backend
+
+        _video_options(args)
+        select_gl_backend()
     print(f"simulating {cfg.sim.duration:.1f} s with controller {name} -> {out}")
     result = run(cfg, out, force=args.force, progress=lambda m: print("  " + m, flush=True))
     m = result.metrics
@@ -72,6 +81,45 @@ def _simulate(args: argparse.Namespace) -> int:
     names = ("config.toml", "log.csv", "metrics.json", "attitude.png", "com.png", "status.json")
     written = [n for n in names if (out / n).is_file()]
     print(f"wrote {out}/: {', '.join(written)}")
+    if args.video:
+        _film(out, args)
+    return 0
+
+
+def _video_options(args: argparse.Namespace) -> VideoOptions:
+    from quadvmc.render import VideoOptions
+
+    return VideoOptions(width=args.width, height=args.height, fps=args.fps)
+
+
+def _film(run_dir: Path, args: argparse.Namespace) -> Path:
+    from quadvmc.render import render_run
+
+    opt = _video_options(args)
+    out = Path(args.video_out) if getattr(args, "video_out", None) else None
+    every = max(1, int(round(opt.fps)))
+
+    def progress(done: int, total: int) -> None:
+        if done % every == 0 or done == total:
+            print(f"  frame {done} / {total}", flush=True)
+
+    print(f"filming {run_dir} ({opt.width}x{opt.height}, {opt.fps:g} fps)", flush=True)
+    path = render_run(run_dir, out, opt, progress=progress)
+    print(f"wrote {path}")
+    return path
+
+
+def _render(args: argparse.Namespace) -> int:
+    _film(Path(args.run_dir), args)
+    return 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    from quadvmc.config import ExperimentConfig
+    from quadvmc.viewer import run_viewer
+
+    cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
+    run_viewer(cfg, args.controller, force=args.push_force)
     return 0
 
 
@@ -94,7 +142,20 @@ def _reproduce(args: argparse.Namespace) -> int:
     print(f"report:  {out / 'report.md'}")
     print(f"figures: {out / 'figures'}")
     print(f"runs:    {out}/<experiment>/<controller>/")
+    if args.video:
+        from quadvmc.render import film_reproduction
+
+        paths = film_reproduction(
+            out, _video_options(args), progress=lambda m: print("  " + m, flush=True)
+        )
+        print(f"videos:  {', '.join(str(p) for p in paths)} (linked from report.md)")
     return 0
+
+
+def _video_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    p.add_argument("--width", type=int, default=640, help="video width [px] (default 640)")
+    p.add_argument("--height", type=int, default=360, help="video height [px] (default 360)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -123,7 +184,23 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument(
         "--force", action="store_true", help="replace an earlier run there (only its files)"
     )
+    ps.add_argument("--video", action="store_true", help="also write video.mp4 of the run")
+    _video_arguments(ps)
     ps.set_defaults(func=_simulate)
+    pv = sub.add_parser("render", help="film a run directory again from its log (video.mp4)")
+    pv.add_argument("run_dir", help="a run directory (config.toml and log.csv)")
+    pv.add_argument("--video-out", help="video file (default RUN_DIR/video.mp4)")
+    _video_arguments(pv)
+    pv.set_defaults(func=_render)
+    pw = sub.add_parser("view", help="MuJoCo's viewer, the controller in real time, push by keys")
+    pw.add_argument(
+        "--controller",
+        choices=controller_names(),
+        help="a registered controller (default: the config's, else none)",
+    )
+    pw.add_argument("--config", help="TOML configuration file")
+    pw.add_argument("--push-force", type=float, default=100.0, help="push force [N] (default 100)")
+    pw.set_defaults(func=_view)
     pr = sub.add_parser("reproduce", help="both experiments of section 5, both controllers")
     pr.add_argument("--out", default="results", help="output directory (default results)")
     pr.add_argument("--config", help="TOML configuration file (base set-up)")
@@ -137,6 +214,10 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="finish an interrupted reproduce: rerun what is missing",
     )
+    pr.add_argument(
+        "--video", action="store_true", help="also film the push runs side by side (videos/)"
+    )
+    _video_arguments(pr)
     pr.set_defaults(func=_reproduce)
     return p
 
