@@ -80,7 +80,7 @@ def test_switching_scenario_cycles_and_resets(isim: InteractiveSim) -> None:
     isim.handle_key(viewer.KEY_KP_DIVIDE)
     isim.handle_key(viewer.KEY_KP_DIVIDE)
     assert isim.scenario_index == n - 1
-    assert "scenario push_phase_7" in isim.status()
+    assert f"scenario push_noise_{NOISE_SEEDS[-1]}" in isim.status()
     isim.handle_key(viewer.KEY_KP_MULTIPLY)
 
 
