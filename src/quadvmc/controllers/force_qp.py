@@ -153,6 +153,9 @@ class ForceDistributionQP:
         self._S = np.array((*params.moment_weights, *params.force_weights))
         self._solvers: dict[int, Any] = {}
         self._ready: dict[int, bool] = {}
+        self._bounds: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}
+        self._set_bounds: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._A = {n: wrench_matrix(np.zeros((n, 3))) for n in range(1, N_FEET + 1)}
         self._C = {n: friction_pyramid(params.mu, n) for n in range(1, N_FEET + 1)}
         self.f_prev = np.zeros((N_FEET, 3))
         self.solves = 0
@@ -194,43 +197,59 @@ class ForceDistributionQP:
         p = self.params
         lo = p.fz_min if fz_min is None else fz_min
         hi = p.fz_max if fz_max is None else fz_max
-        idx = np.flatnonzero(np.asarray(stance, dtype=bool))
-        n = int(idx.size)
+        flags = stance.tolist() if isinstance(stance, np.ndarray) else list(stance)
+        idx = [i for i in range(N_FEET) if flags[i]]
+        n = len(idx)
         self.solves += 1
         out = np.zeros((N_FEET, 3))
         if n == 0:
             self.f_prev = out
             self.last_status = "no stance"
             return out
-        A = wrench_matrix(np.asarray(r, dtype=float)[idx])
+        A = self._A[n]
+        rs = np.asarray(r, dtype=float)[idx]  # (n, 3)
+        rx, ry, rz = rs[:, 0], rs[:, 1], rs[:, 2]
+        # m = r x f (the force rows are the constant identity blocks)
+        A[0, 1::3], A[0, 2::3] = -rz, ry
+        A[1, 0::3], A[1, 2::3] = rz, -rx
+        A[2, 0::3], A[2, 1::3] = -ry, rx
         AtS = A.T * (self._S if weights is None else weights)
         H = AtS @ A
         H.flat[:: 3 * n + 1] += p.regularization + p.smoothing
-        g = -(AtS @ wrench + p.smoothing * self.f_prev[idx].reshape(-1))
+        g = AtS @ wrench
+        g += p.smoothing * self.f_prev[idx].reshape(-1)
         # scaled: x = f / s, cost / c (see FORCE_SCALE)
         s = FORCE_SCALE
         c = 1.0 / (s * s * float(H.diagonal().max()))
         H *= s * s * c
-        g *= s * c
+        g *= -s * c
         C = self._C[n]
-        l_ = np.full(5 * n, -_INF)
-        u_ = np.zeros(5 * n)
-        l_[4::5] = lo / s
-        u_[4::5] = hi / s
+        bounds = self._bounds.get((n, lo, hi))
+        if bounds is None:
+            l_ = np.full(5 * n, -_INF)
+            u_ = np.zeros(5 * n)
+            l_[4::5] = lo / s
+            u_[4::5] = hi / s
+            bounds = self._bounds[(n, lo, hi)] = (l_, u_)
+        l_, u_ = bounds
         qp = self._solver(n)
         if not self._ready[n]:
             qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))
             qp.settings = {"iter_limit": self.params.max_iter}
             self._ready[n] = True
+            self._set_bounds[n] = bounds
+        elif self._set_bounds.get(n) is bounds:
+            qp.update(H=H, f=g)
         else:
             qp.update(H=H, f=g, bupper=u_, blower=l_)
+            self._set_bounds[n] = bounds
         xs, _, flag, _ = qp.solve()
-        x = np.asarray(xs, dtype=float) * s
-        ok = flag > 0 and bool(np.all(np.isfinite(x)))
+        x = np.asarray(xs, dtype=float)
+        ok = flag > 0 and math.isfinite(float(x.sum()))
         if ok:
-            viol = C @ x
-            tol = 1e-3 * max(1.0, float(np.max(np.abs(x))))
-            ok = bool(np.all(viol <= s * u_ + tol) and np.all(viol >= s * l_ - tol))
+            viol = C @ x  # the constraints, checked (scaled units)
+            tol = 1e-3 * max(1.0 / s, float(np.abs(x).max()))
+            ok = float((viol - u_).max()) <= tol and float((l_ - viol).max()) <= tol
         if not ok:
             self.fallbacks += 1
             self.last_status = "fallback"
@@ -238,6 +257,6 @@ class ForceDistributionQP:
             self._ready[n] = False  # set up afresh: the failed active set is not reused
         else:
             self.last_status = "solved"
-            out[idx] = x.reshape(n, 3)
+            out[idx] = (x * s).reshape(n, 3)
         self.f_prev = out
         return out.copy()

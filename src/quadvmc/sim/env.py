@@ -173,7 +173,7 @@ class MujocoSim:
                 self._set_gains(kp, kd)
                 self._gains_default = True
         ctrl = kp * cmd.q_des + kd * cmd.qd_des + cmd.tau_ff
-        if not np.all(np.isfinite(ctrl)):
+        if not math.isfinite(float(ctrl.sum())):
             raise SimulationError(
                 f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
                 float(self.data.time),
@@ -181,9 +181,12 @@ class MujocoSim:
         self.data.ctrl[self._aid] = ctrl.reshape(-1)
 
     def _set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float) -> None:
-        kp_a = np.broadcast_to(np.asarray(kp, dtype=float), (4, 3)).reshape(-1)
-        kd_a = np.broadcast_to(np.asarray(kd, dtype=float), (4, 3)).reshape(-1)
-        if np.any(kp_a < 0) or np.any(kd_a < 0) or not np.all(np.isfinite(kp_a + kd_a)):
+        kp_a = kp.reshape(-1) if isinstance(kp, np.ndarray) else np.full(12, float(kp))
+        kd_a = kd.reshape(-1) if isinstance(kd, np.ndarray) else np.full(12, float(kd))
+        # one reduction each: negative or non-finite gains are refused (NaN fails >= 0)
+        if not (float(kp_a.min()) >= 0.0 and float(kd_a.min()) >= 0.0) or not math.isfinite(
+            float(kp_a.sum() + kd_a.sum())
+        ):
             raise ParameterError("command.kp/kd", (kp_a.tolist(), kd_a.tolist()), "expected >= 0")
         self._biasprm[self._aid, 1] = -kp_a
         self._biasprm[self._aid, 2] = -kd_a
