@@ -233,19 +233,24 @@ class ForceDistributionQP:
             bounds = self._bounds[(n, lo, hi)] = (l_, u_)
         l_, u_ = bounds
         qp = self._solver(n)
+        ok = True
         if not self._ready[n]:
-            qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))
-            qp.settings = {"iter_limit": self.params.max_iter}
-            self._ready[n] = True
-            self._set_bounds[n] = bounds
+            setup = qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))
+            ok = int(setup[0]) > 0  # bounds that admit no solution fail here
+            if ok:
+                qp.settings = {"iter_limit": self.params.max_iter}
+                self._ready[n] = True
+                self._set_bounds[n] = bounds
         elif self._set_bounds.get(n) is bounds:
             qp.update(H=H, f=g)
         else:
             qp.update(H=H, f=g, bupper=u_, blower=l_)
             self._set_bounds[n] = bounds
-        xs, _, flag, _ = qp.solve()
-        x = np.asarray(xs, dtype=float)
-        ok = flag > 0 and math.isfinite(float(x.sum()))
+        x = np.zeros(3 * n)
+        if ok:
+            xs, _, flag, _ = qp.solve()
+            x = np.asarray(xs, dtype=float)
+            ok = flag > 0 and math.isfinite(float(x.sum()))
         if ok:
             viol = C @ x  # the constraints, checked (scaled units)
             tol = 1e-3 * max(1.0 / s, float(np.abs(x).max()))

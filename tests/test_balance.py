@@ -1,0 +1,217 @@
+"""The balance controller: its force QP (checked against the constraints it states,
+and against MuJoCo's dynamics for the sign of what it asks), its fallback, its
+parameters, and its trot."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from quadvmc.config import ExperimentConfig, SimParams
+from quadvmc.controllers import ControllerConfig, make_controller
+from quadvmc.controllers.balance import (
+    BalanceController,
+    BalanceParams,
+    BodyGains,
+    composite_inertia,
+)
+from quadvmc.controllers.force_qp import (
+    ForceDistributionQP,
+    ForceQpParams,
+    fallback_forces,
+    wrench_matrix,
+)
+from quadvmc.errors import ParameterError
+from quadvmc.interface import JointCommand
+from quadvmc.kinematics import LegKinematics
+from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.quadruped import Quadruped
+
+CONE_TOL = 1e-6  # [N] slack allowed on a friction or bound constraint
+
+
+def nominal_feet(robot: RobotParams) -> np.ndarray:
+    return Quadruped(robot).nominal_feet(0.62)
+
+
+def check_inside(f: np.ndarray, stance: np.ndarray, p: ForceQpParams, tol: float) -> None:
+    for i in range(4):
+        if not stance[i]:
+            assert np.all(f[i] == 0.0)
+            continue
+        fx, fy, fz = f[i]
+        assert p.fz_min - tol <= fz <= p.fz_max + tol
+        assert abs(fx) <= p.mu * fz + tol and abs(fy) <= p.mu * fz + tol
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    stance=st.lists(st.booleans(), min_size=4, max_size=4).filter(any),
+    wrench=st.lists(st.floats(-300.0, 300.0), min_size=5, max_size=5),
+    weight=st.floats(0.0, 2000.0),
+    jitter=st.lists(st.floats(-0.1, 0.1), min_size=12, max_size=12),
+)
+def test_qp_forces_stay_in_the_cones_and_bounds(
+    stance: list[bool], wrench: list[float], weight: float, jitter: list[float]
+) -> None:
+    """Random stance sets, feet and wrenches (feasible or not for the wrench: the
+    QP is a least-squares fit, so its constraints must hold either way)."""
+    p = ForceQpParams()
+    qp = ForceDistributionQP(p)
+    r = nominal_feet(RobotParams()) + np.array(jitter).reshape(4, 3)
+    w = np.array([*wrench[:3], wrench[3], wrench[4], weight])
+    s = np.array(stance)
+    for _ in range(3):  # also warm-started
+        f = qp.solve(r, s, w)
+        check_inside(f, s, p, CONE_TOL)
+    assert qp.fallbacks == 0
+
+
+def test_qp_delivers_a_feasible_wrench() -> None:
+    """Weight plus a small moment on four feet: achievable inside the cones, so the
+    feet give it (to the regularisation's small bias)."""
+    r = nominal_feet(RobotParams())
+    w = np.array([5.0, -8.0, 2.0, 10.0, -15.0, 880.0])
+    f = ForceDistributionQP(ForceQpParams()).solve(r, np.ones(4, dtype=bool), w)
+    achieved = wrench_matrix(r) @ f.reshape(-1)
+    assert achieved == pytest.approx(w, abs=0.5)
+
+
+def test_an_infeasible_problem_falls_back_and_is_counted() -> None:
+    """A least normal force above the largest: no solution; the documented rule
+    (equal split, projected into the cones) is used and counted."""
+    p = ForceQpParams()
+    qp = ForceDistributionQP(p)
+    r = nominal_feet(RobotParams())
+    stance = np.array([True, False, True, False])
+    w = np.array([0.0, 0.0, 0.0, 50.0, 0.0, 880.0])
+    f = qp.solve(r, stance, w, fz_min=500.0, fz_max=100.0)
+    assert qp.fallbacks == 1 and qp.last_status == "fallback"
+    assert f == pytest.approx(fallback_forces(w[3:], stance, p.mu, 500.0, 100.0))
+    assert np.all(f[~stance] == 0.0)
+    # the next, feasible, problem is solved again
+    f2 = qp.solve(r, stance, w)
+    assert qp.fallbacks == 1 and qp.last_status == "solved"
+    check_inside(f2, stance, p, CONE_TOL)
+
+
+def test_fallback_forces_respect_the_cones() -> None:
+    stance = np.array([True, True, False, True])
+    f = fallback_forces(np.array([900.0, -400.0, 600.0]), stance, 0.3, 10.0, 800.0)
+    check_inside(f, stance, ForceQpParams(mu=0.3), 1e-9)
+    assert f[0, 2] == pytest.approx(200.0)  # 600 N shared by three feet
+
+
+@pytest.mark.parametrize(
+    ("axis", "extra"),
+    [
+        (0, 60.0),  # roll moment [N m]
+        (1, -60.0),  # pitch moment
+        (2, 30.0),  # yaw moment
+        (3, 80.0),  # forward force [N]
+        (4, -80.0),  # lateral force
+        (5, 150.0),  # vertical force beyond the weight
+    ],
+)
+def test_a_commanded_wrench_moves_the_body_its_way(axis: int, extra: float) -> None:
+    """The QP's foot forces, as tau = -J_v^T f on the four standing legs (pure torque,
+    servo gains zero), accelerate the trunk in MuJoCo the way the wrench asks."""
+    from quadvmc.sim.env import MujocoSim
+
+    robot = RobotParams()
+    cfg = ExperimentConfig()
+    sim = MujocoSim(robot, cfg.sim.mjcf)
+    quad = Quadruped(robot)
+    q0 = quad.ik(quad.nominal_feet(0.62))
+    sim.reset(q0, cfg.gait.nominal_com_height(robot))
+    legs = [LegKinematics(robot, n) for n in LEG_NAMES]
+
+    def base_acc(wrench: np.ndarray) -> np.ndarray:
+        r = np.array([leg.foot_position(q) for leg, q in zip(legs, q0, strict=True)])
+        f = ForceDistributionQP(ForceQpParams(mu=0.6)).solve(r, np.ones(4, dtype=bool), wrench)
+        tau = np.array(
+            [-leg.foot_position_and_jacobian(q)[1].T @ fi for leg, q, fi in zip(legs, q0, f, strict=True)]
+        )
+        zero = np.zeros((4, 3))
+        sim.reset(q0, cfg.gait.nominal_com_height(robot))
+        sim.apply(JointCommand(q0, zero, tau, kp=zero, kd=zero))
+        import mujoco
+
+        mujoco.mj_forward(sim.model, sim.data)
+        a = sim.data.qacc[sim.index.root_dof_adr : sim.index.root_dof_adr + 6]
+        return np.concatenate([a[3:], a[:3]])  # [angular; linear] like the wrench
+
+    weight = np.array([0.0, 0.0, 0.0, 0.0, 0.0, robot.total_mass * 9.81])
+    ref = base_acc(weight)
+    push = weight.copy()
+    push[axis] += extra
+    delta = base_acc(push) - ref
+    assert math.copysign(1.0, delta[axis]) == math.copysign(1.0, extra)
+    # and by a good part of what a free rigid body would get (the legs and the
+    # contact solver share the load differently from the QP's four point forces)
+    inertia = composite_inertia(robot, 0.62)
+    free = extra / (inertia[axis] if axis < 3 else robot.total_mass)
+    assert abs(delta[axis]) > 0.2 * abs(free)
+
+
+def test_balance_params_validate_and_name_the_field() -> None:
+    with pytest.raises(ParameterError) as exc:
+        BalanceParams(early_touchdown=1.5)
+    assert exc.value.field == "early_touchdown"
+    with pytest.raises(ParameterError) as exc:
+        BodyGains(kp_rp=-1.0)
+    assert exc.value.field == "gains.kp_rp"
+    with pytest.raises(ParameterError) as exc:
+        ForceQpParams(fz_min=900.0)
+    assert exc.value.field == "qp.fz_min"
+
+
+@pytest.mark.parametrize(
+    "switch",
+    [
+        "use_attitude",
+        "use_qp",
+        "use_compliant_stance",
+        "use_contact_events",
+        "use_foot_placement",
+        "use_drift_correction",
+    ],
+)
+def test_each_part_switches_off_and_the_robot_still_stands_and_steps(switch: str) -> None:
+    """The ablation runs: each part off, 2.5 s (stand and the first steps)."""
+    cfg = ExperimentConfig(sim=SimParams(duration=2.5))
+    cc = ControllerConfig(name="balance", settings={"balance": BalanceParams(**{switch: False})})
+    ctrl = make_controller(None, cfg.robot, cfg.gait, cc)
+    assert isinstance(ctrl, BalanceController) and getattr(ctrl.params, switch) is False
+    from quadvmc.experiments import run
+
+    m = run(cfg.replace(controller=cc), None, figures=False).metrics
+    assert not m["fell"], m["fall_reason"]
+
+
+def test_balance_sets_soft_stance_and_stiff_swing_gains() -> None:
+    cfg = ExperimentConfig()
+    cc = dataclasses.replace(cfg.controller.with_name("balance"), state_source="ground-truth")
+    ctrl = make_controller(None, cfg.robot, cfg.gait, cc)
+    from quadvmc.sim.env import MujocoSim
+
+    sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
+    quad = Quadruped(cfg.robot)
+    z0 = cfg.gait.nominal_com_height(cfg.robot)
+    sim.reset(quad.ik(quad.nominal_feet(0.62)), z0)
+    ctrl.reset(np.array([0.0, 0.0, z0]))
+    p = BalanceParams()
+    for _ in range(1250):  # into the first half cycle: RF and LH swing
+        cmd = ctrl.step(sim.observe())
+        sim.apply(cmd)
+        sim.step(1)
+    assert cmd.kp is not None and cmd.kd is not None
+    swing = np.array([True, False, True, False])
+    assert np.all(cmd.kp[swing] == p.swing_kp) and np.all(cmd.kp[~swing] == p.stance_kp)
+    kp, kd = sim.servo_gains()
+    assert kp == pytest.approx(cmd.kp) and kd == pytest.approx(cmd.kd)
