@@ -135,7 +135,10 @@ def test_a_commanded_wrench_moves_the_body_its_way(axis: int, extra: float) -> N
         r = np.array([leg.foot_position(q) for leg, q in zip(legs, q0, strict=True)])
         f = ForceDistributionQP(ForceQpParams(mu=0.6)).solve(r, np.ones(4, dtype=bool), wrench)
         tau = np.array(
-            [-leg.foot_position_and_jacobian(q)[1].T @ fi for leg, q, fi in zip(legs, q0, f, strict=True)]
+            [
+                -leg.foot_position_and_jacobian(q)[1].T @ fi
+                for leg, q, fi in zip(legs, q0, f, strict=True)
+            ]
         )
         zero = np.zeros((4, 3))
         sim.reset(q0, cfg.gait.nominal_com_height(robot))
