@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadvmc.errors import FootUnreachable, ParameterError, check_nonnegative
-from quadvmc.estimation import LegOdometryEstimator
+from quadvmc.estimation import EstimatorParams, LegOdometryEstimator
 from quadvmc.gait import TrotGait, homogeneous_transform, world_to_body
 from quadvmc.interface import BodyState, Observation
 from quadvmc.kinematics import LegKinematics
@@ -76,19 +76,18 @@ class StateSource:
     ground-truth run logs what the estimator would have given.
     """
 
-    def __init__(self, robot: RobotParams, state_source: str, estimator_params: object) -> None:
+    def __init__(
+        self, robot: RobotParams, state_source: str, estimator_params: EstimatorParams
+    ) -> None:
         self.robot = robot
         self.source = state_source
         self.estimator_params = estimator_params
-        self.estimator = LegOdometryEstimator(robot, estimator_params)  # type: ignore[arg-type]
+        self.estimator = LegOdometryEstimator(robot, estimator_params)
         self.last: BodyState | None = None
 
     def reset(self, p0: np.ndarray) -> None:
-        self.estimator = LegOdometryEstimator(
-            self.robot,
-            self.estimator_params,  # type: ignore[arg-type]
-            p0,
-        )
+        """Start a new run with the CoM at p0 (3,) [m], at rest."""
+        self.estimator = LegOdometryEstimator(self.robot, self.estimator_params, p0)
         self.last = None
 
     def update(self, obs: Observation, still_feet: np.ndarray | list[bool]) -> BodyState:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from quadvmc.errors import ParameterError
+from quadvmc.estimation import EstimatorParams
 from quadvmc.gait import GaitParams
 from quadvmc.interface import Controller
 from quadvmc.params import RobotParams
@@ -84,12 +85,10 @@ class ControllerConfig:
 
     name: str = "none"
     state_source: str = "estimator"
-    estimator: Any = None
+    estimator: EstimatorParams = dataclasses.field(default_factory=EstimatorParams)
     settings: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        from quadvmc.estimation import EstimatorParams
-
         spec = controller_spec(self.name)
         if self.state_source not in ("estimator", "ground-truth"):
             raise ParameterError(
@@ -97,9 +96,7 @@ class ControllerConfig:
                 self.state_source,
                 "expected 'estimator' or 'ground-truth'",
             )
-        if self.estimator is None:
-            object.__setattr__(self, "estimator", EstimatorParams())
-        elif not isinstance(self.estimator, EstimatorParams):
+        if not isinstance(self.estimator, EstimatorParams):
             raise ParameterError("controller.estimator", self.estimator, "expected a table")
         settings = dict(self.settings)
         for key, value in settings.items():
