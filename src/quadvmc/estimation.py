@@ -84,7 +84,7 @@ class EstimatorParams:
     stance_window: tuple[float, float] = (0.15, 0.85)
     gravity: float = 9.81
     rolling_feet: bool = True
-    height_bandwidth: float | None = 20.0
+    height_bandwidth: float | None = 40.0
     bias_time_constant: float | None = 3.0
 
     def __post_init__(self) -> None:

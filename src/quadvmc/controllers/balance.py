@@ -87,7 +87,7 @@ class BodyGains:
     two_foot_lateral_scale: float = 0.0
     max_y_error: float = 0.1
     kp_z: float = 600.0
-    kd_z: float = 50.0
+    kd_z: float = 70.0
     kp_rp: float = 600.0
     kd_rp: float = 50.0
     kp_yaw: float = 100.0
