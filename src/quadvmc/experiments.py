@@ -917,9 +917,17 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             "7.0 ... 10.2 mm. Our robot drifts sideways by tens to hundreds of mm over 12 s: "
             "x and y are velocity controlled, nothing pulls the position back, a small roll "
             "of the body moves the swing feet's landing points sideways (the feet are placed "
-            "in the body frame), and nothing controls the heading: the final yaw is "
+            "in the body frame), and neither `none` nor the paper's model controls the "
+            "heading: the final yaw is "
             f"{tn.get('yaw_final_deg', float('nan')):.1f} deg without and "
             f"{tv.get('yaw_final_deg', float('nan')):.1f} deg with the controller."
+            + (
+                f" `balance`, which places its feet against the drift and holds the heading, "
+                f"ends {tb.get('lateral_drift_mm', float('nan')):.0f} mm off the path "
+                f"(one-cycle mean) at {tb.get('yaw_final_deg', float('nan')):.2f} deg."
+                if tb
+                else ""
+            )
         )
     vn, vv = _span(tn.get("steady_vertical_range_mm")), _span(tv.get("steady_vertical_range_mm"))
     if vn and vv:
@@ -928,9 +936,10 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             f"controller against {vn:.1f} mm without ({'narrower' if vv < vn else 'wider'}); "
             "the height spring-damper is the part of eq. 40 that acts on what it measures. "
             "Both are far from the paper's -1.6 ... 1.2 mm: the cycloid stance and the "
-            "diagonal support make the body bob at twice the step frequency, and the body "
-            "stands low because a position servo carries the weight only with a position "
-            f"error ({_servo_sag_text(summary)})."
+            "diagonal support make the body bob at twice the step frequency. A position "
+            f"servo carries the weight only with a position error ({_servo_sag_text(summary)}"
+            "), which `none` now removes by feeding the stance legs' weight share forward "
+            "(docs/controllers.md; 0.1.0's body stood 7 mm low)."
         )
     dn, dv = tn["distance_m"], tv["distance_m"]
     dp = tn.get("planned_distance_m")

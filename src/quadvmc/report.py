@@ -476,6 +476,10 @@ _CLAIMS = (
 )
 
 
+def _falls(exp: Mapping[str, Any], ctrl: str) -> int:
+    return sum(1 for m in (exp.get(ctrl) or {}).get("runs") or [] if m.get("fell"))
+
+
 def _seed_values(exp: Mapping[str, Any], ctrl: str, key: str, kind: str) -> list[float | None]:
     runs = (exp.get(ctrl) or {}).get("runs") or []
     out: list[float | None] = []
@@ -513,7 +517,8 @@ def _claims_section(results: Mapping[str, Any], baseline: str, controller: str) 
     for exp, key, kind, label, better in _CLAIMS:
         base_v = _seed_values(results[exp], baseline, key, kind)
         b_ok = [v for v in base_v if v is not None]
-        row = [label, _spread(b_ok, 2)]
+        nf = _falls(results[exp], baseline)
+        row = [label, _spread(b_ok, 2) + (f"; {nf} fell" if nf else "")]
         for c in others:
             vals = _seed_values(results[exp], c, key, kind)
             ok = [v for v in vals if v is not None]
@@ -528,7 +533,9 @@ def _claims_section(results: Mapping[str, Any], baseline: str, controller: str) 
             )
             good = mean_c < mean_b if better == "lower" else mean_c > mean_b
             verdict = "reproduced" if good else "not reproduced"
-            row.append(f"{_spread(ok, 2)}; {verdict}, {wins} of {len(ok)} seeds")
+            nf = _falls(results[exp], c)
+            fell = f"; {nf} fell" if nf else ""
+            row.append(f"{_spread(ok, 2)}; {verdict}, {wins} of {len(ok)} seeds{fell}")
         rows.append(row)
     lines += _table(["paper's effect", baseline, *others], rows)
     lines.append("")
