@@ -154,7 +154,7 @@ class BalanceParams:
     reach_down_speed: float = 1.0
     reach_down_max: float = 0.06
     placement_gain: float | None = None
-    placement_clip: tuple[float, float] = (0.3, 0.35)
+    placement_clip: tuple[float, float] = (0.3, 0.4)
     path_gain: float = 0.5
     max_path_speed: float = 0.2
     inertia: tuple[float, float, float] | None = None

@@ -38,6 +38,9 @@ from quadvmc.interface import JointCommand, Observation
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import RobotParams
 
+LATE_SWING = 0.8
+"""Swing progress after which a foot sensed on the ground counts as landed."""
+
 DESIRED_SPEEDS = ("commanded", "planned")
 FORCE_FEET = ("contact", "planned")
 
@@ -310,10 +313,6 @@ class PaperVmcController:
         return {
             "mean_force_feet": self._force_ticks / self._ticks if self._ticks else None,
         }
-
-
-LATE_SWING = 0.8
-"""Swing progress after which a foot sensed on the ground counts as landed."""
 
 
 register_controller(
