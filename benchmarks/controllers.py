@@ -337,8 +337,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "targets": TARGETS,
     }
     print(f"controllers benchmark, suite {args.suite}, {args.workers} worker(s)")
+    from quadvmc.experiments import worker_init
+
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=args.workers, mp_context=ctx) as pool:
+    # workers stop when this process dies (killed benchmark runs left them running)
+    with ProcessPoolExecutor(
+        max_workers=args.workers,
+        mp_context=ctx,
+        initializer=worker_init,
+        initargs=(os.getpid(),),
+    ) as pool:
         for name in parts:
             t0 = time.perf_counter()
             out[name] = PARTS[name](pool, args.suite)

@@ -38,6 +38,7 @@ __all__ = [
     "reproduce",
     "run",
     "variant_config",
+    "worker_init",
 ]
 
 Progress = Callable[[str], None]
@@ -517,8 +518,8 @@ def _watch_parent(parent_pid: int, poll: float = PARENT_POLL_S) -> None:
     os._exit(143)  # the run did not stop in time
 
 
-def _worker_init(parent_pid: int) -> None:
-    """Initializer of reproduce's worker processes.
+def worker_init(parent_pid: int) -> None:
+    """Initializer of worker processes (``reproduce``'s, the benchmarks').
 
     Ctrl-C goes to the whole process group: the workers ignore SIGINT and leave
     the decision to the parent, which stops them with SIGTERM. A thread watches
@@ -701,7 +702,7 @@ def _reproduce_in(
         pool = ProcessPoolExecutor(
             max_workers=n_workers,
             mp_context=ctx,
-            initializer=_worker_init,
+            initializer=worker_init,
             initargs=(os.getpid(),),
         )
         try:
