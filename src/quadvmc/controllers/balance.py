@@ -322,11 +322,10 @@ class BalanceController:
 
     def reset(self, p0: np.ndarray) -> None:
         self.state.reset(p0)
-        self._reset_legs()
-        self.x_cmd = float(p0[0])
         self.contacts.reset()
         self.qp.reset()
         self._reset_legs()
+        self.x_cmd = float(p0[0])  # the forward position the commanded speed integrates from
         self.last_wrench = np.zeros(6)
         self._ticks = self._early = self._late = self._delayed = self._unreachable = 0
 
@@ -412,7 +411,7 @@ class BalanceController:
         if p.use_drift_correction:
             v_lat_cmd = max(-p.max_path_speed, min(p.max_path_speed, -p.path_gain * y_lat))
 
-        # 3. desired wrench (heading frame), then world axes
+        # 2. desired wrench (heading frame), then world axes
         G = p.gains
         m = self.mass
         dt = t - self._t_prev if self.q_prev is not None else 0.0
@@ -454,7 +453,7 @@ class BalanceController:
         wrench = np.array((*M_w, *F_w))
         self.last_wrench = wrench
 
-        # 4. force distribution
+        # 3. force distribution
         loaded_a = np.array(loaded)
         if p.use_qp:
             f = self.qp.solve(
@@ -466,7 +465,7 @@ class BalanceController:
             f = fallback_forces(np.array(F_w), loaded_a, q_.mu, q_.fz_min, q_.fz_max)
             self.last_fallback = 0.0
 
-        # 5. set-points, gains and torques per leg
+        # 4. set-points, gains and torques per leg
         q_des = np.empty((4, 3))
         tau = np.zeros((4, 3))
         kp_sw, kd_sw = p.swing_kp, p.swing_kd
