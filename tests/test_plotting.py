@@ -276,3 +276,12 @@ assert "matplotlib.pyplot" not in sys.modules, "pyplot was imported"
     )
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "a.png").is_file() and (tmp_path / "b.png").is_file()
+
+
+def test_every_compared_controller_gets_its_own_colour() -> None:
+    from quadvmc.experiments import VARIANTS
+    from quadvmc.plotting import _colors
+
+    keys = [*VARIANTS, "mine", "yours"]
+    colours = _colors(keys)
+    assert len(set(colours.values())) == len(keys)

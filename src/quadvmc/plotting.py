@@ -181,8 +181,14 @@ def _ended_early(
 
 
 def _colors(keys: Sequence[str]) -> dict[str, str]:
-    fixed = {"none": "tab:blue", "paper-vmc": "tab:red", "balance": "tab:green"}
-    cycle = ["tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
+    fixed = {
+        "none": "tab:blue",
+        "paper-vmc": "tab:red",
+        "paper-vmc-planned": "tab:orange",
+        "balance": "tab:green",
+    }
+    # the other keys take colours no fixed key uses, so no two lines share one
+    cycle = ["tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
     out: dict[str, str] = {}
     i = 0
     for k in keys:
