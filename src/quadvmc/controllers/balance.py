@@ -37,6 +37,7 @@ from quadvmc.controllers.common import (
     ContactDetector,
     ContactParams,
     StateSource,
+    foot_force_torques,
     heading,
 )
 from quadvmc.controllers.force_qp import ForceDistributionQP, ForceQpParams, fallback_forces
@@ -488,16 +489,11 @@ class BalanceController:
                 self.kd[i] = kd_st
                 if loaded[i]:
                     fx, fy, fz = f[i].tolist()
-                    # the force in {s}: R^T f; tau = -J^T f_s (the leg pushes with -f)
+                    # the force in {s}: R^T f
                     gx = r00 * fx + r10 * fy + r20 * fz
                     gy = r01 * fx + r11 * fy + r21 * fz
                     gz = r02 * fx + r12 * fy + r22 * fz
-                    j = f_leg[3:]
-                    tau[i] = (
-                        -(j[0] * gx + j[3] * gy + j[6] * gz),
-                        -(j[1] * gx + j[4] * gy + j[7] * gz),
-                        -(j[2] * gx + j[5] * gy + j[8] * gz),
-                    )
+                    tau[i] = foot_force_torques(f_leg[3:], gx, gy, gz)
             else:
                 target = self._swing_target(i, t, R, pz, (v_fwd, v_lat), (v_cmd, v_lat_cmd), yaw)
                 self.kp[i] = kp_sw

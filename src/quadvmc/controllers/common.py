@@ -4,6 +4,7 @@ body state (estimated or true), and foot contact from the foot sensors."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,6 +110,26 @@ class StateSource:
         if s is None:
             return [math.nan] * 4
         return [*s.v.tolist(), float(s.p[2])]
+
+
+def foot_force_torques(
+    jac: Sequence[float], fx: float, fy: float, fz: float
+) -> tuple[float, float, float]:
+    """tau = -J_v^T f (statics, eq. 23; the stance share of eq. 41): the joint torques
+    [N m] with which a leg makes the ground push the body with f at its foot.
+
+    The leg pushes the ground with -f, so that the ground pushes the body with +f.
+
+    Args:
+        jac: The translational foot Jacobian in {s}, 9 numbers row-major
+            (``LegKinematics.pj_scalar(...)[3:]``).
+        fx, fy, fz: The force [N] on the body, in {s}.
+    """
+    return (
+        -(jac[0] * fx + jac[3] * fy + jac[6] * fz),
+        -(jac[1] * fx + jac[4] * fy + jac[7] * fz),
+        -(jac[2] * fx + jac[5] * fy + jac[8] * fz),
+    )
 
 
 def heading(R: np.ndarray) -> float:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from quadvmc.controllers.common import foot_force_torques
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import check_nonnegative
 from quadvmc.gait import GaitParams
@@ -48,12 +49,12 @@ class StandController:
         quad = Quadruped(robot)
         self.q_des = quad.ik(quad.nominal_feet(gait.stance_height))
         g = cfg.estimator.gravity
-        f_up = np.array((0.0, 0.0, params.weight_share * robot.total_mass * g / 4.0))
+        f_up = params.weight_share * robot.total_mass * g / 4.0
         legs = [LegKinematics(robot, n) for n in LEG_NAMES]
-        # the ground pushes each foot up with f_up, so the leg pushes down: tau = -J^T f_up
+        # the ground pushes each foot up with f_up (so the leg pushes down)
         self.tau = np.array(
             [
-                -leg.foot_position_and_jacobian(q)[1].T @ f_up
+                foot_force_torques(leg.pj_scalar(*q.tolist())[3:], 0.0, 0.0, f_up)
                 for leg, q in zip(legs, self.q_des, strict=True)
             ]
         )

@@ -29,6 +29,7 @@ from quadvmc.controllers.common import (
     ContactParams,
     PlannedTrot,
     StateSource,
+    foot_force_torques,
     heading,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
@@ -199,15 +200,11 @@ class VirtualSpringDamper:
                 out += (0.0, 0.0, 0.0)
                 continue
             t1, t2, t3 = qq[i]
-            _, _, _, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg.pj_scalar(t1, t2, t3)
+            a, b, c = foot_force_torques(leg.pj_scalar(t1, t2, t3)[3:], fx, fy, fz)
             c1, s1 = math.cos(t1), math.sin(t1)
             # angular Jacobian in {s}: hip (-m, 0, 0); thigh, calf R_x(-m t1)(0, -iota, 0)
             m_w2 = -leg.iota * c1 * m1 + leg.iota * leg.m * s1 * m2
-            out += (
-                -(j00 * fx + j10 * fy + j20 * fz) + leg.m * m0,
-                -(j01 * fx + j11 * fy + j21 * fz) - m_w2,
-                -(j02 * fx + j12 * fy + j22 * fz) - m_w2,
-            )
+            out += (a + leg.m * m0, b - m_w2, c - m_w2)
         return np.array(out).reshape(4, 3)
 
 

@@ -19,7 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from quadvmc.controllers.common import FOOT_FRAMES, PlannedTrot, StateSource
+from quadvmc.controllers.common import (
+    FOOT_FRAMES,
+    PlannedTrot,
+    StateSource,
+    foot_force_torques,
+)
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
 from quadvmc.gait import GaitParams, TrotGait
@@ -86,9 +91,8 @@ class PositionController:
         qq = obs.q.tolist()
         for i, leg in enumerate(self.trot.legs):
             if stance[i]:
-                j = leg.pj_scalar(*qq[i])[3:]
-                # the ground pushes the foot up with f_up: tau = -J_v^T (0, 0, f_up)
-                tau[i] = (-j[6] * f_up, -j[7] * f_up, -j[8] * f_up)
+                # the ground pushes the foot up with f_up
+                tau[i] = foot_force_torques(leg.pj_scalar(*qq[i])[3:], 0.0, 0.0, f_up)
         return JointCommand(q_des, qd_des, tau)
 
     def log_values(self) -> list[float]:
