@@ -97,18 +97,26 @@ def friction_pyramid(mu: float, n: int = N_FEET) -> np.ndarray:
     return C
 
 
-def wrench_matrix(r: np.ndarray) -> np.ndarray:
-    """A (6, 3 n): the body wrench [m; f] of foot forces, n feet at r (n, 3) from the CoM."""
-    A = np.zeros((6, 3 * len(r)))
-    for i in range(len(r)):
-        x, y, z = r[i].tolist()
-        c = 3 * i
-        # m = r x f
-        A[0, c + 1], A[0, c + 2] = -z, y
-        A[1, c], A[1, c + 2] = z, -x
-        A[2, c], A[2, c + 1] = -y, x
-        A[3, c] = A[4, c + 1] = A[5, c + 2] = 1.0
-    return A
+def wrench_matrix(r: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """A (6, 3 n): the body wrench [m; f] of foot forces, n feet at r (n, 3) from the CoM.
+
+    Args:
+        r: Foot positions (n, 3) [m] relative to the CoM.
+        out: A (6, 3 n) array from an earlier call for the same n, refilled in place
+            (its force rows, the identity blocks, are kept).
+    """
+    n = len(r)
+    if out is None:
+        out = np.zeros((6, 3 * n))
+        for c in range(0, 3 * n, 3):
+            out[3, c] = out[4, c + 1] = out[5, c + 2] = 1.0
+    rs = np.asarray(r, dtype=float)
+    rx, ry, rz = rs[:, 0], rs[:, 1], rs[:, 2]
+    # m = r x f
+    out[0, 1::3], out[0, 2::3] = -rz, ry
+    out[1, 0::3], out[1, 2::3] = rz, -rx
+    out[2, 0::3], out[2, 1::3] = -ry, rx
+    return out
 
 
 def fallback_forces(
@@ -206,13 +214,7 @@ class ForceDistributionQP:
             self.f_prev = out
             self.last_status = "no stance"
             return out
-        A = self._A[n]
-        rs = np.asarray(r, dtype=float)[idx]  # (n, 3)
-        rx, ry, rz = rs[:, 0], rs[:, 1], rs[:, 2]
-        # m = r x f (the force rows are the constant identity blocks)
-        A[0, 1::3], A[0, 2::3] = -rz, ry
-        A[1, 0::3], A[1, 2::3] = rz, -rx
-        A[2, 0::3], A[2, 1::3] = -ry, rx
+        A = wrench_matrix(np.asarray(r, dtype=float)[idx], self._A[n])
         AtS = A.T * (self._S if weights is None else weights)
         H = AtS @ A
         H.flat[:: 3 * n + 1] += p.regularization + p.smoothing
