@@ -14,7 +14,13 @@ from quadvmc.errors import ParameterError, SimulationError, check_nonnegative
 from quadvmc.estimation import quat_to_matrix
 from quadvmc.interface import BodyState, JointCommand, Observation
 from quadvmc.params import RobotParams
-from quadvmc.sim.mjcf import MjcfOptions, ModelIndex, build_mjcf, touch_sensor_names
+from quadvmc.sim.mjcf import (
+    MjcfOptions,
+    ModelIndex,
+    build_mjcf,
+    servo_ctrl,
+    touch_sensor_names,
+)
 
 
 @dataclass(frozen=True)
@@ -172,7 +178,7 @@ class MujocoSim:
             if not self._gains_default:
                 self._set_gains(kp, kd)
                 self._gains_default = True
-        ctrl = kp * cmd.q_des + kd * cmd.qd_des + cmd.tau_ff
+        ctrl = servo_ctrl(cmd.q_des, cmd.qd_des, cmd.tau_ff, kp, kd)
         if not math.isfinite(float(ctrl.sum())):
             raise SimulationError(
                 f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
