@@ -130,7 +130,6 @@ class LegOdometryEstimator:
         self.v_list: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._t_prev: float | None = None
-        self._t_prev_height = False
 
     def update(self, obs: Observation, stance: np.ndarray) -> BodyState:
         """Advance the estimate to the observation's time.
@@ -142,6 +141,7 @@ class LegOdometryEstimator:
         R = quat_to_matrix(obs.quat)
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.ravel().tolist()
         wx, wy, wz = obs.gyro.tolist()
+        first = self._t_prev is None
         dt = 0.0 if self._t_prev is None else obs.t - self._t_prev
         self._t_prev = obs.t
         q = obs.q.tolist()
@@ -206,7 +206,7 @@ class LegOdometryEstimator:
             v0, v1, v2 = p0, p1, p2
         x, y, z = self.p_list
         w = self.params.height_bandwidth
-        if w is not None and self._t_prev_height:
+        if w is not None and not first:
             # height observer: z, vz from the accelerometer, corrected by kinematics
             vz_prev = self.v_list[2]
             z_pred = z + vz_prev * dt + 0.5 * (a_w[2] - b2) * dt * dt
@@ -220,7 +220,6 @@ class LegOdometryEstimator:
             z = z + v2 * dt
             if n > 0:
                 z = z_sum / n + self.robot.foot_radius
-        self._t_prev_height = True
         self.v_list = (v0, v1, v2)
         x, y = x + v0 * dt, y + v1 * dt
         self.p_list = (x, y, z)

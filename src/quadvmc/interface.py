@@ -41,12 +41,16 @@ class BodyState:
         return rpy_from_matrix(self.R)
 
 
+def heading(R: np.ndarray) -> float:
+    """Yaw [rad] of a body orientation: the heading of its x axis on the ground."""
+    return math.atan2(float(R[1, 0]), float(R[0, 0]))
+
+
 def rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
     """Roll, pitch, yaw [rad] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
     roll = math.atan2(float(R[2, 1]), float(R[2, 2]))
     pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
-    yaw = math.atan2(float(R[1, 0]), float(R[0, 0]))
-    return roll, pitch, yaw
+    return roll, pitch, heading(R)
 
 
 @dataclass

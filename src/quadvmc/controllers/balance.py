@@ -38,13 +38,12 @@ from quadvmc.controllers.common import (
     ContactParams,
     StateSource,
     foot_force_torques,
-    heading,
 )
 from quadvmc.controllers.force_qp import ForceDistributionQP, ForceQpParams, fallback_forces
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import FootUnreachable, ParameterError, check_nonnegative, check_positive
 from quadvmc.gait import GaitParams, TrotGait
-from quadvmc.interface import JointCommand, Observation
+from quadvmc.interface import JointCommand, Observation, heading
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import LEG_NAMES, RobotParams
 
@@ -302,7 +301,6 @@ class BalanceController:
         self._reset_legs()
         self.last_wrench = np.zeros(6)
         self.last_fallback = 0.0
-        self._ticks = 0
         self._early = 0
         self._late = 0
         self._delayed = 0
@@ -328,7 +326,7 @@ class BalanceController:
         self._reset_legs()
         self.x_cmd = float(p0[0])  # the forward position the commanded speed integrates from
         self.last_wrench = np.zeros(6)
-        self._ticks = self._early = self._late = self._delayed = self._unreachable = 0
+        self._early = self._late = self._delayed = self._unreachable = 0
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> JointCommand:
@@ -508,7 +506,6 @@ class BalanceController:
                     qd_des[i] = 0.0
         self.q_prev = q_des
         self._t_prev = t
-        self._ticks += 1
         return JointCommand(q_des, qd_des, tau, self.kp.copy(), self.kd.copy())
 
     def _swing_target(

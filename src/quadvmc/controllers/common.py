@@ -132,11 +132,6 @@ def foot_force_torques(
     )
 
 
-def heading(R: np.ndarray) -> float:
-    """Yaw [rad] of a body orientation: the heading of its x axis on the ground."""
-    return math.atan2(float(R[1, 0]), float(R[0, 0]))
-
-
 class PlannedTrot:
     """The planned trot (eq. 42-47) as joint set-points, by analytic IK per leg.
 

@@ -30,12 +30,11 @@ from quadvmc.controllers.common import (
     PlannedTrot,
     StateSource,
     foot_force_torques,
-    heading,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.gait import GaitParams, TrotGait
-from quadvmc.interface import JointCommand, Observation
+from quadvmc.interface import JointCommand, Observation, heading
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import RobotParams
 
@@ -265,9 +264,9 @@ class PaperVmcController:
         self.last_wrench = np.zeros(6)
         self._force_ticks = self._ticks = 0
 
-    def force_feet(self, t: float, obs: Observation) -> np.ndarray:
-        """Feet (4,) bool that carry the virtual wrench (see ``force_feet``)."""
-        planned = self.gait.in_stance(t)
+    def force_feet(self, t: float, obs: Observation, planned: np.ndarray) -> np.ndarray:
+        """Feet (4,) bool that carry the virtual wrench (see ``force_feet``), given the
+        planned stance (4,) bool at t."""
         if self.params.force_feet == "planned":
             return planned
         touching = np.array(self.contacts.update(obs.foot_force))
@@ -276,8 +275,9 @@ class PaperVmcController:
 
     def step(self, obs: Observation) -> JointCommand:
         t = obs.t
-        stance = self.force_feet(t, obs)
-        still = self.trot.trusted_stance(t, self.gait.in_stance(t), self._window) & stance
+        planned = self.gait.in_stance(t)
+        stance = self.force_feet(t, obs, planned)
+        still = self.trot.trusted_stance(t, planned, self._window) & stance
         state = self.state.update(obs, still)
         q_des, qd_des = self.trot.set_points(t, obs.q, state.rpy)
         # Errors in the heading frame (the body's x and y axes projected on the
