@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from quadvmc.config import ExperimentConfig, SimParams
 from quadvmc.controllers import ControllerConfig, make_controller
 from quadvmc.controllers.balance import (
+    ABLATION_SWITCHES,
     BalanceController,
     BalanceParams,
     BodyGains,
@@ -174,17 +175,12 @@ def test_balance_params_validate_and_name_the_field() -> None:
     assert exc.value.field == "qp.fz_min"
 
 
-@pytest.mark.parametrize(
-    "switch",
-    [
-        "use_attitude",
-        "use_qp",
-        "use_compliant_stance",
-        "use_contact_events",
-        "use_foot_placement",
-        "use_drift_correction",
-    ],
-)
+def test_the_ablation_switches_are_every_use_field() -> None:
+    uses = {f.name for f in dataclasses.fields(BalanceParams) if f.name.startswith("use_")}
+    assert set(ABLATION_SWITCHES) == uses and len(uses) == 6
+
+
+@pytest.mark.parametrize("switch", ABLATION_SWITCHES)
 def test_each_part_switches_off_and_the_robot_still_stands_and_steps(switch: str) -> None:
     """The ablation runs: each part off, 2.5 s (stand and the first steps)."""
     cfg = ExperimentConfig(sim=SimParams(duration=2.5))

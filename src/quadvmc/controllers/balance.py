@@ -99,6 +99,17 @@ class BodyGains:
             check_nonnegative(f"gains.{f}", getattr(self, f))
 
 
+ABLATION_SWITCHES: tuple[str, ...] = (
+    "use_attitude",
+    "use_qp",
+    "use_compliant_stance",
+    "use_contact_events",
+    "use_foot_placement",
+    "use_drift_correction",
+)
+"""The parts of ``balance`` that :class:`BalanceParams` can switch off, for an ablation."""
+
+
 @dataclass(frozen=True)
 class BalanceParams:
     """Settings of ``balance`` (module docstring).
@@ -204,14 +215,7 @@ class BalanceParams:
             object.__setattr__(self, "inertia", tuple(float(v) for v in self.inertia))
             for v in self.inertia:
                 check_positive("inertia", v)
-        for name in (
-            "use_attitude",
-            "use_qp",
-            "use_compliant_stance",
-            "use_contact_events",
-            "use_foot_placement",
-            "use_drift_correction",
-        ):
+        for name in ABLATION_SWITCHES:
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(name, getattr(self, name), "expected true or false")
 
