@@ -185,15 +185,9 @@ class ExperimentConfig:
         return cls.from_dict(data)
 
 
-_NESTED: dict[type, dict[str, type]] = {
-    ExperimentConfig: {
-        "robot": RobotParams,
-        "gait": GaitParams,
-        "sim": SimParams,
-        "push": PushParams,
-    },
-    SimParams: {"mjcf": MjcfOptions, "noise": SensorNoise},
-}
+_NESTED: dict[type, dict[str, type]] = {ExperimentConfig: {"push": PushParams}}
+"""Nested tables whose default is None, so their type cannot be read off the default
+(every other nested table is built as the type of its default value)."""
 
 
 def _build_controller(data: object, prefix: str, default: ControllerConfig | None) -> Any:
