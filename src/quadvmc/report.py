@@ -446,14 +446,7 @@ def _noise_section(noise: Mapping[str, Any], baseline: str, controller: str) -> 
     for key, label, kind, digits in _NOISE_ROWS:
         row = [label]
         for c in order:
-            vals: list[float] = []
-            for m in noise[c].get("runs") or []:
-                v = m.get(key) if isinstance(m, Mapping) else None
-                if kind == "span" and _as_range(v) is not None:
-                    lo, hi = _as_range(v)  # type: ignore[misc]
-                    vals.append(hi - lo)
-                elif kind == "value" and _is_number(v):
-                    vals.append(float(v))
+            vals = [v for v in _seed_values(noise, c, key, kind, skip_fell=False) if v is not None]
             row.append(_spread(vals, digits))
         rows.append(row)
     fell_row = ["fell"]
@@ -480,11 +473,16 @@ def _falls(exp: Mapping[str, Any], ctrl: str) -> int:
     return sum(1 for m in (exp.get(ctrl) or {}).get("runs") or [] if m.get("fell"))
 
 
-def _seed_values(exp: Mapping[str, Any], ctrl: str, key: str, kind: str) -> list[float | None]:
+def _seed_values(
+    exp: Mapping[str, Any], ctrl: str, key: str, kind: str, skip_fell: bool = True
+) -> list[float | None]:
+    """One value per seed run of ``ctrl``: the width of a range (``kind`` "span") or
+    the number; None where missing (or, with ``skip_fell``, where the run fell)."""
     runs = (exp.get(ctrl) or {}).get("runs") or []
     out: list[float | None] = []
     for m in runs:
-        v = m.get(key) if isinstance(m, Mapping) and not m.get("fell") else None
+        usable = isinstance(m, Mapping) and not (skip_fell and m.get("fell"))
+        v = m.get(key) if usable else None
         if kind == "span":
             r = _as_range(v)
             out.append(None if r is None else r[1] - r[0])
