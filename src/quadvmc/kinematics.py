@@ -25,15 +25,180 @@ Two code paths compute the same quantities:
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
 from quadvmc import screws
 from quadvmc.errors import FootUnreachable, JointLimitError, ShapeError, as_array
+from quadvmc.jit import hypot, kernel
 from quadvmc.params import JOINT_NAMES, RobotParams, leg_signs
 
 SINGULAR_TOL = 1e-9
 """Distance [m] from the hip axis below which the hip angle is undetermined (taken as 0)."""
+
+# --------------------------------------------------------------------------
+# Kernels: the leg's closed forms, written once (compiled by quadvmc.jit).
+#
+# A leg is described to the kernels by its parameter vector P (LEG_PARAM_SIZE,):
+# hip joint position px, py, pz [m] in {s}, link lengths l1, l2, l3 [m], the signs
+# m (+1 left, -1 right), iota (+1 front, -1 hind) and knee (+1: theta_3 > 0), and the
+# reach (|l2 - l3|, l2 + l3) [m] of the foot from the thigh joint
+# (:attr:`LegKinematics.kernel_params`).
+
+LEG_PARAM_SIZE = 11
+"""Length of a leg's kernel parameter vector (see :func:`leg_kernel_params`)."""
+
+REACH_TOL = 1e-12
+"""Slack [m] on the reach test of the inverse kinematics."""
+
+
+def leg_kernel_params(robot: RobotParams, leg: str) -> np.ndarray:
+    """The kernel parameter vector (LEG_PARAM_SIZE,) of one leg (see the kernels)."""
+    sg = leg_signs(leg)
+    p = robot.hip_position(leg)
+    knee = robot.knee_sign[sg.index - 1]
+    l1, l2, l3 = robot.l1, robot.l2, robot.l3
+    return np.array(
+        (p[0], p[1], p[2], l1, l2, l3, sg.m, sg.iota, knee, abs(l2 - l3), l2 + l3), dtype=float
+    )
+
+
+@kernel
+def leg_pj(P: np.ndarray, t1: float, t2: float, t3: float) -> tuple[float, ...]:
+    """Foot centre in {s} and translational Jacobian d p / d theta as 12 floats.
+
+    Implements the translation of eq. (13) multiplied out (the leg stays in the plane
+    of its hip joint): with X = l2 sin t2 + l3 sin(t2 + t3) and
+    r = l1 + l2 cos t2 + l3 cos(t2 + t3),
+    p = p_hip + (iota X, -m sin(t1) r, -cos(t1) r); J its derivative (row-major).
+
+    Args:
+        P: The leg's kernel parameters (LEG_PARAM_SIZE,).
+        t1, t2, t3: Joint angles [rad].
+
+    Returns:
+        (px, py, pz [m], J00, J01, ..., J22 [m/rad]).
+    """
+    s1, c1 = math.sin(t1), math.cos(t1)
+    s2, c2 = math.sin(t2), math.cos(t2)
+    s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
+    l1, l2, l3, m, io = P[3], P[4], P[5], P[6], P[7]
+    X = l2 * s2 + l3 * s23
+    r = l1 + l2 * c2 + l3 * c23
+    Xd2 = l2 * c2 + l3 * c23
+    return (
+        P[0] + io * X, P[1] - m * s1 * r, P[2] - c1 * r,
+        0.0, io * Xd2, io * l3 * c23,
+        -m * c1 * r, m * s1 * X, m * s1 * l3 * s23,
+        s1 * r, c1 * X, c1 * l3 * s23,
+    )  # fmt: skip
+
+
+@kernel
+def leg_ik(
+    P: np.ndarray, x: float, y: float, z: float, flip: bool
+) -> tuple[float, float, float, float]:
+    """Analytic inverse kinematics of one foot target (eq. 9-10, corrected).
+
+    theta_1 = atan2(-m dy, -dz) (``flip``: the other hip branch atan2(m dy, dz), the
+    leg folded above the hip axis), D = sqrt(dy^2 + dz^2) - l1 (``flip``: -r - l1);
+    theta_3 = knee acos((X^2 + D^2 - l2^2 - l3^2) / (2 l2 l3)) with X = iota dx;
+    theta_2 = atan2(X, D) - atan2(l3 sin t3, l2 + l3 cos t3), wrapped into (-pi, pi].
+
+    Args:
+        P: The leg's kernel parameters (LEG_PARAM_SIZE,).
+        x, y, z: Target foot centre in {s} [m].
+        flip: Take the hip branch theta_1 + pi.
+
+    Returns:
+        (t1, t2, t3 [rad], d [m]) with d the distance of the target from the thigh
+        joint: the angles are meaningful only if |l2 - l3| <= d <= l2 + l3 (within
+        :data:`REACH_TOL`).
+    """
+    dx, dy, dz = x - P[0], y - P[1], z - P[2]
+    l1, l2, l3, m = P[3], P[4], P[5], P[6]
+    r_yz = hypot(dy, dz)  # as CPython computes it (quadvmc.jit.hypot)
+    if flip:
+        t1 = math.atan2(m * dy, dz)
+        D = -r_yz - l1
+    else:
+        t1 = math.atan2(-m * dy, -dz)
+        D = r_yz - l1
+    if r_yz < SINGULAR_TOL:
+        # on the hip axis every hip angle puts the foot there: the leg plane
+        # straight down (theta_1 = 0), or up on the other branch (pi)
+        t1 = math.pi if flip else 0.0
+    X = P[7] * dx
+    d2 = X * X + D * D
+    d = math.sqrt(d2)
+    c3 = max(-1.0, min(1.0, (d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)))
+    t3 = P[8] * math.acos(c3)
+    t2 = math.atan2(X, D) - math.atan2(l3 * math.sin(t3), l2 + l3 * math.cos(t3))
+    if t2 <= -math.pi:  # wrap into (-pi, pi]
+        t2 += 2.0 * math.pi
+    elif t2 > math.pi:
+        t2 -= 2.0 * math.pi
+    return t1, t2, t3, d
+
+
+@kernel
+def leg_pose_jacobian(P: np.ndarray, t1: float, t2: float, t3: float, out: np.ndarray) -> None:
+    """Closed-form foot pose T_sb and space Jacobian J_s of one leg, into ``out`` (34,).
+
+    The same numbers as the PoE path (eq. 13 and 22) with the three exponentials
+    multiplied out: R_sb = R_x(-m t1) R_y(-iota (t2 + t3)); the axes are
+    w1 = (-m, 0, 0) through the hip, w2 = w3 = R_x(-m t1)(0, -iota, 0) through the
+    thigh and calf joints q2, q3, with v = q x w. ``out[:16]`` is T_sb row-major,
+    ``out[16:]`` J_s (6, 3) row-major.
+    """
+    s1, c1 = math.sin(t1), math.cos(t1)
+    s2, c2 = math.sin(t2), math.cos(t2)
+    s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
+    px, py, pz = P[0], P[1], P[2]
+    l1, l2, l3, m, io = P[3], P[4], P[5], P[6], P[7]
+    X = l2 * s2 + l3 * s23
+    r = l1 + l2 * c2 + l3 * c23
+    sa, ca = -m * s1, c1
+    sb, cb = -io * s23, c23
+    w2x, w2y, w2z = 0.0, -io * c1, io * m * s1
+    q2x, q2y, q2z = px, py - m * s1 * l1, pz - c1 * l1
+    r3 = l1 + l2 * c2
+    q3x, q3y, q3z = px + io * l2 * s2, py - m * s1 * r3, pz - c1 * r3
+    vals = (
+        cb, 0.0, sb, px + io * X,
+        sa * sb, ca, -sa * cb, py - m * s1 * r,
+        -ca * sb, sa, ca * cb, pz - c1 * r,
+        0.0, 0.0, 0.0, 1.0,
+        -m, w2x, w2x,
+        0.0, w2y, w2y,
+        0.0, w2z, w2z,
+        0.0, q2y * w2z - q2z * w2y, q3y * w2z - q3z * w2y,
+        -pz * m, q2z * w2x - q2x * w2z, q3z * w2x - q3x * w2z,
+        py * m, q2x * w2y - q2y * w2x, q3x * w2y - q3y * w2x,
+    )  # fmt: skip
+    for i in range(34):
+        out[i] = vals[i]
+
+
+@kernel
+def leg_pj_batch(P: np.ndarray, theta: np.ndarray, p: np.ndarray, J: np.ndarray) -> None:
+    """:func:`leg_pj` for N configurations theta (N, 3): into p (N, 3) and J (N, 3, 3)."""
+    for k in range(theta.shape[0]):
+        v = leg_pj(P, theta[k, 0], theta[k, 1], theta[k, 2])
+        for i in range(3):
+            p[k, i] = v[i]
+            for j in range(3):
+                J[k, i, j] = v[3 + 3 * i + j]
+
+
+@kernel
+def leg_ik_batch(P: np.ndarray, targets: np.ndarray, flip: bool, out: np.ndarray) -> None:
+    """:func:`leg_ik` for N targets (N, 3): into out (N, 4) = (t1, t2, t3, d) per row."""
+    for k in range(targets.shape[0]):
+        v = leg_ik(P, targets[k, 0], targets[k, 1], targets[k, 2], flip)
+        for i in range(4):
+            out[k, i] = v[i]
 
 
 def _theta3(theta: object) -> tuple[float, float, float]:
@@ -98,8 +263,8 @@ class LegKinematics:
         self.S_c = screws.adjoint(self.T_cs) @ self.S_s
         self.M_cb = self.T_cs @ self.M_sb
         self._Ad_cs = screws.adjoint(self.T_cs)
-        self._ph = (float(self.p_hip[0]), float(self.p_hip[1]), float(self.p_hip[2]))
         self.reach = (abs(self.l2 - self.l3), self.l2 + self.l3)
+        self.kernel_params = leg_kernel_params(robot, leg)
 
     # ----------------------------------------------------------- PoE (general)
     def fk(self, theta: object, frame: str = "s") -> np.ndarray:
@@ -157,32 +322,15 @@ class LegKinematics:
 
     # ------------------------------------------------------ closed form (fast)
     def foot_position(self, theta: object) -> np.ndarray:
-        """Foot centre p_foot_in_body (3,) [m]: the translation of eq. (13), expanded."""
-        t1, t2, t3 = _theta3(theta)
-        s1, c1 = math.sin(t1), math.cos(t1)
-        s2, c2 = math.sin(t2), math.cos(t2)
-        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
-        X = self.l2 * s2 + self.l3 * s23
-        r = self.l1 + self.l2 * c2 + self.l3 * c23
-        px, py, pz = self._ph
-        return np.array([px + self.iota * X, py - self.m * s1 * r, pz - c1 * r])
+        """Foot centre p_foot_in_body (3,) [m]: the translation of eq. (13) (:func:`leg_pj`)."""
+        return np.array(leg_pj(self.kernel_params, *_theta3(theta))[:3])
 
     def pj_scalar(self, t1: float, t2: float, t3: float) -> tuple[float, ...]:
-        """Foot position and translational Jacobian as 12 floats (p, then J row-major)."""
-        s1, c1 = math.sin(t1), math.cos(t1)
-        s2, c2 = math.sin(t2), math.cos(t2)
-        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
-        l2, l3, m, io = self.l2, self.l3, self.m, self.iota
-        X = l2 * s2 + l3 * s23
-        r = self.l1 + l2 * c2 + l3 * c23
-        Xd2 = l2 * c2 + l3 * c23
-        px, py, pz = self._ph
-        return (
-            px + io * X, py - m * s1 * r, pz - c1 * r,
-            0.0, io * Xd2, io * l3 * c23,
-            -m * c1 * r, m * s1 * X, m * s1 * l3 * s23,
-            s1 * r, c1 * X, c1 * l3 * s23,
-        )  # fmt: skip
+        """Foot position and translational Jacobian as 12 floats (p, then J row-major).
+
+        The unchecked per-tick form of :meth:`foot_position_and_jacobian` (:func:`leg_pj`).
+        """
+        return leg_pj(self.kernel_params, t1, t2, t3)
 
     def foot_position_and_jacobian(self, theta: object) -> tuple[np.ndarray, np.ndarray]:
         """Foot centre (3,) in {s} and the translational Jacobian d p / d theta (3, 3).
@@ -192,7 +340,7 @@ class LegKinematics:
         exerted on the environment: tau = J^T f (eq. 23 with the wrench at the foot).
         """
         # One allocation, two views: array construction dominates the cost here.
-        buf = np.array(self.pj_scalar(*_theta3(theta)))
+        buf = np.array(leg_pj(self.kernel_params, *_theta3(theta)))
         return buf[:3], buf[3:].reshape(3, 3)
 
     def jacobian_foot(self, theta: object) -> np.ndarray:
@@ -205,61 +353,8 @@ class LegKinematics:
         The same numbers as :meth:`fk` and :meth:`jacobian_space` (eq. 13, 22), with
         the three exponentials multiplied out by hand for speed.
         """
-        t1, t2, t3 = _theta3(theta)
-        s1, c1 = math.sin(t1), math.cos(t1)
-        s2, c2 = math.sin(t2), math.cos(t2)
-        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
-        l1, l2, l3, m, io = self.l1, self.l2, self.l3, self.m, self.iota
-        px, py, pz = self._ph
-        X = l2 * s2 + l3 * s23
-        r = l1 + l2 * c2 + l3 * c23
-        # R_sb = R_x(-m t1) R_y(-iota (t2 + t3))
-        sa, ca = -m * s1, c1
-        sb, cb = -io * s23, c23
-        w2x, w2y, w2z = 0.0, -io * c1, io * m * s1
-        q2x, q2y, q2z = px, py - m * s1 * l1, pz - c1 * l1
-        r3 = l1 + l2 * c2
-        q3x, q3y, q3z = px + io * l2 * s2, py - m * s1 * r3, pz - c1 * r3
-        # R_sb = R_x(-m t1) R_y(-iota (t2 + t3)); axes w1 = (-m, 0, 0) through the hip,
-        # w2 = w3 = R_x(-m t1)(0, -iota, 0); v = q x w.  One allocation, two views.
-        buf = np.array(
-            (
-                cb,
-                0.0,
-                sb,
-                px + io * X,
-                sa * sb,
-                ca,
-                -sa * cb,
-                py - m * s1 * r,
-                -ca * sb,
-                sa,
-                ca * cb,
-                pz - c1 * r,
-                0.0,
-                0.0,
-                0.0,
-                1.0,
-                -m,
-                w2x,
-                w2x,
-                0.0,
-                w2y,
-                w2y,
-                0.0,
-                w2z,
-                w2z,
-                0.0,
-                q2y * w2z - q2z * w2y,
-                q3y * w2z - q3z * w2y,
-                -pz * m,
-                q2z * w2x - q2x * w2z,
-                q3z * w2x - q3x * w2z,
-                py * m,
-                q2x * w2y - q2y * w2x,
-                q3x * w2y - q3y * w2x,
-            )
-        )
+        buf = np.empty(34)  # one allocation, two views
+        leg_pose_jacobian(self.kernel_params, *_theta3(theta), buf)
         return buf[:16].reshape(4, 4), buf[16:].reshape(6, 3)
 
     # ------------------------------------------------------------------ IK
@@ -320,78 +415,33 @@ class LegKinematics:
     def ik_scalar(
         self, x: float, y: float, z: float, flip: bool = False
     ) -> tuple[float, float, float]:
-        """IK of one target; ``flip`` takes the hip branch theta_1 + pi (D = -r - l1)."""
-        px, py, pz = self._ph
-        dx, dy, dz = x - px, y - py, z - pz
-        r_yz = math.hypot(dy, dz)
-        if flip:
-            t1 = math.atan2(self.m * dy, dz)
-            D = -r_yz - self.l1
-        else:
-            t1 = math.atan2(-self.m * dy, -dz)
-            D = r_yz - self.l1
-        if r_yz < SINGULAR_TOL:
-            # on the hip axis every hip angle puts the foot there: the leg plane
-            # straight down (theta_1 = 0), or up on the other branch (pi)
-            t1 = math.pi if flip else 0.0
-        X = self.iota * dx
-        d2 = X * X + D * D
-        d = math.sqrt(d2)
-        lo, hi = self.reach
-        if d > hi + 1e-12 or d < lo - 1e-12:
+        """IK of one target (:func:`leg_ik`); ``flip`` takes the hip branch theta_1 + pi.
+
+        Raises:
+            FootUnreachable: The target is out of the leg's reach.
+        """
+        t1, t2, t3, d = leg_ik(self.kernel_params, x, y, z, flip)
+        if self.out_of_reach(d):
             raise FootUnreachable(self.name, d, self.reach)
-        l2, l3 = self.l2, self.l3
-        c3 = max(-1.0, min(1.0, (d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)))
-        t3 = self.knee * math.acos(c3)
-        t2 = math.atan2(X, D) - math.atan2(l3 * math.sin(t3), l2 + l3 * math.cos(t3))
-        if t2 <= -math.pi:  # wrap into (-pi, pi]
-            t2 += 2.0 * math.pi
-        elif t2 > math.pi:
-            t2 -= 2.0 * math.pi
         return t1, t2, t3
+
+    def out_of_reach(self, d: Any) -> Any:
+        """Whether targets at distance d [m] (a float or an array) from the thigh joint
+        are out of reach, |l2 - l3| <= d <= l2 + l3 within :data:`REACH_TOL`."""
+        lo, hi = self.reach
+        return (d > hi + REACH_TOL) | (d < lo - REACH_TOL)
 
     # ------------------------------------------------------------- batched
     def foot_position_batch(self, theta: object) -> np.ndarray:
-        """Foot centres (N, 3) in {s} for joint angles (N, 3)."""
-        th = as_array(theta, (-1, 3), "theta")
-        s1, c1 = np.sin(th[:, 0]), np.cos(th[:, 0])
-        s2, c2 = np.sin(th[:, 1]), np.cos(th[:, 1])
-        t23 = th[:, 1] + th[:, 2]
-        s23, c23 = np.sin(t23), np.cos(t23)
-        X = self.l2 * s2 + self.l3 * s23
-        r = self.l1 + self.l2 * c2 + self.l3 * c23
-        out = np.empty_like(th)
-        out[:, 0] = self.p_hip[0] + self.iota * X
-        out[:, 1] = self.p_hip[1] - self.m * s1 * r
-        out[:, 2] = self.p_hip[2] - c1 * r
-        return out
+        """Foot centres (N, 3) in {s} for joint angles (N, 3) (:func:`leg_pj_batch`)."""
+        return self.foot_position_and_jacobian_batch(theta)[0]
 
     def foot_position_and_jacobian_batch(self, theta: object) -> tuple[np.ndarray, np.ndarray]:
         """Foot centres (N, 3) and translational Jacobians (N, 3, 3) for angles (N, 3)."""
-        th = as_array(theta, (-1, 3), "theta")
-        s1, c1 = np.sin(th[:, 0]), np.cos(th[:, 0])
-        s2, c2 = np.sin(th[:, 1]), np.cos(th[:, 1])
-        t23 = th[:, 1] + th[:, 2]
-        s23, c23 = np.sin(t23), np.cos(t23)
-        l2, l3, m, io = self.l2, self.l3, self.m, self.iota
-        X = l2 * s2 + l3 * s23
-        r = self.l1 + l2 * c2 + l3 * c23
-        Xd2 = l2 * c2 + l3 * c23
+        th = np.ascontiguousarray(as_array(theta, (-1, 3), "theta"))
         n = th.shape[0]
-        p = np.empty((n, 3))
-        p[:, 0] = self.p_hip[0] + io * X
-        p[:, 1] = self.p_hip[1] - m * s1 * r
-        p[:, 2] = self.p_hip[2] - c1 * r
-        J = np.empty((n, 3, 3))
-        J[:, 0, 0] = 0.0
-        J[:, 0, 1] = io * Xd2
-        J[:, 0, 2] = io * l3 * c23
-        J[:, 1, 0] = -m * c1 * r
-        J[:, 1, 1] = m * s1 * X
-        J[:, 1, 2] = m * s1 * l3 * s23
-        J[:, 2, 0] = s1 * r
-        J[:, 2, 1] = c1 * X
-        J[:, 2, 2] = c1 * l3 * s23
+        p, J = np.empty((n, 3)), np.empty((n, 3, 3))
+        leg_pj_batch(self.kernel_params, th, p, J)
         return p, J
 
     def ik_batch(
@@ -432,26 +482,10 @@ class LegKinematics:
         self, P: np.ndarray, flip: bool, check_limits: bool, limit_tol: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Vectorised IK of one hip branch: (angles, unreachable, out of limits, distance)."""
-        d = P - self.p_hip
-        r_yz = np.hypot(d[:, 1], d[:, 2])
-        if flip:
-            t1 = np.arctan2(self.m * d[:, 1], d[:, 2])
-            D = -r_yz - self.l1
-        else:
-            t1 = np.arctan2(-self.m * d[:, 1], -d[:, 2])
-            D = r_yz - self.l1
-        t1 = np.where(r_yz < SINGULAR_TOL, np.pi if flip else 0.0, t1)  # on the hip axis (ik)
-        X = self.iota * d[:, 0]
-        d2 = X * X + D * D
-        dist = np.sqrt(d2)
-        l2, l3 = self.l2, self.l3
-        c3 = np.clip((d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3), -1.0, 1.0)
-        t3 = self.knee * np.arccos(c3)
-        t2 = np.arctan2(X, D) - np.arctan2(l3 * np.sin(t3), l2 + l3 * np.cos(t3))
-        t2 = np.where(t2 <= -np.pi, t2 + 2 * np.pi, np.where(t2 > np.pi, t2 - 2 * np.pi, t2))
-        out = np.column_stack([t1, t2, t3])
-        lo, hi = self.reach
-        bad_reach = (dist > hi + 1e-12) | (dist < lo - 1e-12)
+        res = np.empty((len(P), 4))
+        leg_ik_batch(self.kernel_params, np.ascontiguousarray(P), flip, res)
+        out, dist = res[:, :3].copy(), res[:, 3]
+        bad_reach = self.out_of_reach(dist)
         bad_lim = np.zeros(len(P), dtype=bool)
         if check_limits:
             lim = self.limits
