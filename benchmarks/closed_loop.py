@@ -1,112 +1,407 @@
-"""Closed-loop speed: MuJoCo's bare step, the controller's tick, the real-time factor.
+"""Closed-loop speed: where every microsecond of a simulated step goes, per controller.
 
-Usage: python benchmarks/closed_loop.py [--duration S] [--json]
+Usage: python benchmarks/closed_loop.py [--duration S] [--controllers a,b] [--json]
 
-Prints, for each controller, the median MuJoCo step time on our model (timed
-inside the same loop, so the same states), the median controller tick
-(observation in, command out), and the closed-loop real-time factor of a
-whole run (:func:`quadvmc.experiments.run`, in memory, no files). Targets on
-the reference 2-core machine: tick <= 50 us (balance, QP included, <= 60 us),
-real-time factor >= 20.
+For each controller the benchmark runs the loop of ``quadvmc simulate``
+(:func:`quadvmc.experiments.run`) twice on the default configuration:
+
+1. **instrumented**: a copy of that loop with a clock between its parts, the same
+   calls in the same order (it checks that its log rows equal those of ``run``, so
+   it does the same work). Parts, per physics step: ``physics`` (``mj_step``, timed
+   alone: the *bare step* of the ratios), ``divergence check``, ``actuation`` (the
+   command written to MuJoCo), ``sensing`` (``observe``: sensors, noise, ground
+   truth), ``estimator`` (the controller's state estimate), ``controller`` (the rest
+   of its tick), ``disturbance`` (the push), ``logging`` (the per-tick series, the
+   log rows, the CSV writer) and ``loop`` (the loop's own bookkeeping: time, fall
+   and stop checks, and the clocks' own cost);
+2. **as is**: ``run`` itself, in memory, untouched: its wall time per step.
+
+Step accounting (docs/speed.md): the controller ticks every ``n_sub`` physics steps
+(``sim.control_period / sim.mjcf.timestep``; 1 with the defaults); per-tick parts are
+divided by ``n_sub``, so every figure is *per physics step*, and the **ratio** of a
+controller is the whole closed loop per physics step over the bare ``mj_step`` per
+physics step, both measured in the same run on the same states. The real-time factor
+is simulated time over wall time of ``run`` (after start-up).
+
+Also measured: the start-up of ``quadvmc simulate`` in a fresh process (imports, model
+generation and compile, controller, first tick: numba's cache load) and a worker that
+runs several episodes in one process (episodes 2..N against the loop's own rate).
+
+Targets (issue 8): ratio <= 2 for ``none`` and ``paper-vmc``, <= 3 for ``balance``;
+``paper-vmc`` tick <= 10 us; a 20 s run <= 1 s after start-up.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-TICK_TARGET_US = 50.0
-TICK_TARGETS_US = {"balance": 60.0}  # the balance tick includes the force QP
-RTF_TARGET = 20.0
+RATIO_TARGETS = {"none": 2.0, "paper-vmc": 2.0, "balance": 3.0}
+TICK_TARGETS_US = {"paper-vmc": 10.0}
+SIMULATE_20S_TARGET_S = 1.0
+PARTS = (
+    "physics",
+    "check",
+    "actuation",
+    "sensing",
+    "estimator",
+    "controller",
+    "disturbance",
+    "logging",
+    "loop",
+)
 
 
-def measure(controller: str, duration: float) -> dict[str, float]:
-    """Median step and tick times [us] over one run of ``duration`` seconds."""
+def _config(controller: str, duration: float) -> Any:
+    import dataclasses
+
+    from quadvmc.config import ExperimentConfig
+
+    base = ExperimentConfig()
+    return base.replace(
+        controller=base.controller.with_name(controller),
+        sim=dataclasses.replace(base.sim, duration=duration),
+    )
+
+
+def _log_row(sim: Any, ctrl: Any, plan: Any, rpy: tuple[float, float, float], x_plan: float,
+             z_plan: float) -> list[float]:  # fmt: skip
+    """The row the run loop logs (experiments' log row, from public accessors)."""
+    d = sim.data
+    a, v = sim.index.root_qpos_adr, sim.index.root_dof_adr
+    q, qd, tau = sim.joint_state()
+    t = float(d.time)
+    return [
+        t,
+        *d.qpos[a : a + 7].tolist(),
+        *rpy,
+        *d.qvel[v : v + 6].tolist(),
+        x_plan,
+        0.0,
+        z_plan,
+        plan.body_velocity(t),
+        *sim.external_force.tolist(),
+        *q.tolist(),
+        *qd.tolist(),
+        *tau.tolist(),
+        *sim.contacts().astype(float).tolist(),
+        *plan.in_stance(t).astype(float).tolist(),
+        *ctrl.log_values(),
+    ]
+
+
+def instrumented(controller: str, duration: float) -> dict[str, Any]:
+    """Run the loop of ``run`` with a clock between its parts (module docstring)."""
     import mujoco
 
-    from quadvmc.config import ExperimentConfig, SimParams
     from quadvmc.controllers import make_controller
-    from quadvmc.experiments import run
+    from quadvmc.experiments import push_direction
+    from quadvmc.gait import TrotGait
+    from quadvmc.logs import CsvLogWriter, RowBuffer, log_columns
     from quadvmc.quadruped import Quadruped
     from quadvmc.sim.env import MujocoSim
 
-    base = ExperimentConfig()
-    cfg = base.replace(controller=base.controller.with_name(controller))
-    sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
-    ctrl = make_controller(None, cfg.robot, cfg.gait, cfg.controller)
-    quad = Quadruped(cfg.robot)
-    z0 = cfg.gait.nominal_com_height(cfg.robot)
-    sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)
+    cfg = _config(controller, duration)
+    robot, gait, sim_p = cfg.robot, cfg.gait, cfg.sim
+    sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=cfg.seed)
+    ctrl = make_controller(None, robot, gait, cfg.controller)
+    plan = TrotGait(gait, robot)
+    quad = Quadruped(robot)
+    q0 = quad.ik(quad.nominal_feet(gait.stance_height))
+    z0 = plan.nominal_com_height
+    sim.reset(q0, z0)
     ctrl.reset(np.array([0.0, 0.0, z0]))
-    n = int(duration / sim.timestep)
-    step_t = np.empty(n)
-    tick_t = np.empty(n)
-    obs_t = np.empty(n)
+    columns = log_columns(ctrl.log_channels)
+    n_sub = int(round(sim_p.control_period / sim.timestep))
+    n_ticks = int(round(sim_p.duration / sim_p.control_period))
+    log_every = int(round(sim_p.log_period / sim_p.control_period))
+    f_push = np.zeros(3)
+    t_push0 = t_push1 = math.inf
+    if cfg.push is not None:
+        ang = math.radians(push_direction(cfg))
+        f_push = cfg.push.force * np.array([math.cos(ang), math.sin(ang), 0.0])
+        t_push0, t_push1 = cfg.push.start, cfg.push.start + cfg.push.duration
+
+    est = [0.0]
+    state = getattr(ctrl, "state", None)
+    if state is not None:  # time the estimator inside the tick
+        update = state.update
+        clock_ = time.perf_counter
+
+        def timed_update(*args: Any) -> Any:
+            t0 = clock_()
+            out = update(*args)
+            est[0] += clock_() - t0
+            return out
+
+        state.update = timed_update
+
+    T = np.zeros((n_ticks, len(PARTS)))
+    step_each = np.zeros(n_ticks * n_sub)
+    log_rows = RowBuffer(len(columns))
+    series = RowBuffer(8)
+    model, data = sim.model, sim.data
     clock = time.perf_counter
-    for k in range(n):
-        t0 = clock()
-        obs = sim.observe()
-        t1 = clock()
-        cmd = ctrl.step(obs)
-        t2 = clock()
-        sim.apply(cmd)
-        t3 = clock()
-        mujoco.mj_step(sim.model, sim.data)
-        t4 = clock()
-        obs_t[k], tick_t[k], step_t[k] = t1 - t0, t2 - t1, t4 - t3
-    wall = clock()
-    res = run(cfg.replace(sim=SimParams(duration=duration)), None, figures=False)
-    stats = res.metrics.get("controller_statistics") or {}
-    wall = clock() - wall
+    fall_tilt = math.radians(sim_p.fall_tilt_deg)
+    pushing = False
+    next_flush = 1.0
+    with tempfile.TemporaryDirectory() as tmp:
+        writer = CsvLogWriter(Path(tmp) / "log.csv", columns)
+        k_end = n_ticks
+        t_top = clock()
+        for k in range(n_ticks):
+            row = T[k]
+            t = sim.time
+            if t >= next_flush:
+                writer.flush()
+                next_flush += 1.0
+            c0 = clock()
+            want = t_push0 <= t < t_push1
+            if want != pushing:
+                sim.set_external_force(f_push if want else np.zeros(3))
+                pushing = want
+            c1 = clock()
+            obs = sim.observe()
+            c2 = clock()
+            truth = obs.truth
+            rpy = truth.rpy
+            x_plan = plan.body_position(t)
+            p = truth.p
+            series.append((t, p[0], p[1], p[2], rpy[0], rpy[1], x_plan, rpy[2]))
+            c3 = clock()
+            e0 = est[0]
+            cmd = ctrl.step(obs)
+            c4 = clock()
+            if k % log_every == 0:
+                r = _log_row(sim, ctrl, plan, rpy, x_plan, z0)
+                log_rows.append(r)
+                writer.write(r)
+            c5 = clock()
+            stop = p[2] < sim_p.fall_height or abs(rpy[0]) > fall_tilt or abs(rpy[1]) > fall_tilt
+            if stop:
+                k_end = k
+                break
+            c6 = clock()
+            sim.apply(cmd)
+            c7 = clock()
+            chk = 0.0
+            for j in range(n_sub):
+                s0 = clock()
+                mujoco.mj_step(model, data)
+                s1 = clock()
+                sim.check(t)
+                chk += clock() - s1
+                step_each[k * n_sub + j] = s1 - s0
+            c8 = clock()
+            e = est[0] - e0
+            phys = float(step_each[k * n_sub : (k + 1) * n_sub].sum())
+            row[0] = phys
+            row[1] = chk
+            row[2] = c7 - c6
+            row[3] = c2 - c1
+            row[4] = e
+            row[5] = (c4 - c3) - e
+            row[6] = c1 - c0
+            row[7] = (c3 - c2) + (c5 - c4)
+            # everything else between two loop tops (time, flush, fall checks, clocks)
+            row[8] = (c0 - t_top) + (c6 - c5) + (c8 - c7 - phys - chk)
+            t_top = c8
+        writer.close()
+    T = T[:k_end] / n_sub  # per physics step
+    total = T.sum(axis=1)
+    steps = step_each[: k_end * n_sub]
+    tick_us = (T[:, 4] + T[:, 5]) * n_sub * 1e6
     return {
-        "mj_step_us": float(np.median(step_t) * 1e6),
-        "observe_us": float(np.median(obs_t) * 1e6),
-        "tick_us": float(np.median(tick_t) * 1e6),
-        "tick_p99_us": float(np.percentile(tick_t, 99) * 1e6),
-        "real_time_factor": float(res.metrics["duration_s"] / wall),
-        "fell": bool(res.metrics["fell"]),
-        "qp_fallbacks": stats.get("qp_fallbacks"),
+        "n_sub": n_sub,
+        "steps": int(k_end * n_sub),
+        "fell": k_end < n_ticks,
+        "parts_median_us": {n: float(np.median(T[:, i]) * 1e6) for i, n in enumerate(PARTS)},
+        "parts_mean_us": {n: float(np.mean(T[:, i]) * 1e6) for i, n in enumerate(PARTS)},
+        "step_median_us": float(np.median(total) * 1e6),
+        "step_mean_us": float(np.mean(total) * 1e6),
+        "mj_step_median_us": float(np.median(steps) * 1e6),
+        "mj_step_mean_us": float(np.mean(steps) * 1e6),
+        "tick_median_us": float(np.median(tick_us)),
+        "tick_p99_us": float(np.percentile(tick_us, 99)),
+        "log": log_rows.array(),
     }
 
 
-def main(argv: list[str] | None = None) -> dict[str, object]:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def as_is(controller: str, duration: float) -> dict[str, Any]:
+    """``run`` untouched, in memory: wall time per physics step and real-time factor."""
+    from quadvmc.experiments import run
+
+    cfg = _config(controller, duration)
+    t0 = time.perf_counter()
+    res = run(cfg, None, figures=False)
+    wall = time.perf_counter() - t0
+    steps = round(res.metrics["duration_s"] / cfg.sim.mjcf.timestep)
+    return {
+        "step_us": wall / max(steps, 1) * 1e6,
+        "real_time_factor": res.metrics["duration_s"] / wall,
+        "fell": bool(res.metrics["fell"]),
+        "log": res.log,
+    }
+
+
+def measure(controller: str, duration: float) -> dict[str, Any]:
+    """Both runs of one controller, the instrumented one checked against ``run``."""
+    ins = instrumented(controller, duration)
+    ref = as_is(controller, duration)
+    a, b = ins.pop("log"), ref.pop("log")
+    n = min(len(a), len(b))
+    if n == 0 or not np.array_equal(a[:n], b[:n]):
+        raise AssertionError(f"{controller}: the instrumented loop logs other rows than run()")
+    m = ins["mj_step_median_us"]
+    ins["ratio"] = ins["step_median_us"] / m
+    ins["ratio_mean"] = ins["step_mean_us"] / ins["mj_step_mean_us"]
+    ins["run_step_us"] = ref["step_us"]
+    ins["run_ratio"] = ref["step_us"] / ins["mj_step_mean_us"]
+    ins["real_time_factor"] = ref["real_time_factor"]
+    ins["bare_real_time_factor"] = 1e6 * 1e-3 / m  # mj_step alone (timestep 1 ms)
+    return ins
+
+
+_STARTUP = r"""
+import json, time
+t0 = time.perf_counter()
+import quadvmc.cli, quadvmc.experiments, mujoco, numpy as np
+t1 = time.perf_counter()
+from quadvmc.config import ExperimentConfig
+from quadvmc.controllers import make_controller
+from quadvmc.sim.env import MujocoSim
+cfg = ExperimentConfig()
+cfg = cfg.replace(controller=cfg.controller.with_name(CONTROLLER))
+sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
+t2 = time.perf_counter()
+ctrl = make_controller(None, cfg.robot, cfg.gait, cfg.controller)
+from quadvmc.quadruped import Quadruped
+quad = Quadruped(cfg.robot)
+z0 = cfg.gait.nominal_com_height(cfg.robot)
+sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)
+ctrl.reset(np.array([0.0, 0.0, z0]))
+t3 = time.perf_counter()
+sim.apply(ctrl.step(sim.observe()))  # first tick: kernels compiled or loaded
+sim.step(1)
+t4 = time.perf_counter()
+import dataclasses
+from quadvmc.experiments import run
+res = run(cfg.replace(sim=dataclasses.replace(cfg.sim, duration=DURATION)), None, figures=False)
+t5 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "model_s": t2 - t1, "controller_s": t3 - t2,
+                  "first_tick_s": t4 - t3, "run_s": t5 - t4, "fell": res.metrics["fell"]}))
+"""
+
+
+def startup(controller: str, duration: float) -> dict[str, Any]:
+    """Start-up and a ``duration`` s run in a fresh process (what ``simulate`` does)."""
+    code = _STARTUP.replace("CONTROLLER", repr(controller)).replace("DURATION", repr(duration))
+    t0 = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=True, capture_output=True, text=True, env=os.environ
+    )
+    wall = time.perf_counter() - t0
+    res: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
+    res["startup_s"] = res["import_s"] + res["model_s"] + res["controller_s"] + res["first_tick_s"]
+    res["process_wall_s"] = wall  # interpreter start and exit included
+    return res
+
+
+def worker(controller: str, episodes: int, duration: float, loop_step_us: float) -> dict[str, Any]:
+    """Episodes of ``run`` in one process: episode 1 (start-up) against 2..N."""
+    from quadvmc.experiments import run
+
+    cfg = _config(controller, duration)
+    walls = []
+    for _ in range(episodes):
+        t0 = time.perf_counter()
+        run(cfg, None, figures=False)
+        walls.append(time.perf_counter() - t0)
+    steps = round(duration / cfg.sim.mjcf.timestep)
+    later = float(np.median(walls[1:])) if len(walls) > 1 else math.nan
+    return {
+        "episodes": episodes,
+        "episode_s": walls,
+        "episode_2_to_n_median_s": later,
+        "loop_only_s": loop_step_us * 1e-6 * steps,
+        "episode_over_loop": later / (loop_step_us * 1e-6 * steps),
+    }
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    p = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     p.add_argument("--duration", type=float, default=6.0, help="simulated seconds per run")
+    p.add_argument("--controllers", default="none,paper-vmc,balance")
+    p.add_argument("--episodes", type=int, default=4, help="episodes of the worker test")
     p.add_argument("--json", action="store_true", help="last line: the figures as JSON")
     args = p.parse_args(argv)
-    out: dict[str, object] = {
+    from quadvmc import jit
+
+    names = [n for n in args.controllers.split(",") if n]
+    out: dict[str, Any] = {
         "machine": {
             "platform": platform.platform(),
             "python": sys.version.split()[0],
             "cpu_count": os.cpu_count(),
+            "load_average": list(os.getloadavg()),
+            "jit": jit.ENABLED,
         },
         "duration_s": args.duration,
+        "controllers": {},
     }
-    print(
-        f"closed loop, {args.duration:.1f} s per controller; targets: tick <= "
-        f"{TICK_TARGET_US:.0f} us, real-time factor >= {RTF_TARGET:.0f}"
-    )
-    print(
-        f"{'controller':<12}{'mj_step [us]':>14}{'observe [us]':>14}{'tick [us]':>11}"
-        f"{'tick p99':>10}{'RTF':>8}  targets"
-    )
-    for name in ("none", "paper-vmc", "balance"):
+    print(f"closed loop, {args.duration:.1f} s per controller, per physics step [us] (median)")
+    head = "".join(f"{n[:9]:>10}" for n in PARTS)
+    print(f"{'controller':<11}{head}{'whole':>9}{'ratio':>7}{'tick':>7}{'RTF':>6}  targets")
+    for name in names:
         m = measure(name, args.duration)
-        out[name] = m
-        target = TICK_TARGETS_US.get(name, TICK_TARGET_US)
-        ok_tick = "PASS" if m["tick_us"] <= target else "MISS"
-        ok_rtf = "PASS" if m["real_time_factor"] >= RTF_TARGET else "MISS"
+        out["controllers"][name] = m
+        parts = "".join(f"{m['parts_median_us'][n]:>10.2f}" for n in PARTS)
+        ok = "PASS" if m["ratio"] <= RATIO_TARGETS.get(name, math.inf) else "MISS"
+        line = f"ratio {ok}"
+        if name in TICK_TARGETS_US:
+            tick_ok = m["tick_median_us"] <= TICK_TARGETS_US[name]
+            line += f", tick {'PASS' if tick_ok else 'MISS'}"
         print(
-            f"{name:<12}{m['mj_step_us']:>14.1f}{m['observe_us']:>14.1f}{m['tick_us']:>11.1f}"
-            f"{m['tick_p99_us']:>10.1f}{m['real_time_factor']:>8.1f}  tick {ok_tick}, "
-            f"RTF {ok_rtf}"
+            f"{name:<11}{parts}{m['step_median_us']:>9.2f}{m['ratio']:>7.2f}"
+            f"{m['tick_median_us']:>7.1f}{m['real_time_factor']:>6.0f}  {line}"
         )
+    print("  means per step [us]:")
+    for name in names:
+        m = out["controllers"][name]
+        parts = "".join(f"{m['parts_mean_us'][n]:>10.2f}" for n in PARTS)
+        print(
+            f"{name:<11}{parts}{m['step_mean_us']:>9.2f}{m['ratio_mean']:>7.2f}"
+            f"   run() itself {m['run_step_us']:.2f} us/step ({m['run_ratio']:.2f}x mj_step)"
+        )
+    ref = names[1] if len(names) > 1 else names[0]
+    st = startup(ref, 20.0)
+    out["simulate_20s"] = st
+    ok = "PASS" if st["run_s"] <= SIMULATE_20S_TARGET_S else "MISS"
+    print(
+        f"start-up ({ref}, fresh process): {st['startup_s']:.2f} s = import {st['import_s']:.2f}"
+        f" + model {st['model_s']:.3f} + controller {st['controller_s']:.3f} + first tick "
+        f"(kernels) {st['first_tick_s']:.2f}; then 20 s simulated in {st['run_s']:.2f} s "
+        f"({20.0 / st['run_s']:.0f}x real time)  {ok}"
+    )
+    loop_us = out["controllers"][ref]["step_mean_us"]
+    w = worker(ref, args.episodes, 2.0, loop_us)
+    out["worker"] = w
+    print(
+        f"worker ({ref}, {args.episodes} episodes of 2 s in one process): episode 1 "
+        f"{w['episode_s'][0]:.3f} s, episodes 2..N {w['episode_2_to_n_median_s']:.3f} s "
+        f"= {w['episode_over_loop']:.2f}x the loop alone ({w['loop_only_s']:.3f} s)"
+    )
     if args.json:
         print(json.dumps(out))
     return out
