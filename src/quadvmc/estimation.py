@@ -24,6 +24,7 @@ import numpy as np
 
 from quadvmc.errors import ParameterError
 from quadvmc.interface import BodyState, Observation, rpy_from_matrix
+from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import LEG_NAMES, RobotParams
 
@@ -37,21 +38,41 @@ __all__ = [
 ]
 
 
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a unit quaternion [w, x, y, z] (MuJoCo's order)."""
-    vals = q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q]
-    w, x, y, z = vals
+@kernel
+def quat_to_matrix_into(q: np.ndarray, R: np.ndarray) -> bool:
+    """Rotation matrix of a quaternion [w, x, y, z] (MuJoCo's order), into R (3, 3).
+
+    The quaternion need not be of unit length (it is normalised by its squared norm
+    n). Returns False, leaving R as it was, for a zero (n < 1e-12) or non-finite one.
+    """
+    w, x, y, z = q[0], q[1], q[2], q[3]
     n = w * w + x * x + y * y + z * z
     if not math.isfinite(n) or n < 1e-12:
-        raise ParameterError("quat", q, "expected a non-zero finite quaternion [w, x, y, z]")
+        return False
     s = 2.0 / n
-    return np.array(
-        (
-            (1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)),
-            (s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)),
-            (s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)),
-        )
-    )
+    R[0, 0] = 1 - s * (y * y + z * z)
+    R[0, 1] = s * (x * y - w * z)
+    R[0, 2] = s * (x * z + w * y)
+    R[1, 0] = s * (x * y + w * z)
+    R[1, 1] = 1 - s * (x * x + z * z)
+    R[1, 2] = s * (y * z - w * x)
+    R[2, 0] = s * (x * z - w * y)
+    R[2, 1] = s * (y * z + w * x)
+    R[2, 2] = 1 - s * (x * x + y * y)
+    return True
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a quaternion [w, x, y, z] (MuJoCo's order).
+
+    Raises:
+        ParameterError: For a zero or non-finite quaternion.
+    """
+    R = np.empty((3, 3))
+    arr = np.asarray(q, dtype=float)
+    if arr.shape != (4,) or not quat_to_matrix_into(np.ascontiguousarray(arr), R):
+        raise ParameterError("quat", q, "expected a non-zero finite quaternion [w, x, y, z]")
+    return R
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadvmc.errors import ParameterError, SimulationError, check_nonnegative
-from quadvmc.estimation import quat_to_matrix
+from quadvmc.estimation import quat_to_matrix_into
 from quadvmc.interface import BodyState, JointCommand, Observation
+from quadvmc.jit import kernel
 from quadvmc.params import RobotParams
 from quadvmc.sim.mjcf import (
     MjcfOptions,
@@ -120,6 +121,18 @@ class MujocoSim:
         self._biasprm = self.model.actuator_biasprm
         self._gains_default = True
         self.external_force = np.zeros(3)
+        # views of MuJoCo's arrays, taken once (the buffers live as long as the data)
+        d = self.data
+        self._sd = d.sensordata
+        self._qpos = d.qpos
+        self._qvel = d.qvel
+        self._ctrl = d.ctrl
+        self._xfrc = d.xfrc_applied
+        self._warning_number = d.warning.number
+        self._ctrl_buf = np.empty(12)
+        self._kp_all = np.full((4, 3), float(self._kp))
+        self._kd_all = np.full((4, 3), float(self._kd))
+        self._aid_list = np.ascontiguousarray(self._aid, dtype=np.int64)
         W = mujoco.mjtWarning
         self._warnings = [
             (int(k), k.name)
@@ -132,6 +145,8 @@ class MujocoSim:
                 W.mjWARN_CNSTRFULL,
             )
         ]
+        self._warning_ids = np.array([k for k, _ in self._warnings], dtype=np.int64)
+        self._nv_check = self._root_v + 6
 
     @property
     def time(self) -> float:
@@ -169,22 +184,27 @@ class MujocoSim:
         until a command without them restores the model's defaults.
         """
         if cmd.kp is not None or cmd.kd is not None:
-            kp = self._kp if cmd.kp is None else cmd.kp
-            kd = self._kd if cmd.kd is None else cmd.kd
+            kp = self._kp_all if cmd.kp is None else _joint_array(cmd.kp)
+            kd = self._kd_all if cmd.kd is None else _joint_array(cmd.kd)
             self._set_gains(kp, kd)
             self._gains_default = False
         else:
-            kp, kd = self._kp, self._kd
+            kp, kd = self._kp_all, self._kd_all
             if not self._gains_default:
-                self._set_gains(kp, kd)
+                self._set_gains(self._kp, self._kd)
                 self._gains_default = True
-        ctrl = servo_ctrl(cmd.q_des, cmd.qd_des, cmd.tau_ff, kp, kd)
-        if not math.isfinite(float(ctrl.sum())):
+        q_des, qd_des, tau_ff = (
+            _joint_array(cmd.q_des),
+            _joint_array(cmd.qd_des),
+            _joint_array(cmd.tau_ff),
+        )
+        if not servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, self._aid_list, self._ctrl_buf,
+                               self._ctrl):  # fmt: skip
+            ctrl = servo_ctrl(q_des, qd_des, tau_ff, kp, kd)
             raise SimulationError(
                 f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
                 float(self.data.time),
             )
-        self.data.ctrl[self._aid] = ctrl.reshape(-1)
 
     def _set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float) -> None:
         kp_a = kp.reshape(-1) if isinstance(kp, np.ndarray) else np.full(12, float(kp))
@@ -222,16 +242,17 @@ class MujocoSim:
             t_step: Time [s] at the start of the step just taken (the time MuJoCo's
                 warning names); default the data's time now.
         """
-        d = self.data
-        w = d.warning
-        t = float(d.time) if t_step is None else t_step
+        bad = state_check(
+            self._warning_number, self._warning_ids, self._qpos, self._root_q + 2, self._qvel,
+            self._nv_check,
+        )  # fmt: skip
+        if bad == 0:
+            return
+        t = float(self.data.time) if t_step is None else t_step
         for kind, name in self._warnings:
-            if w[kind].number > 0:
+            if self._warning_number[kind] > 0:
                 raise SimulationError(f"MuJoCo warning {name} at t = {t:.3f} s (divergence)", t)
-        if not math.isfinite(float(d.qpos[self._root_q + 2])) or not np.all(
-            np.isfinite(d.qvel[: self._root_v + 6])
-        ):
-            raise SimulationError(f"non-finite state at t = {t:.3f} s", t)
+        raise SimulationError(f"non-finite state at t = {t:.3f} s", t)
 
     def observe(self) -> Observation:
         """Sensor readings (with noise if configured) and the ground truth.
@@ -241,10 +262,13 @@ class MujocoSim:
         ``time``: a one-step sensor latency, as on a real robot. The ground truth
         is the state now.
         """
-        sd = self.data.sensordata.copy()  # one copy; the readings below are views of it
-        quat = sd[self._s_quat : self._s_quat + 4]
-        gyro = sd[self._s_gyro : self._s_gyro + 3]
-        acc = sd[self._s_acc : self._s_acc + 3]
+        sd = self._sd.copy()  # one copy; the readings below are views of it
+        a = self._s_quat
+        quat = sd[a : a + 4]
+        a = self._s_gyro
+        gyro = sd[a : a + 3]
+        a = self._s_acc
+        acc = sd[a : a + 3]
         q = sd[self._qsl].reshape(4, 3) if self._qsl is not None else sd[self._s_qpos].reshape(4, 3)
         qd = (
             sd[self._vsl].reshape(4, 3) if self._vsl is not None else sd[self._s_qvel].reshape(4, 3)
@@ -263,7 +287,7 @@ class MujocoSim:
                 half = r.normal(0.0, nz.orientation, 3) / 2.0
                 dq = np.array((1.0, *half))
                 quat = _quat_mul(quat, dq / np.linalg.norm(dq))
-        return Observation(self.time, quat, gyro, acc, q, qd, touch, self.truth())
+        return Observation(float(self.data.time), quat, gyro, acc, q, qd, touch, self.truth())
 
     def truth(self) -> BodyState:
         """Ground-truth trunk state from the free joint.
@@ -271,11 +295,13 @@ class MujocoSim:
         MuJoCo's free joint: qvel[0:3] is the linear velocity in the world frame,
         qvel[3:6] the angular velocity in the body frame (checked in the tests).
         """
-        d = self.data
         a, v = self._root_q, self._root_v
-        qp = d.qpos[a : a + 7].copy()
-        qv = d.qvel[v : v + 6].copy()
-        return BodyState(qp[:3], qv[:3], quat_to_matrix(qp[3:]), qv[3:])
+        qp = self._qpos[a : a + 7].copy()
+        qv = self._qvel[v : v + 6].copy()
+        R = np.empty((3, 3))
+        if not quat_to_matrix_into(qp[3:], R):
+            raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
+        return BodyState(qp[:3], qv[:3], R, qv[3:])
 
     def contacts(self) -> np.ndarray:
         """(4,) bool: which feet touch the floor now."""
@@ -298,6 +324,62 @@ class MujocoSim:
             np.array(d.qvel[self._dadr]),
             np.array(d.actuator_force[self._aid]),
         )
+
+
+def _joint_array(x: object) -> np.ndarray:
+    """A per-joint value as a float (4, 3) array (no copy when it already is one)."""
+    if isinstance(x, np.ndarray) and x.dtype == np.float64 and x.shape == (4, 3):
+        return x
+    return np.broadcast_to(np.asarray(x, dtype=float), (4, 3))
+
+
+@kernel
+def servo_ctrl_into(
+    q_des: np.ndarray,
+    qd_des: np.ndarray,
+    tau_ff: np.ndarray,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    actuator: np.ndarray,
+    buf: np.ndarray,
+    ctrl: np.ndarray,
+) -> bool:
+    """:func:`~quadvmc.sim.mjcf.servo_ctrl` for the (4, 3) joints, written to ``ctrl``.
+
+    ``ctrl[actuator[k]] = kp q_des + kd qd_des + tau_ff`` of joint k (row-major), through
+    ``buf`` (12,): nothing is written, and False returned, if any value is not finite.
+    """
+    total = 0.0
+    for i in range(4):
+        for j in range(3):
+            v = kp[i, j] * q_des[i, j] + kd[i, j] * qd_des[i, j] + tau_ff[i, j]
+            buf[3 * i + j] = v
+            total += v
+    if not math.isfinite(total):
+        return False
+    for k in range(12):
+        ctrl[actuator[k]] = buf[k]
+    return True
+
+
+@kernel
+def state_check(
+    warning_number: np.ndarray,
+    warning_ids: np.ndarray,
+    qpos: np.ndarray,
+    z_adr: int,
+    qvel: np.ndarray,
+    nv: int,
+) -> int:
+    """0 if the state is sound: none of the watched MuJoCo warnings has fired and the
+    trunk height ``qpos[z_adr]`` and ``qvel[:nv]`` are finite; 1 otherwise."""
+    for k in warning_ids:
+        if warning_number[k] > 0:
+            return 1
+    total = qpos[z_adr]
+    for i in range(nv):
+        total += qvel[i]
+    return 0 if math.isfinite(total) else 1
 
 
 def _as_slice(idx: np.ndarray) -> slice | None:
