@@ -68,6 +68,7 @@ Stance profiles
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TypeGuard
 
@@ -75,6 +76,7 @@ import numpy as np
 import numpy.typing as npt
 
 from quadvmc.errors import ParameterError, as_array, check_nonnegative, check_positive
+from quadvmc.jit import kernel
 from quadvmc.params import LEG_NAMES, RobotParams
 
 STANCE_PROFILES: tuple[str, ...] = ("cycloid", "linear", "blend")
@@ -213,19 +215,18 @@ def compound_cycloid_swing(
     T_m = check_positive("T_m", T_m)
     S = check_nonnegative("S", S)
     H = check_nonnegative("H", H)
-    r = _time_array(t, T_m) / T_m
-    w = _TWO_PI * r
-    x = S * (r - np.sin(w) / _TWO_PI) - 0.5 * S
-    x_dot = S / T_m * (1.0 - np.cos(w))
-    x_ddot = _TWO_PI * S / T_m**2 * np.sin(w)
-    s2 = np.sin(2.0 * w)
-    c2 = np.cos(2.0 * w)
-    first = r <= 0.5
-    z = np.where(first, 2.0 * H * (r - s2 / _FOUR_PI), 2.0 * H * (1.0 - r + s2 / _FOUR_PI))
-    sign = np.where(first, 1.0, -1.0)
-    z_dot = sign * 2.0 * H / T_m * (1.0 - c2)
-    z_ddot = sign * 2.0 * _FOUR_PI * H / T_m**2 * s2
-    return x, z, x_dot, z_dot, x_ddot, z_ddot
+    u = _time_array(t, T_m)
+    c, cd, cdd = _elementwise(cycloid, u, T_m)
+    z, z_dot, z_ddot = _elementwise(cycloid_lift, u, T_m, H)
+    return S * c - 0.5 * S, z, S * cd, z_dot, S * cdd, z_ddot
+
+
+def _elementwise(
+    fn: Callable[..., tuple[float, float, float]], u: np.ndarray, *args: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A scalar kernel returning three floats, applied to every element of u."""
+    vals = np.array([fn(x, *args) for x in u.ravel().tolist()], dtype=float).reshape(-1, 3)
+    return vals[:, 0].reshape(u.shape), vals[:, 1].reshape(u.shape), vals[:, 2].reshape(u.shape)
 
 
 def cycloid_stance(
@@ -254,13 +255,10 @@ def cycloid_stance(
     """
     T_st = check_positive("T_st", T_st)
     S = check_nonnegative("S", S)
-    r = _time_array(t, T_st) / T_st
-    w = _TWO_PI * r
-    zero = np.zeros_like(r)
-    x = -S * (r - np.sin(w) / _TWO_PI) + 0.5 * S
-    x_dot = -S / T_st * (1.0 - np.cos(w))
-    x_ddot = -_TWO_PI * S / T_st**2 * np.sin(w)
-    return x, zero, x_dot, zero.copy(), x_ddot, zero.copy()
+    u = _time_array(t, T_st)
+    c, cd, cdd = _elementwise(cycloid, u, T_st)
+    zero = np.zeros_like(u)
+    return -S * c + 0.5 * S, zero, -S * cd, zero.copy(), -S * cdd, zero.copy()
 
 
 def linear_stance(
@@ -384,6 +382,151 @@ def world_to_body(T_ws: npt.ArrayLike, p_w: npt.ArrayLike) -> np.ndarray:
     return (p - T[:3, 3]) @ R
 
 
+# ---------------------------------------------------------------------- kernels
+# The trot's closed forms, written once (compiled by quadvmc.jit). A gait is described
+# to them by TrotGait's parameter vector g (GAIT_PARAM_SIZE,): half-cycle time T_m [s],
+# stand time [s], the stance profile's cycloid share alpha, the stance z_rel -S0 [m],
+# the ramp table's length n, the body x at its end [m], S [m] and the steady row
+# (A, H, x0, x_lo, W) [m]; and its ramp table (n, 6) of rows (X_k, A_k, H_k, x0, x_lo, W).
+
+GAIT_PARAM_SIZE = 12
+"""Length of TrotGait's kernel parameter vector."""
+
+
+@kernel
+def trot_half(g: np.ndarray, t: float) -> tuple[int, float]:
+    """Half-cycle index k and time u [s] in it at time t [s]; k = -1 while standing."""
+    tau = t - g[1]
+    if tau < 0.0:
+        return -1, 0.0
+    T = g[0]
+    k = int(tau // T)
+    u = tau - k * T
+    if u < 0.0:
+        u = 0.0
+    elif u > T:
+        u = T
+    return k, u
+
+
+@kernel
+def trot_row(
+    g: np.ndarray, table: np.ndarray, k: int
+) -> tuple[float, float, float, float, float, float]:
+    """Row (X_k, A_k, H_k, x0, x_lo, W) of half cycle k >= 0 (steady beyond the table)."""
+    n = table.shape[0]
+    if k < n:
+        return table[k, 0], table[k, 1], table[k, 2], table[k, 3], table[k, 4], table[k, 5]
+    return g[5] + (k - n) * g[6], g[7], g[8], g[9], g[10], g[11]
+
+
+@kernel
+def trot_body_profile(g: np.ndarray, u: float) -> tuple[float, float, float]:
+    """Normalised body advance b(u) in [0, 1] in a half cycle and its derivatives.
+
+    b(u) = u/T - alpha sin(2 pi u/T) / (2 pi): eq. (44)'s cycloid for alpha = 1, a
+    constant speed for alpha = 0.
+    """
+    T = g[0]
+    a = g[2]
+    if a == 0.0:
+        return u / T, 1.0 / T, 0.0
+    w = _TWO_PI * u / T
+    return (
+        u / T - a * math.sin(w) / _TWO_PI,
+        (1.0 - a * math.cos(w)) / T,
+        a * _TWO_PI * math.sin(w) / T**2,
+    )
+
+
+@kernel
+def cycloid(u: float, T: float) -> tuple[float, float, float]:
+    """The compound cycloid c = u/T - sin(2 pi u/T) / (2 pi) of eq. (42) and (44), for
+    a time u in [0, T] [s] of a segment of duration T [s], and its derivatives
+    dc/du [1/s], d2c/du2 [1/s^2]. It runs from 0 to 1 with zero velocity and
+    acceleration at both ends."""
+    w = _TWO_PI * u / T
+    sw, cw = math.sin(w), math.cos(w)
+    return u / T - sw / _TWO_PI, (1.0 - cw) / T, _TWO_PI * sw / (T * T)
+
+
+@kernel
+def cycloid_lift(u: float, T: float, H: float) -> tuple[float, float, float]:
+    """The swing's lift z [m] of eq. (43) at a time u in [0, T] [s] of a swing of
+    duration T [s] and height H [m], with dz/du [m/s] and d2z/du2 [m/s^2]: with
+    r = u/T, 2 H (r - sin(4 pi r) / (4 pi)) up to r = 1/2, then
+    2 H (1 - r + sin(4 pi r) / (4 pi)) (0 -> H -> 0)."""
+    w = _TWO_PI * u / T
+    sw, cw = math.sin(w), math.cos(w)
+    s2, c2 = 2.0 * sw * cw, cw * cw - sw * sw  # sin, cos of 2w
+    r = u / T
+    if r <= 0.5:
+        return (
+            2.0 * H * (r - s2 / _FOUR_PI),
+            2.0 * H / T * (1.0 - c2),
+            2.0 * _FOUR_PI * H / (T * T) * s2,
+        )
+    return (
+        2.0 * H * (1.0 - r + s2 / _FOUR_PI),
+        -2.0 * H / T * (1.0 - c2),
+        -2.0 * _FOUR_PI * H / (T * T) * s2,
+    )
+
+
+@kernel
+def trot_targets(
+    g: np.ndarray, table: np.ndarray, hips: np.ndarray, t: float, out: np.ndarray
+) -> int:
+    """Planned feet in {h} at time t [s] into out (3, 4, 3): positions [m], velocities
+    [m/s], accelerations [m/s^2], legs in LEG_NAMES order (:meth:`TrotGait.foot_targets`).
+
+    Implements eq. (42)-(44) with the hip offset and the ramp (module docstring): the
+    stance pair at x0 - A b(u), the swing pair on the world compound cycloid over W
+    less the body advance, lifted by eq. (43). Returns the half cycle k (-1 standing).
+    """
+    k, u = trot_half(g, t)
+    z0 = g[3]
+    if k < 0:
+        for i in range(4):
+            out[0, i, 0] = hips[i, 0]
+            out[0, i, 1] = hips[i, 1]
+            out[0, i, 2] = hips[i, 2] + z0
+            for j in range(3):
+                out[1, i, j] = 0.0
+                out[2, i, j] = 0.0
+        return k
+    _, A, H, x0, x_lo, W = trot_row(g, table, k)
+    b, bd, bdd = trot_body_profile(g, u)
+    T = g[0]
+    # stance pair: x = x0 - A b(u)
+    st_x, st_v, st_a = x0 - A * b, -A * bd, -A * bdd
+    # swing pair: world compound cycloid over W minus the body advance
+    c, cd, cdd = cycloid(u, T)
+    sw_x, sw_v, sw_a = x_lo + W * c - A * b, W * cd - A * bd, W * cdd - A * bdd
+    z, zd, zdd = cycloid_lift(u, T, H)
+    if k % 2 == 0:  # RF (0) and LH (2) swing in even half cycles
+        xa, va, aa, za, zva, zaa = sw_x, sw_v, sw_a, z0 + z, zd, zdd  # RF, LH
+        xb, vb, ab, zb, zvb, zab = st_x, st_v, st_a, z0, 0.0, 0.0  # LF, RH
+    else:
+        xa, va, aa, za, zva, zaa = st_x, st_v, st_a, z0, 0.0, 0.0
+        xb, vb, ab, zb, zvb, zab = sw_x, sw_v, sw_a, z0 + z, zd, zdd
+    for i in range(4):
+        if i == 0 or i == 2:
+            x, v, a, zz, zv, za_ = xa, va, aa, za, zva, zaa
+        else:
+            x, v, a, zz, zv, za_ = xb, vb, ab, zb, zvb, zab
+        out[0, i, 0] = hips[i, 0] + x
+        out[0, i, 1] = hips[i, 1]
+        out[0, i, 2] = hips[i, 2] + zz
+        out[1, i, 0] = v
+        out[1, i, 1] = 0.0
+        out[1, i, 2] = zv
+        out[2, i, 0] = a
+        out[2, i, 1] = 0.0
+        out[2, i, 2] = za_
+    return k
+
+
 # ------------------------------------------------------------------------- gait
 def _smoothstep(x: float) -> float:
     x = min(1.0, max(0.0, x))
@@ -422,11 +565,6 @@ class TrotGait:
         )
         self._hips = [tuple(float(v) for v in robot.hip_position(leg)) for leg in LEG_NAMES]
         self._z_stance = -gait.stance_height
-        self._stand_targets = (
-            np.array([(x, y, z + self._z_stance) for x, y, z in self._hips]),
-            np.zeros((4, 3)),
-            np.zeros((4, 3)),
-        )
         idx = {leg: i for i, leg in enumerate(LEG_NAMES)}
         self._swing_idx = tuple(
             tuple(idx[leg] for leg in pair) for pair in SWING_PAIRS
@@ -467,41 +605,26 @@ class TrotGait:
         self._X_end = X  # body position at the start of half cycle n
         self._steady = (S, H, 0.5 * S, -0.5 * S, 2.0 * S)
         self._S = S
+        self.kernel_table = np.array(table, dtype=float).reshape(n, 6)
+        self.kernel_params = np.array(
+            (T, gait.stand_time, self._alpha, self._z_stance, n, X, S, *self._steady), dtype=float
+        )
+        self.kernel_hips = np.array(self._hips, dtype=float)
 
     # ------------------------------------------------------------ internals
     def _half(self, t: float) -> tuple[int, float] | None:
         """Half-cycle index k and time u in it, or None while standing."""
         if not (0.0 <= t < math.inf):
             raise ParameterError("t", t, "expected a finite time >= 0 [s]")
-        tau = t - self._stand
-        if tau < 0.0:
-            return None
-        k = int(tau // self._T_half)
-        u = tau - k * self._T_half
-        if u < 0.0:
-            u = 0.0
-        elif u > self._T_half:
-            u = self._T_half
-        return k, u
+        k, u = trot_half(self.kernel_params, t)
+        return None if k < 0 else (k, u)
 
     def _row(self, k: int) -> tuple[float, float, float, float, float, float]:
-        if k < self._n_table:
-            return self._table[k]
-        A, H, x0, x_lo, W = self._steady
-        return (self._X_end + (k - self._n_table) * self._S, A, H, x0, x_lo, W)
+        return trot_row(self.kernel_params, self.kernel_table, k)
 
     def _body_profile(self, u: float) -> tuple[float, float, float]:
         """Normalised body advance b(u) in [0, 1] and its derivatives."""
-        T = self._T_half
-        a = self._alpha
-        if a == 0.0:
-            return u / T, 1.0 / T, 0.0
-        w = _TWO_PI * u / T
-        return (
-            u / T - a * math.sin(w) / _TWO_PI,
-            (1.0 - a * math.cos(w)) / T,
-            a * _TWO_PI * math.sin(w) / T**2,
-        )
+        return trot_body_profile(self.kernel_params, u)
 
     # -------------------------------------------------------------- queries
     @property
@@ -553,54 +676,10 @@ class TrotGait:
         Raises:
             ParameterError: For a negative or non-finite t.
         """
-        h = self._half(t)
-        if h is None:
-            p, v, a = self._stand_targets
-            return p.copy(), v.copy(), a.copy()
-        k, u = h
-        _, A, H, x0, x_lo, W = self._row(k)
-        b, bd, bdd = self._body_profile(u)
-        T = self._T_half
-        # stance pair: x = x0 - A b(u)
-        st_x, st_v, st_a = x0 - A * b, -A * bd, -A * bdd
-        # swing pair: world compound cycloid over W minus the body advance
-        w = _TWO_PI * u / T
-        sw, cw = math.sin(w), math.cos(w)
-        c, cd, cdd = u / T - sw / _TWO_PI, (1.0 - cw) / T, _TWO_PI * sw / (T * T)
-        sw_x, sw_v, sw_a = x_lo + W * c - A * b, W * cd - A * bd, W * cdd - A * bdd
-        s2, c2 = 2.0 * sw * cw, cw * cw - sw * sw  # sin, cos of 2w
-        r = u / T
-        if r <= 0.5:
-            z, zd, zdd = (
-                2.0 * H * (r - s2 / _FOUR_PI),
-                2.0 * H / T * (1.0 - c2),
-                2.0 * _FOUR_PI * H / (T * T) * s2,
-            )
-        else:
-            z, zd, zdd = (
-                2.0 * H * (1.0 - r + s2 / _FOUR_PI),
-                -2.0 * H / T * (1.0 - c2),
-                -2.0 * _FOUR_PI * H / (T * T) * s2,
-            )
-        z0 = self._z_stance
-        swing_first = k % 2 == 0  # RF (0) and LH (2) swing in even half cycles
-        if swing_first:
-            xa, va, aa, za, zva, zaa = sw_x, sw_v, sw_a, z0 + z, zd, zdd  # RF, LH
-            xb, vb, ab, zb, zvb, zab = st_x, st_v, st_a, z0, 0.0, 0.0  # LF, RH
-        else:
-            xa, va, aa, za, zva, zaa = st_x, st_v, st_a, z0, 0.0, 0.0
-            xb, vb, ab, zb, zvb, zab = sw_x, sw_v, sw_a, z0 + z, zd, zdd
-        h0, h1, h2, h3 = self._hips
-        out = np.array(
-            (
-                h0[0] + xa, h0[1], h0[2] + za,
-                h1[0] + xb, h1[1], h1[2] + zb,
-                h2[0] + xa, h2[1], h2[2] + za,
-                h3[0] + xb, h3[1], h3[2] + zb,
-                va, 0.0, zva, vb, 0.0, zvb, va, 0.0, zva, vb, 0.0, zvb,
-                aa, 0.0, zaa, ab, 0.0, zab, aa, 0.0, zaa, ab, 0.0, zab,
-            )
-        ).reshape(3, 4, 3)  # fmt: skip
+        if not (0.0 <= t < math.inf):
+            raise ParameterError("t", t, "expected a finite time >= 0 [s]")
+        out = np.empty((3, 4, 3))
+        trot_targets(self.kernel_params, self.kernel_table, self.kernel_hips, t, out)
         return out[0], out[1], out[2]
 
     def body_position(self, t: float) -> float:

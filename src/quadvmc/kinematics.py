@@ -25,7 +25,6 @@ Two code paths compute the same quantities:
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -98,7 +97,7 @@ def leg_pj(P: np.ndarray, t1: float, t2: float, t3: float) -> tuple[float, ...]:
 @kernel
 def leg_ik(
     P: np.ndarray, x: float, y: float, z: float, flip: bool
-) -> tuple[float, float, float, float]:
+) -> tuple[float, float, float, float, bool]:
     """Analytic inverse kinematics of one foot target (eq. 9-10, corrected).
 
     theta_1 = atan2(-m dy, -dz) (``flip``: the other hip branch atan2(m dy, dz), the
@@ -112,9 +111,9 @@ def leg_ik(
         flip: Take the hip branch theta_1 + pi.
 
     Returns:
-        (t1, t2, t3 [rad], d [m]) with d the distance of the target from the thigh
-        joint: the angles are meaningful only if |l2 - l3| <= d <= l2 + l3 (within
-        :data:`REACH_TOL`).
+        (t1, t2, t3 [rad], d [m], reachable): d is the distance of the target from the
+        thigh joint; the angles are meaningful only if it is reachable,
+        |l2 - l3| <= d <= l2 + l3 within :data:`REACH_TOL`.
     """
     dx, dy, dz = x - P[0], y - P[1], z - P[2]
     l1, l2, l3, m = P[3], P[4], P[5], P[6]
@@ -139,7 +138,7 @@ def leg_ik(
         t2 += 2.0 * math.pi
     elif t2 > math.pi:
         t2 -= 2.0 * math.pi
-    return t1, t2, t3, d
+    return t1, t2, t3, d, not (d > P[10] + REACH_TOL or d < P[9] - REACH_TOL)
 
 
 @kernel
@@ -194,11 +193,15 @@ def leg_pj_batch(P: np.ndarray, theta: np.ndarray, p: np.ndarray, J: np.ndarray)
 
 @kernel
 def leg_ik_batch(P: np.ndarray, targets: np.ndarray, flip: bool, out: np.ndarray) -> None:
-    """:func:`leg_ik` for N targets (N, 3): into out (N, 4) = (t1, t2, t3, d) per row."""
+    """:func:`leg_ik` for N targets (N, 3): into out (N, 5), rows (t1, t2, t3, d,
+    1.0 if reachable else 0.0)."""
     for k in range(targets.shape[0]):
-        v = leg_ik(P, targets[k, 0], targets[k, 1], targets[k, 2], flip)
-        for i in range(4):
-            out[k, i] = v[i]
+        t1, t2, t3, d, ok = leg_ik(P, targets[k, 0], targets[k, 1], targets[k, 2], flip)
+        out[k, 0] = t1
+        out[k, 1] = t2
+        out[k, 2] = t3
+        out[k, 3] = d
+        out[k, 4] = 1.0 if ok else 0.0
 
 
 def _theta3(theta: object) -> tuple[float, float, float]:
@@ -420,16 +423,10 @@ class LegKinematics:
         Raises:
             FootUnreachable: The target is out of the leg's reach.
         """
-        t1, t2, t3, d = leg_ik(self.kernel_params, x, y, z, flip)
-        if self.out_of_reach(d):
+        t1, t2, t3, d, ok = leg_ik(self.kernel_params, x, y, z, flip)
+        if not ok:
             raise FootUnreachable(self.name, d, self.reach)
         return t1, t2, t3
-
-    def out_of_reach(self, d: Any) -> Any:
-        """Whether targets at distance d [m] (a float or an array) from the thigh joint
-        are out of reach, |l2 - l3| <= d <= l2 + l3 within :data:`REACH_TOL`."""
-        lo, hi = self.reach
-        return (d > hi + REACH_TOL) | (d < lo - REACH_TOL)
 
     # ------------------------------------------------------------- batched
     def foot_position_batch(self, theta: object) -> np.ndarray:
@@ -482,10 +479,9 @@ class LegKinematics:
         self, P: np.ndarray, flip: bool, check_limits: bool, limit_tol: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Vectorised IK of one hip branch: (angles, unreachable, out of limits, distance)."""
-        res = np.empty((len(P), 4))
+        res = np.empty((len(P), 5))
         leg_ik_batch(self.kernel_params, np.ascontiguousarray(P), flip, res)
-        out, dist = res[:, :3].copy(), res[:, 3]
-        bad_reach = self.out_of_reach(dist)
+        out, dist, bad_reach = res[:, :3].copy(), res[:, 3], res[:, 4] == 0.0
         bad_lim = np.zeros(len(P), dtype=bool)
         if check_limits:
             lim = self.limits

@@ -9,11 +9,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadvmc.errors import FootUnreachable, ParameterError, check_nonnegative
+from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import EstimatorParams, LegOdometryEstimator
 from quadvmc.gait import TrotGait, homogeneous_transform, world_to_body
 from quadvmc.interface import BodyState, Observation
-from quadvmc.kinematics import LegKinematics
+from quadvmc.jit import kernel
+from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.params import LEG_NAMES, RobotParams
 
 FOOT_FRAMES = ("planned", "measured-attitude")
@@ -132,6 +133,55 @@ def foot_force_torques(
     )
 
 
+@kernel
+def swing_to_ground_into(
+    p_h: np.ndarray, stance: np.ndarray, legs: np.ndarray, q: np.ndarray, limit: float
+) -> None:
+    """Raise the swing feet of p_h (4, 3) [m] by the stance legs' measured sag, in place.
+
+    The sag is the mean height [m] of the stance feet in {s} (forward kinematics of
+    the measured angles q (4, 3), :func:`leg_pj`) above their planned height, clipped
+    to +-limit [m]; nothing changes while every foot is in stance.
+
+    Args:
+        p_h: Planned feet (4, 3) in {h} [m].
+        stance: Planned stance (4,) bool.
+        legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
+        q: Measured joint angles (4, 3) [rad].
+        limit: Largest correction [m].
+    """
+    sag = 0.0
+    n = 0
+    for i in range(4):
+        if stance[i]:
+            sag += leg_pj(legs[i], q[i, 0], q[i, 1], q[i, 2])[2] - p_h[i, 2]
+            n += 1
+    if n == 4 or n == 0:
+        return
+    sag = max(-limit, min(limit, sag / n))
+    for i in range(4):
+        if not stance[i]:
+            p_h[i, 2] += sag
+
+
+@kernel
+def legs_ik_or_hold(
+    legs: np.ndarray, targets: np.ndarray, hold: np.ndarray, out: np.ndarray
+) -> int:
+    """Joint angles (4, 3) [rad] into out by :func:`leg_ik` of each target (4, 3) in {s}
+    [m]; an unreachable target keeps that leg at ``hold`` (4, 3) [rad]. Returns how
+    many were unreachable."""
+    missed = 0
+    for i in range(4):
+        t1, t2, t3, _, ok = leg_ik(legs[i], targets[i, 0], targets[i, 1], targets[i, 2], False)
+        if ok:
+            out[i, 0], out[i, 1], out[i, 2] = t1, t2, t3
+        else:
+            out[i, 0], out[i, 1], out[i, 2] = hold[i, 0], hold[i, 1], hold[i, 2]
+            missed += 1
+    return missed
+
+
 class PlannedTrot:
     """The planned trot (eq. 42-47) as joint set-points, by analytic IK per leg.
 
@@ -151,6 +201,7 @@ class PlannedTrot:
         self.foot_frame = foot_frame
         self.swing_to_ground = swing_to_ground
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
+        self.kernel_legs = np.array([leg.kernel_params for leg in self.legs])
         self._q_prev: np.ndarray | None = None
         self._t_prev = 0.0
 
@@ -173,16 +224,10 @@ class PlannedTrot:
             p_s = world_to_body(homogeneous_transform(R, np.zeros(3)), p_h)
         else:
             p_s = p_h
-        targets = p_s.tolist()
-        rows: list[tuple[float, float, float]] = []
-        for i, leg in enumerate(self.legs):
-            try:
-                rows.append(leg.ik_scalar(*targets[i]))
-            except FootUnreachable:
-                # keep the last reachable set-point rather than stopping the robot
-                prev = self._q_prev[i] if self._q_prev is not None else q_meas[i]
-                rows.append(tuple(prev.tolist()))
-        q_des = np.array(rows)
+        # keep the last reachable set-point rather than stopping the robot
+        hold = self._q_prev if self._q_prev is not None else q_meas
+        q_des = np.empty((4, 3))
+        legs_ik_or_hold(self.kernel_legs, p_s, hold, q_des)
         dt = t - self._t_prev
         if self._q_prev is None or dt <= 0:
             qd_des = np.zeros((4, 3))
@@ -204,15 +249,8 @@ class PlannedTrot:
         stance = self.gait.in_stance(t)
         if stance.all():
             return p_h
-        qq = q_meas.tolist()
-        sag, n = 0.0, 0
-        for i, leg in enumerate(self.legs):
-            if stance[i]:
-                sag += leg.pj_scalar(*qq[i])[2] - float(p_h[i, 2])
-                n += 1
-        sag = max(-SAG_LIMIT, min(SAG_LIMIT, sag / n))
         out = p_h.copy()
-        out[~stance, 2] += sag
+        swing_to_ground_into(out, stance, self.kernel_legs, q_meas, SAG_LIMIT)
         return out
 
     def trusted_stance(
