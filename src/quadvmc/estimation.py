@@ -25,7 +25,7 @@ import numpy as np
 from quadvmc.errors import ParameterError
 from quadvmc.interface import BodyState, Observation, rpy_from_matrix
 from quadvmc.jit import kernel
-from quadvmc.kinematics import LegKinematics
+from quadvmc.kinematics import LegKinematics, leg_pj
 from quadvmc.params import LEG_NAMES, RobotParams
 
 __all__ = [
@@ -128,8 +128,135 @@ class EstimatorParams:
             )
 
 
+ESTIMATOR_STATE_SIZE = 11
+"""Length of the estimator's state vector: p (3) [m], v (3) [m/s], accelerometer bias
+(3) [m/s^2], time of the last update [s], 1.0 once updated."""
+
+ESTIMATOR_PARAM_SIZE = 8
+"""Length of the estimator's kernel parameters: velocity time constant [s], gravity
+[m/s^2], rolling feet (1/0), foot radius [m], height observer on (1/0), its bandwidth
+[rad/s], bias estimate on (1/0), its time constant [s]."""
+
+
+@kernel
+def estimator_update(
+    state: np.ndarray,
+    params: np.ndarray,
+    legs: np.ndarray,
+    R: np.ndarray,
+    gyro: np.ndarray,
+    acc: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    stance: np.ndarray,
+    t: float,
+) -> None:
+    """One update of :class:`LegOdometryEstimator`, in place on ``state``.
+
+    Leg odometry: each still stance foot gives the body velocity v = -R (omega x p +
+    J theta_dot) (with the rolling foot's correction), blended with the integrated
+    accelerometer by a complementary filter with a bias estimate; the height from the
+    stance feet, through the height observer (module docstring).
+
+    Args:
+        state: (ESTIMATOR_STATE_SIZE,) state, updated.
+        params: (ESTIMATOR_PARAM_SIZE,) settings.
+        legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
+        R: Body orientation R_ws (3, 3).
+        gyro: Angular velocity (3,) in {s} [rad/s].
+        acc: Specific force (3,) in {s} [m/s^2].
+        q: Joint angles (4, 3) [rad].
+        qd: Joint velocities (4, 3) [rad/s].
+        stance: (4,) bool, the feet taken to be still on the ground.
+        t: Time of the readings [s].
+    """
+    r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
+    r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
+    r20, r21, r22 = R[2, 0], R[2, 1], R[2, 2]
+    wx, wy, wz = gyro[0], gyro[1], gyro[2]
+    first = state[10] == 0.0
+    dt = 0.0 if first else t - state[9]
+    state[9] = t
+    state[10] = 1.0
+    radius = params[3]
+    vx = vy = vz = 0.0
+    z_sum = 0.0
+    n = 0
+    for i in range(4):
+        if not stance[i]:
+            continue
+        P = legs[i]
+        px, py, pz, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg_pj(
+            P, q[i, 0], q[i, 1], q[i, 2]
+        )
+        a, b, c = qd[i, 0], qd[i, 1], qd[i, 2]
+        # foot velocity relative to the trunk, in {s}: omega x p + J qd
+        ux = wy * pz - wz * py + j00 * a + j01 * b + j02 * c
+        uy = wz * px - wx * pz + j10 * a + j11 * b + j12 * c
+        uz = wx * py - wy * px + j20 * a + j21 * b + j22 * c
+        # the foot is still in {w}: v_body = -R u
+        vx -= r00 * ux + r01 * uy + r02 * uz
+        vy -= r10 * ux + r11 * uy + r12 * uz
+        vz -= r20 * ux + r21 * uy + r22 * uz
+        if params[2] != 0.0:
+            # ... or rather its contact point is: the centre moves with the
+            # calf's angular velocity, omega_calf x (0, 0, r) in {w}
+            t1 = q[i, 0]
+            bc = b + c
+            ox = wx - P[6] * a
+            oy = wy - P[7] * math.cos(t1) * bc
+            oz = wz + P[7] * P[6] * math.sin(t1) * bc
+            owx = r00 * ox + r01 * oy + r02 * oz
+            owy = r10 * ox + r11 * oy + r12 * oz
+            vx += owy * radius
+            vy -= owx * radius
+        z_sum -= r20 * px + r21 * py + r22 * pz
+        n += 1
+    ax, ay, az = acc[0], acc[1], acc[2]
+    aw0 = r00 * ax + r01 * ay + r02 * az
+    aw1 = r10 * ax + r11 * ay + r12 * az
+    aw2 = r20 * ax + r21 * ay + r22 * az - params[1]
+    v0, v1, v2 = state[3], state[4], state[5]
+    vz_prev = v2
+    b0, b1, b2 = state[6], state[7], state[8]
+    # the accelerometer, less its estimated bias, predicts the velocity
+    p0, p1, p2 = v0 + (aw0 - b0) * dt, v1 + (aw1 - b1) * dt, v2 + (aw2 - b2) * dt
+    if n > 0:
+        k = 1.0 / n
+        if dt > 0:
+            alpha = min(1.0, dt / params[0])
+            e0, e1, e2 = vx * k - p0, vy * k - p1, vz * k - p2
+            v0, v1, v2 = p0 + alpha * e0, p1 + alpha * e1, p2 + alpha * e2
+            if params[6] != 0.0:
+                g = alpha / params[7]
+                state[6], state[7], state[8] = b0 - g * e0, b1 - g * e1, b2 - g * e2
+        else:
+            v0, v1, v2 = vx * k, vy * k, vz * k
+    elif dt > 0:
+        v0, v1, v2 = p0, p1, p2
+    x, y, z = state[0], state[1], state[2]
+    if params[4] != 0.0 and not first:
+        # height observer: z, vz from the accelerometer, corrected by kinematics
+        w = params[5]
+        z_pred = z + vz_prev * dt + 0.5 * (aw2 - b2) * dt * dt
+        vz_pred = vz_prev + (aw2 - b2) * dt
+        if n > 0:
+            e = z_sum / n + radius - z_pred
+            z, v2 = z_pred + min(1.0, 2.0 * w * dt) * e, vz_pred + w * w * dt * e
+        else:
+            z, v2 = z_pred, vz_pred
+    else:
+        z = z + v2 * dt
+        if n > 0:
+            z = z_sum / n + radius
+    state[3], state[4], state[5] = v0, v1, v2
+    state[0], state[1], state[2] = x + v0 * dt, y + v1 * dt, z
+
+
 class LegOdometryEstimator:
     """IMU + leg-kinematics body state estimator (see the module docstring).
+
+    The update is the kernel :func:`estimator_update` on a state vector.
 
     Args:
         robot: Robot parameters.
@@ -146,11 +273,25 @@ class LegOdometryEstimator:
         self.robot = robot
         self.params = params if params is not None else EstimatorParams()
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
-        p = (0.0, 0.0, 0.0) if p0 is None else tuple(float(v) for v in p0)
-        self.p_list: tuple[float, float, float] = (p[0], p[1], p[2])
-        self.v_list: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self.bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self._t_prev: float | None = None
+        self.kernel_legs = np.array([leg.kernel_params for leg in self.legs])
+        pp = self.params
+        hb, tb = pp.height_bandwidth, pp.bias_time_constant
+        self.kernel_params = np.array(
+            (
+                pp.velocity_time_constant,
+                pp.gravity,
+                1.0 if pp.rolling_feet else 0.0,
+                robot.foot_radius,
+                0.0 if hb is None else 1.0,
+                0.0 if hb is None else hb,
+                0.0 if tb is None else 1.0,
+                1.0 if tb is None else tb,
+            ),
+            dtype=float,
+        )
+        self.state = np.zeros(ESTIMATOR_STATE_SIZE)
+        if p0 is not None:
+            self.state[:3] = [float(v) for v in p0]
 
     def update(self, obs: Observation, stance: np.ndarray) -> BodyState:
         """Advance the estimate to the observation's time.
@@ -160,98 +301,37 @@ class LegOdometryEstimator:
             stance: (4,) bool, which feet are taken to be still on the ground.
         """
         R = quat_to_matrix(obs.quat)
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.ravel().tolist()
-        wx, wy, wz = obs.gyro.tolist()
-        first = self._t_prev is None
-        dt = 0.0 if self._t_prev is None else obs.t - self._t_prev
-        self._t_prev = obs.t
-        q = obs.q.tolist()
-        qd = obs.qd.tolist()
-        vx = vy = vz = 0.0
-        z_sum = 0.0
-        n = 0
-        flags = stance.tolist() if isinstance(stance, np.ndarray) else list(stance)
-        rolling = self.params.rolling_feet
-        radius = self.robot.foot_radius
-        for i, leg in enumerate(self.legs):
-            if not flags[i]:
-                continue
-            px, py, pz, j00, j01, j02, j10, j11, j12, j20, j21, j22 = leg.pj_scalar(*q[i])
-            a, b, c = qd[i]
-            # foot velocity relative to the trunk, in {s}: omega x p + J qd
-            ux = wy * pz - wz * py + j00 * a + j01 * b + j02 * c
-            uy = wz * px - wx * pz + j10 * a + j11 * b + j12 * c
-            uz = wx * py - wy * px + j20 * a + j21 * b + j22 * c
-            # the foot is still in {w}: v_body = -R u
-            vx -= r00 * ux + r01 * uy + r02 * uz
-            vy -= r10 * ux + r11 * uy + r12 * uz
-            vz -= r20 * ux + r21 * uy + r22 * uz
-            if rolling:
-                # ... or rather its contact point is: the centre moves with the
-                # calf's angular velocity, omega_calf x (0, 0, r) in {w}
-                t1 = q[i][0]
-                bc = b + c
-                ox = wx - leg.m * a
-                oy = wy - leg.iota * math.cos(t1) * bc
-                oz = wz + leg.iota * leg.m * math.sin(t1) * bc
-                owx = r00 * ox + r01 * oy + r02 * oz
-                owy = r10 * ox + r11 * oy + r12 * oz
-                vx += owy * radius
-                vy -= owx * radius
-            z_sum -= r20 * px + r21 * py + r22 * pz
-            n += 1
-        ax, ay, az = obs.acc.tolist()
-        a_w = (
-            r00 * ax + r01 * ay + r02 * az,
-            r10 * ax + r11 * ay + r12 * az,
-            r20 * ax + r21 * ay + r22 * az - self.params.gravity,
-        )
-        v0, v1, v2 = self.v_list
-        b0, b1, b2 = self.bias
-        # the accelerometer, less its estimated bias, predicts the velocity
-        p0, p1, p2 = v0 + (a_w[0] - b0) * dt, v1 + (a_w[1] - b1) * dt, v2 + (a_w[2] - b2) * dt
-        if n > 0:
-            k = 1.0 / n
-            if dt > 0:
-                tau = self.params.velocity_time_constant
-                alpha = min(1.0, dt / tau)
-                e0, e1, e2 = vx * k - p0, vy * k - p1, vz * k - p2
-                v0, v1, v2 = p0 + alpha * e0, p1 + alpha * e1, p2 + alpha * e2
-                tb = self.params.bias_time_constant
-                if tb is not None:
-                    g = alpha / tb
-                    self.bias = (b0 - g * e0, b1 - g * e1, b2 - g * e2)
-            else:
-                v0, v1, v2 = vx * k, vy * k, vz * k
-        elif dt > 0:
-            v0, v1, v2 = p0, p1, p2
-        x, y, z = self.p_list
-        w = self.params.height_bandwidth
-        if w is not None and not first:
-            # height observer: z, vz from the accelerometer, corrected by kinematics
-            vz_prev = self.v_list[2]
-            z_pred = z + vz_prev * dt + 0.5 * (a_w[2] - b2) * dt * dt
-            vz_pred = vz_prev + (a_w[2] - b2) * dt
-            if n > 0:
-                e = z_sum / n + self.robot.foot_radius - z_pred
-                z, v2 = z_pred + min(1.0, 2.0 * w * dt) * e, vz_pred + w * w * dt * e
-            else:
-                z, v2 = z_pred, vz_pred
-        else:
-            z = z + v2 * dt
-            if n > 0:
-                z = z_sum / n + self.robot.foot_radius
-        self.v_list = (v0, v1, v2)
-        x, y = x + v0 * dt, y + v1 * dt
-        self.p_list = (x, y, z)
-        return BodyState(np.array(self.p_list), np.array(self.v_list), R, obs.gyro)
+        s = self.state
+        estimator_update(
+            s, self.kernel_params, self.kernel_legs, R, obs.gyro, obs.acc, obs.q, obs.qd,
+            np.asarray(stance, dtype=bool), float(obs.t),
+        )  # fmt: skip
+        return BodyState(s[0:3].copy(), s[3:6].copy(), R, obs.gyro)
+
+    @property
+    def p_list(self) -> tuple[float, float, float]:
+        """Estimated CoM position in {w} [m], as floats."""
+        x, y, z = self.state[0:3].tolist()
+        return x, y, z
+
+    @property
+    def v_list(self) -> tuple[float, float, float]:
+        """Estimated CoM velocity in {w} [m/s], as floats."""
+        x, y, z = self.state[3:6].tolist()
+        return x, y, z
+
+    @property
+    def bias(self) -> tuple[float, float, float]:
+        """Estimated accelerometer bias in {w} [m/s^2]."""
+        x, y, z = self.state[6:9].tolist()
+        return x, y, z
 
     @property
     def p(self) -> np.ndarray:
         """Estimated CoM position (3,) in {w} [m]."""
-        return np.array(self.p_list)
+        return self.state[0:3].copy()
 
     @property
     def v(self) -> np.ndarray:
         """Estimated CoM velocity (3,) in {w} [m/s]."""
-        return np.array(self.v_list)
+        return self.state[3:6].copy()

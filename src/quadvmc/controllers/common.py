@@ -113,6 +113,7 @@ class StateSource:
         return [*s.v.tolist(), float(s.p[2])]
 
 
+@kernel
 def foot_force_torques(
     jac: Sequence[float], fx: float, fy: float, fz: float
 ) -> tuple[float, float, float]:
@@ -180,6 +181,29 @@ def legs_ik_or_hold(
             out[i, 0], out[i, 1], out[i, 2] = hold[i, 0], hold[i, 1], hold[i, 2]
             missed += 1
     return missed
+
+
+@kernel
+def stance_force_torques_into(
+    legs: np.ndarray, q: np.ndarray, feet: np.ndarray, fx: float, fy: float, fz: float,
+    out: np.ndarray,
+) -> None:  # fmt: skip
+    """:func:`foot_force_torques` of the force (fx, fy, fz) [N] in {s} on every foot of
+    ``feet`` (4,) bool, into out (4, 3) [N m]; zero for the other legs.
+
+    Args:
+        legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
+        q: Joint angles (4, 3) [rad].
+        feet: (4,) bool.
+        fx, fy, fz: The force [N] on the body at each of those feet, in {s}.
+        out: (4, 3) torques [N m], written.
+    """
+    for i in range(4):
+        if feet[i]:
+            jac = leg_pj(legs[i], q[i, 0], q[i, 1], q[i, 2])[3:]
+            out[i, 0], out[i, 1], out[i, 2] = foot_force_torques(jac, fx, fy, fz)
+        else:
+            out[i, 0] = out[i, 1] = out[i, 2] = 0.0
 
 
 class PlannedTrot:

@@ -35,7 +35,8 @@ from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.gait import GaitParams, TrotGait
 from quadvmc.interface import JointCommand, Observation, heading
-from quadvmc.kinematics import LegKinematics
+from quadvmc.jit import kernel
+from quadvmc.kinematics import LegKinematics, leg_pj
 from quadvmc.params import RobotParams
 
 LATE_SWING = 0.8
@@ -147,10 +148,18 @@ class VirtualSpringDamper:
             v_des: Desired CoM velocity (3,) [m/s].
             z_des: Desired CoM height [m].
         """
-        g = self.gains
-        lim = g.max_force
         vx, vy, vz = v.tolist()
         vdx, vdy, vdz = v_des.tolist()
+        return np.array(self.wrench_scalar(vx, vy, vz, z, vdx, vdy, vdz, z_des))
+
+    def wrench_scalar(
+        self, vx: float, vy: float, vz: float, z: float, vdx: float, vdy: float, vdz: float,
+        z_des: float,
+    ) -> tuple[float, float, float, float, float, float]:  # fmt: skip
+        """:meth:`wrench` of floats: velocity (vx, vy, vz) [m/s] and height z [m] against
+        their desired values; returns (m_x, m_y, m_z [N m], f_x, f_y, f_z [N])."""
+        g = self.gains
+        lim = g.max_force
         fx = -g.kd_x * (vx - vdx)
         fy = -g.kd_y * (vy - vdy)
         dz = z - z_des
@@ -159,7 +168,7 @@ class VirtualSpringDamper:
         fy = lim if fy > lim else (-lim if fy < -lim else fy)
         fz = lim if fz > lim else (-lim if fz < -lim else fz)
         # m = r x f with r = (0, 0, dz)
-        return np.array((-dz * fy, dz * fx, 0.0, fx, fy, fz))
+        return (-dz * fy, dz * fx, 0.0, fx, fy, fz)
 
     def leg_torques(
         self,
@@ -178,33 +187,69 @@ class VirtualSpringDamper:
             q: Joint angles (4, 3) [rad].
             stance: (4,) bool.
         """
-        flags = stance.tolist() if isinstance(stance, np.ndarray) else list(stance)
-        n = sum(1 for f in flags if f)
-        if n == 0:
-            return np.zeros((4, 3))
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R_ws.ravel().tolist()
-        inv_n = 1.0 / n
-        mx, my, mz, fxw, fyw, fzw = (v * inv_n for v in F_w.tolist())
-        # the wrench in {s}: R^T [m; f]
-        m0 = r00 * mx + r10 * my + r20 * mz
-        m1 = r01 * mx + r11 * my + r21 * mz
-        m2 = r02 * mx + r12 * my + r22 * mz
-        fx = r00 * fxw + r10 * fyw + r20 * fzw
-        fy = r01 * fxw + r11 * fyw + r21 * fzw
-        fz = r02 * fxw + r12 * fyw + r22 * fzw
-        qq = q.tolist() if isinstance(q, np.ndarray) else np.asarray(q, dtype=float).tolist()
-        out: list[float] = []
-        for i, leg in enumerate(legs):
-            if not flags[i]:
-                out += (0.0, 0.0, 0.0)
-                continue
-            t1, t2, t3 = qq[i]
-            a, b, c = foot_force_torques(leg.pj_scalar(t1, t2, t3)[3:], fx, fy, fz)
-            c1, s1 = math.cos(t1), math.sin(t1)
-            # angular Jacobian in {s}: hip (-m, 0, 0); thigh, calf R_x(-m t1)(0, -iota, 0)
-            m_w2 = -leg.iota * c1 * m1 + leg.iota * leg.m * s1 * m2
-            out += (a + leg.m * m0, b - m_w2, c - m_w2)
-        return np.array(out).reshape(4, 3)
+        out = np.empty((4, 3))
+        legs_p = np.array([leg.kernel_params for leg in legs])
+        vmc_leg_torques_into(
+            np.asarray(F_w, dtype=float), np.asarray(R_ws, dtype=float), legs_p,
+            np.asarray(q, dtype=float), np.asarray(stance, dtype=bool), out,
+        )  # fmt: skip
+        return out
+
+
+@kernel
+def vmc_leg_torques_into(
+    F_w: np.ndarray, R_ws: np.ndarray, legs: np.ndarray, q: np.ndarray, stance: np.ndarray,
+    out: np.ndarray,
+) -> None:  # fmt: skip
+    """Stance-leg joint torques (4, 3) [N m] realising F_w, into out (eq. 41).
+
+    The wrench [m; f] (6,) on the body in {w} is shared equally by the n stance legs
+    and taken into {s} (R_ws^T); each leg applies its force share at the foot,
+    tau = -J_v^T f / n (:func:`foot_force_torques`), and its moment share through the
+    foot's angular Jacobian in {s} (hip (-m, 0, 0); thigh and calf
+    R_x(-m t1)(0, -iota, 0)). Swing legs get zero.
+
+    Args:
+        F_w: Wrench (6,) on the body in {w}.
+        R_ws: Body orientation (3, 3).
+        legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
+        q: Joint angles (4, 3) [rad].
+        stance: (4,) bool.
+        out: (4, 3) torques [N m], written.
+    """
+    n = 0
+    for i in range(4):
+        if stance[i]:
+            n += 1
+    if n == 0:
+        for i in range(4):
+            out[i, 0] = out[i, 1] = out[i, 2] = 0.0
+        return
+    r00, r01, r02 = R_ws[0, 0], R_ws[0, 1], R_ws[0, 2]
+    r10, r11, r12 = R_ws[1, 0], R_ws[1, 1], R_ws[1, 2]
+    r20, r21, r22 = R_ws[2, 0], R_ws[2, 1], R_ws[2, 2]
+    inv_n = 1.0 / n
+    mx, my, mz = F_w[0] * inv_n, F_w[1] * inv_n, F_w[2] * inv_n
+    fxw, fyw, fzw = F_w[3] * inv_n, F_w[4] * inv_n, F_w[5] * inv_n
+    # the wrench in {s}: R^T [m; f]
+    m0 = r00 * mx + r10 * my + r20 * mz
+    m1 = r01 * mx + r11 * my + r21 * mz
+    m2 = r02 * mx + r12 * my + r22 * mz
+    fx = r00 * fxw + r10 * fyw + r20 * fzw
+    fy = r01 * fxw + r11 * fyw + r21 * fzw
+    fz = r02 * fxw + r12 * fyw + r22 * fzw
+    for i in range(4):
+        if not stance[i]:
+            out[i, 0] = out[i, 1] = out[i, 2] = 0.0
+            continue
+        P = legs[i]
+        t1, t2, t3 = q[i, 0], q[i, 1], q[i, 2]
+        a, b, c = foot_force_torques(leg_pj(P, t1, t2, t3)[3:], fx, fy, fz)
+        c1, s1 = math.cos(t1), math.sin(t1)
+        m_w2 = -P[7] * c1 * m1 + P[7] * P[6] * s1 * m2
+        out[i, 0] = a + P[6] * m0
+        out[i, 1] = b - m_w2
+        out[i, 2] = c - m_w2
 
 
 @dataclass(frozen=True)
@@ -270,7 +315,8 @@ class PaperVmcController:
         if self.params.force_feet == "planned":
             return planned
         touching = np.array(self.contacts.update(obs.foot_force))
-        late = np.nan_to_num(self.gait.swing_progress(t), nan=0.0) >= LATE_SWING
+        # swing progress is NaN for stance legs: never late
+        late = self.gait.swing_progress(t) >= LATE_SWING
         return touching & (planned | late)
 
     def step(self, obs: Observation) -> JointCommand:
@@ -286,18 +332,20 @@ class PaperVmcController:
         yaw = heading(R)
         cy, sy = math.cos(yaw), math.sin(yaw)
         vx, vy, vz = state.v.tolist()
-        v_h = np.array((cy * vx + sy * vy, -sy * vx + cy * vy, vz))
         if self.params.desired_speed == "commanded":
             v_x_des = self.gait.commanded_speed(t)
         else:
             v_x_des = self.gait.body_velocity(t)
-        F_h = self.vmc.wrench(v_h, float(state.p[2]), np.array((v_x_des, 0.0, 0.0)), self.z_des)
-        m0, m1, m2, f0, f1, f2 = F_h.tolist()
+        m0, m1, m2, f0, f1, f2 = self.vmc.wrench_scalar(
+            cy * vx + sy * vy, -sy * vx + cy * vy, vz, float(state.p[2]), v_x_des, 0.0, 0.0,
+            self.z_des,
+        )  # fmt: skip
         F = np.array(
             (cy * m0 - sy * m1, sy * m0 + cy * m1, m2, cy * f0 - sy * f1, sy * f0 + cy * f1, f2)
         )
         self.last_wrench = F
-        tau = self.vmc.leg_torques(F, R, self.legs, obs.q, stance)
+        tau = np.empty((4, 3))
+        vmc_leg_torques_into(F, R, self.trot.kernel_legs, obs.q, stance, tau)
         self._ticks += 1
         self._force_ticks += int(stance.sum())
         return JointCommand(q_des, qd_des, tau)

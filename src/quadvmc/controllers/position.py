@@ -23,7 +23,7 @@ from quadvmc.controllers.common import (
     FOOT_FRAMES,
     PlannedTrot,
     StateSource,
-    foot_force_torques,
+    stance_force_torques_into,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
@@ -87,12 +87,9 @@ class PositionController:
             return JointCommand(q_des, qd_des, self._zero)
         stance = self.gait.in_stance(t)
         f_up = self.weight / int(stance.sum())
-        tau = np.zeros((4, 3))
-        qq = obs.q.tolist()
-        for i, leg in enumerate(self.trot.legs):
-            if stance[i]:
-                # the ground pushes the foot up with f_up
-                tau[i] = foot_force_torques(leg.pj_scalar(*qq[i])[3:], 0.0, 0.0, f_up)
+        tau = np.empty((4, 3))
+        # the ground pushes each stance foot up with f_up
+        stance_force_torques_into(self.trot.kernel_legs, obs.q, stance, 0.0, 0.0, f_up, tau)
         return JointCommand(q_des, qd_des, tau)
 
     def log_values(self) -> list[float]:
