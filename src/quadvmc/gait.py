@@ -440,6 +440,19 @@ def trot_body_profile(g: np.ndarray, u: float) -> tuple[float, float, float]:
 
 
 @kernel
+def trot_body(g: np.ndarray, table: np.ndarray, t: float) -> tuple[float, float, float, float]:
+    """The planned CoM along x_w at time t [s]: position X_k + A_k b(u) [m], velocity
+    A_k b'(u) [m/s], acceleration A_k b''(u) [m/s^2], and the commanded (average)
+    speed A_k / T_m [m/s] of its half cycle; zeros while standing."""
+    k, u = trot_half(g, t)
+    if k < 0:
+        return 0.0, 0.0, 0.0, 0.0
+    X, A = trot_row(g, table, k)[:2]
+    b, bd, bdd = trot_body_profile(g, u)
+    return X + A * b, A * bd, A * bdd, A / g[0]
+
+
+@kernel
 def cycloid(u: float, T: float) -> tuple[float, float, float]:
     """The compound cycloid c = u/T - sin(2 pi u/T) / (2 pi) of eq. (42) and (44), for
     a time u in [0, T] [s] of a segment of duration T [s], and its derivatives
@@ -653,12 +666,14 @@ class TrotGait:
 
     def swing_progress(self, t: float) -> np.ndarray:
         """Swing progress (4,) in [0, 1] of swinging legs; NaN for legs in stance."""
-        out = np.full(4, np.nan)
+        vals = [math.nan] * 4
         h = self._half(t)
         if h is not None:
             k, u = h
-            out[list(self._swing_idx[k % 2])] = u / self._T_half
-        return out
+            r = u / self._T_half
+            for i in self._swing_idx[k % 2]:
+                vals[i] = r
+        return np.array(vals)
 
     def foot_targets(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Planned feet in {h}, relative to the planned CoM.
@@ -682,40 +697,29 @@ class TrotGait:
         trot_targets(self.kernel_params, self.kernel_table, self.kernel_hips, t, out)
         return out[0], out[1], out[2]
 
+    def _body(self, t: float) -> tuple[float, float, float, float]:
+        if not (0.0 <= t < math.inf):
+            raise ParameterError("t", t, "expected a finite time >= 0 [s]")
+        return trot_body(self.kernel_params, self.kernel_table, t)
+
     def body_position(self, t: float) -> float:
         """Planned CoM x [m] in {w} (0 until walking starts); exact closed form."""
-        h = self._half(t)
-        if h is None:
-            return 0.0
-        k, u = h
-        X, A = self._row(k)[:2]
-        return X + A * self._body_profile(u)[0]
+        return self._body(t)[0]
 
     def body_velocity(self, t: float) -> float:
         """Planned CoM velocity along x_w [m/s]."""
-        h = self._half(t)
-        if h is None:
-            return 0.0
-        k, u = h
-        return self._row(k)[1] * self._body_profile(u)[1]
+        return self._body(t)[1]
 
     def commanded_speed(self, t: float) -> float:
         """Commanded (average) walking speed [m/s] at t: the body's advance in this
         half cycle over its duration, S_k / T_m, so it ramps with the step length
         (0 while standing; S / T_m once ramped). The planned body speed
         :meth:`body_velocity` swings about it within each half cycle."""
-        h = self._half(t)
-        if h is None:
-            return 0.0
-        return self._row(h[0])[1] / self._T_half
+        return self._body(t)[3]
 
     def body_acceleration(self, t: float) -> float:
         """Planned CoM acceleration along x_w [m/s^2]."""
-        h = self._half(t)
-        if h is None:
-            return 0.0
-        k, u = h
-        return self._row(k)[1] * self._body_profile(u)[2]
+        return self._body(t)[2]
 
     def foot_positions_world(self, t: float) -> np.ndarray:
         """Planned foot centres (4, 3) in {w} [m]: (x_b, 0, z_com) + p^h."""

@@ -48,8 +48,9 @@ def heading(R: np.ndarray) -> float:
 
 def rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
     """Roll, pitch, yaw [rad] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    roll = math.atan2(float(R[2, 1]), float(R[2, 2]))
-    pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
+    _, _, (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
+    roll = math.atan2(r21, r22)
+    pitch = math.asin(max(-1.0, min(1.0, -r20)))
     return roll, pitch, heading(R)
 
 

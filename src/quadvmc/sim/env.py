@@ -88,6 +88,7 @@ class MujocoSim:
         self.options = options if options is not None else MjcfOptions()
         self.noise = noise if noise is not None else SensorNoise()
         self.rng = np.random.default_rng(seed)
+        self._noisy = self.noise.any
         self.xml = build_mjcf(robot, self.options)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
@@ -275,7 +276,7 @@ class MujocoSim:
         )
         touch = sd[self._tsl] if self._tsl is not None else sd[self._s_touch]
         nz = self.noise
-        if nz.any:
+        if self._noisy:
             r = self.rng
             gyro = gyro + r.normal(0.0, nz.gyro, 3)
             acc = acc + r.normal(0.0, nz.acc, 3)
