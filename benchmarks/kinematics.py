@@ -59,6 +59,12 @@ TARGET_FK_JAC_RATIO = 15.0
 """Target: modern_robotics / quadvmc time for FK + space Jacobian."""
 TARGET_BATCH_FK_JAC_US = 1.0
 """Target: batched FK + Jacobian per configuration [us]."""
+TARGET_PIN_RATIO = 1.0
+"""Target: Pinocchio / quadvmc time for one leg's foot position + Jacobian (issue 8)."""
+TARGET_ID_RATIO = 30.0
+"""Target: modern_robotics / quadvmc time for one leg's inverse dynamics (issue 8)."""
+TARGET_FK_POE_RATIO = 15.0
+"""Target: modern_robotics / quadvmc time for the general PoE forward kinematics (issue 8)."""
 
 THETA = np.array([0.15, -0.45, 0.9])
 """The configuration timed per call [rad] (a stance-like pose, inside every leg's limits)."""
@@ -383,7 +389,15 @@ def run(n: int, repeat: int, min_time: float, leg_name: str) -> dict[str, Any]:
         "fk_jacobian_us": (res["quadvmc_fk_jacobian_us"], "<=", TARGET_FK_JAC_US),
         "fk_jacobian_ratio": (res["fk_jacobian_ratio"], ">=", TARGET_FK_JAC_RATIO),
         "batch_fk_jacobian_us": (res["batch_fk_jacobian_us"], "<=", TARGET_BATCH_FK_JAC_US),
+        "fk_poe_ratio": (res["fk_poe_ratio"], ">=", TARGET_FK_POE_RATIO),
+        "id_ratio": (res["id_ratio"], ">=", TARGET_ID_RATIO),
     }
+    if "pinocchio_fk_jacobian_ratio" in res:
+        targets["pinocchio_fk_jacobian_ratio"] = (
+            res["pinocchio_fk_jacobian_ratio"],
+            ">=",
+            TARGET_PIN_RATIO,
+        )
     res["targets"] = {
         k: {"value": v, "op": op, "limit": lim_, "pass": v <= lim_ if op == "<=" else v >= lim_}
         for k, (v, op, lim_) in targets.items()
@@ -429,6 +443,9 @@ def format_table(res: dict[str, Any]) -> str:
         "fk_jacobian_us": "FK + space Jacobian (fk_and_jacobian) <= 10 us",
         "fk_jacobian_ratio": "FK + space Jacobian >= 15x faster than modern_robotics",
         "batch_fk_jacobian_us": "batched FK + Jacobian <= 1 us per configuration",
+        "fk_poe_ratio": "general PoE FK (fk) >= 15x faster than modern_robotics",
+        "id_ratio": "leg inverse dynamics >= 30x faster than modern_robotics",
+        "pinocchio_fk_jacobian_ratio": "foot position + Jacobian at or below Pinocchio's",
     }
     for key, t in res["targets"].items():
         unit = "x" if "ratio" in key else " us"

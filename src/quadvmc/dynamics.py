@@ -22,14 +22,156 @@ import numpy as np
 
 from quadvmc import screws
 from quadvmc.errors import as_array
+from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import RobotParams
+from quadvmc.screws import exp6_scalars
 
 STANDARD_GRAVITY = 9.81
 """Gravitational acceleration [m/s^2] used by default."""
 
 GRAVITY_IN_BODY = (0.0, 0.0, -STANDARD_GRAVITY)
 """Gravity vector [m/s^2] in {s} for a level body."""
+
+
+@kernel
+def _adjoint_of(R: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """[Ad_T] (6, 6) of T = (R, p) into out: [[R, 0], [[p] R, R]] (eq. 20)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = R[i, j]
+            out[i + 3, j + 3] = R[i, j]
+            out[i, j + 3] = 0.0
+    for j in range(3):
+        out[3, j] = -p[2] * R[1, j] + p[1] * R[2, j]
+        out[4, j] = p[2] * R[0, j] - p[0] * R[2, j]
+        out[5, j] = -p[1] * R[0, j] + p[0] * R[1, j]
+
+
+@kernel
+def _ad_times(V: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """[ad_V] x (6,) into out, V = [w; v]: [w x x_w; v x x_w + w x x_v] (eq. 29)."""
+    w0, w1, w2, v0, v1, v2 = V[0], V[1], V[2], V[3], V[4], V[5]
+    a0, a1, a2, b0, b1, b2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    out[0] = w1 * a2 - w2 * a1
+    out[1] = w2 * a0 - w0 * a2
+    out[2] = w0 * a1 - w1 * a0
+    out[3] = v1 * a2 - v2 * a1 + w1 * b2 - w2 * b1
+    out[4] = v2 * a0 - v0 * a2 + w2 * b0 - w0 * b2
+    out[5] = v0 * a1 - v1 * a0 + w0 * b1 - w1 * b0
+
+
+@kernel
+def _ad_transpose_times(V: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """[ad_V]^T x (6,) into out, V = [w; v], x = [m; f]: [-w x m - v x f; -w x f]."""
+    w0, w1, w2, v0, v1, v2 = V[0], V[1], V[2], V[3], V[4], V[5]
+    m0, m1, m2, f0, f1, f2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    out[0] = -(w1 * m2 - w2 * m1) - (v1 * f2 - v2 * f1)
+    out[1] = -(w2 * m0 - w0 * m2) - (v2 * f0 - v0 * f2)
+    out[2] = -(w0 * m1 - w1 * m0) - (v0 * f1 - v1 * f0)
+    out[3] = -(w1 * f2 - w2 * f1)
+    out[4] = -(w2 * f0 - w0 * f2)
+    out[5] = -(w0 * f1 - w1 * f0)
+
+
+@kernel
+def rne_into(
+    A: np.ndarray,
+    G: np.ndarray,
+    M_rel_inv: np.ndarray,
+    theta: np.ndarray,
+    theta_dot: np.ndarray,
+    theta_ddot: np.ndarray,
+    gravity: np.ndarray,
+    F_foot: np.ndarray,
+    tau: np.ndarray,
+    F_1: np.ndarray,
+) -> None:
+    """Recursive Newton-Euler inverse dynamics of an n-joint chain, eq. (25)-(33).
+
+    Forward: T_{i,i-1} = e^{-[A_i] theta_i} M_{i-1,i}^{-1} (eq. 30),
+    V_i = Ad V_{i-1} + A_i theta_dot_i, Vdot_i = Ad Vdot_{i-1} + [ad_{V_i}] A_i theta_dot_i
+    + A_i theta_ddot_i (eq. 31), with the base acceleration -g. Backward (eq. 32-33):
+    F_i = Ad_{T_{i+1,i}}^T F_{i+1} + G_i Vdot_i - [ad_{V_i}]^T G_i V_i, tau_i = F_i^T A_i,
+    starting from the wrench the tip exerts on the environment, -F_foot.
+
+    Args:
+        A: Screw axes (n, 6), A_i in link frame {i}.
+        G: Spatial inertias (n, 6, 6).
+        M_rel_inv: (n + 1, 4, 4): M_{i-1,i}^{-1}, the last one the tip's.
+        theta, theta_dot, theta_ddot: (n,) joint motion [rad, rad/s, rad/s^2].
+        gravity: (3,) [m/s^2] in the base frame.
+        F_foot: (6,) wrench [m; f] on the tip by the environment, in the tip frame.
+        tau: (n,) joint torques [N m], written.
+        F_1: (6,) wrench on link 1 in {1}, written.
+    """
+    n = A.shape[0]
+    Ads = np.empty((n, 6, 6))
+    Vs = np.empty((n, 6))
+    Vds = np.empty((n, 6))
+    V = np.zeros(6)
+    Vd = np.zeros(6)
+    Vd[3], Vd[4], Vd[5] = -gravity[0], -gravity[1], -gravity[2]
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    tmp = np.empty(6)
+    for i in range(n):
+        e = exp6_scalars(A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4], A[i, 5], -theta[i])
+        Mi = M_rel_inv[i]
+        for r in range(3):
+            for c in range(3):
+                R[r, c] = e[3 * r] * Mi[0, c] + e[3 * r + 1] * Mi[1, c] + e[3 * r + 2] * Mi[2, c]
+            p[r] = (
+                e[3 * r] * Mi[0, 3] + e[3 * r + 1] * Mi[1, 3] + e[3 * r + 2] * Mi[2, 3] + e[9 + r]
+            )
+        Ad = Ads[i]
+        _adjoint_of(R, p, Ad)
+        for r in range(6):
+            acc_v = 0.0
+            acc_a = 0.0
+            for c in range(6):
+                acc_v += Ad[r, c] * V[c]
+                acc_a += Ad[r, c] * Vd[c]
+            Vs[i, r] = acc_v + A[i, r] * theta_dot[i]
+            Vds[i, r] = acc_a
+        _ad_times(Vs[i], A[i], tmp)
+        for r in range(6):
+            Vds[i, r] += tmp[r] * theta_dot[i] + A[i, r] * theta_ddot[i]
+            V[r] = Vs[i, r]
+            Vd[r] = Vds[i, r]
+    F = np.empty(6)
+    for r in range(6):
+        F[r] = -F_foot[r]
+    Ad_next = np.empty((6, 6))
+    Mt = M_rel_inv[n]
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = Mt[r, c]
+        p[r] = Mt[r, 3]
+    _adjoint_of(R, p, Ad_next)
+    GV = np.empty(6)
+    F_new = np.empty(6)
+    for i in range(n - 1, -1, -1):
+        Gi = G[i]
+        for r in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += Gi[r, c] * Vs[i, c]
+            GV[r] = acc
+        _ad_transpose_times(Vs[i], GV, tmp)
+        for r in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += Ad_next[c, r] * F[c] + Gi[r, c] * Vds[i, c]
+            F_new[r] = acc - tmp[r]
+        t = 0.0
+        for r in range(6):
+            F[r] = F_new[r]
+            t += F[r] * A[i, r]
+        tau[i] = t
+        Ad_next[:, :] = Ads[i]
+    for r in range(6):
+        F_1[r] = F[r]
 
 
 class LegDynamics(LegKinematics):
@@ -62,7 +204,8 @@ class LegDynamics(LegKinematics):
         prev = [np.eye(4), M[0], M[1], M[2]]
         self._M_rel = np.array([screws.trans_inv(prev[i]) @ M[i] for i in range(4)])
         self._M_rel_inv = np.array([screws.trans_inv(Mr) for Mr in self._M_rel])
-        self._Ad_foot = screws.adjoint(self._M_rel_inv[3])
+        self.A = np.ascontiguousarray(self.A)
+        self.G = np.ascontiguousarray(self.G, dtype=float)
 
     # ---------------------------------------------------------------- RNE
     def _rne(
@@ -73,37 +216,14 @@ class LegDynamics(LegKinematics):
         gravity: np.ndarray,
         F_foot: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Recursive Newton-Euler; returns (tau (3,), F_1 (6,) wrench on link 1 in {1})."""
-        V = np.zeros(6)
-        Vd = np.concatenate([np.zeros(3), -gravity])  # base acceleration -g (eq. 31 trick)
-        Ad_list = []
-        Vs, Vds = [], []
-        for i in range(3):
-            # T_{i,i-1} = e^{-[A_i] theta_i} M_{i-1,i}^{-1}      (eq. 30)
-            R, p = screws._exp6_raw(self.A[i], -float(theta[i]))
-            Mi = self._M_rel_inv[i]
-            Ad_T = screws._adjoint_raw(R @ Mi[:3, :3], R @ Mi[:3, 3] + p)
-            Ad_list.append(Ad_T)
-            V_new = Ad_T @ V + self.A[i] * theta_dot[i]
-            # eq. (31): Vdot_i = Ad Vdot_{i-1} + ad_{V_i} A_i theta_dot_i + A_i theta_ddot_i
-            Vd = (
-                Ad_T @ Vd
-                + screws._ad_raw(V_new) @ self.A[i] * theta_dot[i]
-                + self.A[i] * theta_ddot[i]
-            )
-            V = V_new
-            Vs.append(V)
-            Vds.append(Vd)
-        # Backward pass, eq. (32)-(33). F_tip is what the foot exerts on the environment.
-        F = -F_foot
-        Ad_next = self._Ad_foot  # Ad of T_{4,3} = M_{3,4}^{-1}
-        tau = np.zeros(3)
-        for i in (2, 1, 0):
-            Gi = self.G[i]
-            F = Ad_next.T @ F + Gi @ Vds[i] - screws._ad_raw(Vs[i]).T @ (Gi @ Vs[i])
-            tau[i] = F @ self.A[i]
-            Ad_next = Ad_list[i]
-        return tau, F
+        """Recursive Newton-Euler (:func:`rne_into`); returns (tau (3,), F_1 (6,) wrench on
+        link 1 in {1})."""
+        tau, F1 = np.empty(3), np.empty(6)
+        rne_into(
+            self.A, self.G, self._M_rel_inv, theta, theta_dot, theta_ddot, gravity, F_foot,
+            tau, F1,
+        )  # fmt: skip
+        return tau, F1
 
     def _args(
         self,

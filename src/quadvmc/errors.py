@@ -123,6 +123,8 @@ class RunInterrupted(QuadvmcError):
 
 
 REAL_KINDS = "biuf"
+_FLOAT64 = np.dtype(np.float64)
+_SMALL = 16  # arrays up to this size are summed in Python (faster than numpy for them)
 """numpy dtype kinds accepted as real numbers (bool, signed, unsigned, float)."""
 
 
@@ -137,6 +139,10 @@ def as_array(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
     Raises:
         ShapeError: When the shape differs or a value is not finite.
     """
+    if type(x) is np.ndarray and x.dtype == _FLOAT64 and x.shape == shape:
+        # fast path for the common case; a non-finite or overflowing sum falls through
+        if math.isfinite(sum(x.ravel().tolist()) if x.size <= _SMALL else float(x.sum())):
+            return x
     raw = x if isinstance(x, np.ndarray) else None
     if raw is None:
         try:

@@ -15,11 +15,17 @@ positive thigh and calf move a front foot forward and a hind foot backward.
 Two code paths compute the same quantities:
 
 * the general PoE path (:meth:`LegKinematics.fk`, :meth:`jacobian_space`),
-  literally eq. (7), (13) and the Jacobian columns Ad(e^{[S1]t1}...) S_i, and
-* closed-form expansions of the same products for the 1 kHz loop
-  (:meth:`foot_position_and_jacobian`, :meth:`fk_and_jacobian`) and their
-  batched forms; tests check that the two agree and that both agree with MuJoCo
-  and Pinocchio.
+  literally eq. (7), (13) and the Jacobian columns Ad(e^{[S1]t1}...) S_i, for any
+  screw axes (the kernels :func:`quadvmc.screws.poe_fk_into` and
+  :func:`quadvmc.screws.poe_jacobian_space_into`), and
+* the closed form of the same products for this leg, written once as kernels
+  (:func:`leg_pj`, :func:`leg_ik`, :func:`leg_pose_jacobian`) that every per-tick
+  user calls (:meth:`foot_position_and_jacobian`, :meth:`fk_and_jacobian`, the batched
+  forms, the estimator and the controllers); tests check it against the PoE path,
+  finite differences, MuJoCo and Pinocchio.
+
+Kernels are compiled by numba (:mod:`quadvmc.jit`); with ``QUADVMC_NO_JIT=1`` the
+same source is interpreted.
 """
 
 from __future__ import annotations
@@ -181,6 +187,22 @@ def leg_pose_jacobian(P: np.ndarray, t1: float, t2: float, t3: float, out: np.nd
 
 
 @kernel
+def leg_pj_into(P: np.ndarray, theta: np.ndarray, out: np.ndarray) -> bool:
+    """:func:`leg_pj` of theta (3,) [rad] into out (4, 3): row 0 the foot centre [m],
+    rows 1-3 the Jacobian [m/rad]. Returns False (out unspecified) for non-finite theta."""
+    t1, t2, t3 = theta[0], theta[1], theta[2]
+    if not math.isfinite(t1 + t2 + t3):
+        return False
+    v = leg_pj(P, t1, t2, t3)
+    for i in range(3):
+        out[0, i] = v[i]
+        out[1, i] = v[3 + i]
+        out[2, i] = v[6 + i]
+        out[3, i] = v[9 + i]
+    return True
+
+
+@kernel
 def leg_pj_batch(P: np.ndarray, theta: np.ndarray, p: np.ndarray, J: np.ndarray) -> None:
     """:func:`leg_pj` for N configurations theta (N, 3): into p (N, 3) and J (N, 3, 3)."""
     for k in range(theta.shape[0]):
@@ -265,6 +287,8 @@ class LegKinematics:
         self.T_cs = screws.trans_inv(self.T_sc)
         self.S_c = screws.adjoint(self.T_cs) @ self.S_s
         self.M_cb = self.T_cs @ self.M_sb
+        self.S_s, self.S_c = np.ascontiguousarray(self.S_s), np.ascontiguousarray(self.S_c)
+        self.M_sb, self.M_cb = np.ascontiguousarray(self.M_sb), np.ascontiguousarray(self.M_cb)
         self._Ad_cs = screws.adjoint(self.T_cs)
         self.reach = (abs(self.l2 - self.l3), self.l2 + self.l3)
         self.kernel_params = leg_kernel_params(robot, leg)
@@ -285,13 +309,8 @@ class LegKinematics:
         """
         th = as_array(theta, (3,), "theta")
         S, M = self._frame_axes(frame)
-        R, p = np.eye(3), np.zeros(3)
-        for i in range(3):
-            Ri, pi = screws._exp6_raw(S[:, i], float(th[i]))
-            R, p = R @ Ri, R @ pi + p
-        T = np.eye(4)
-        T[:3, :3] = R @ M[:3, :3]
-        T[:3, 3] = R @ M[:3, 3] + p
+        T = np.empty((4, 4))
+        screws.poe_fk_into(S, M, th, T)
         return T
 
     def jacobian_space(self, theta: object, frame: str = "s") -> np.ndarray:
@@ -303,12 +322,8 @@ class LegKinematics:
         """
         th = as_array(theta, (3,), "theta")
         S, _ = self._frame_axes(frame)
-        J = np.zeros((6, 3))
-        R, p = np.eye(3), np.zeros(3)
-        for i in range(3):
-            J[:, i] = screws._adjoint_raw(R, p) @ S[:, i]
-            Ri, pi = screws._exp6_raw(S[:, i], float(th[i]))
-            R, p = R @ Ri, R @ pi + p
+        J = np.empty((6, 3))
+        screws.poe_jacobian_space_into(S, th, J)
         return J
 
     def jacobian_body(self, theta: object) -> np.ndarray:
@@ -342,9 +357,13 @@ class LegKinematics:
         i.e. the velocity of the foot point in {s}. Statics for a foot force f
         exerted on the environment: tau = J^T f (eq. 23 with the wrench at the foot).
         """
-        # One allocation, two views: array construction dominates the cost here.
-        buf = np.array(leg_pj(self.kernel_params, *_theta3(theta)))
-        return buf[:3], buf[3:].reshape(3, 3)
+        th = theta
+        if not (type(th) is np.ndarray and th.dtype == np.float64 and th.shape == (3,)):
+            th = np.array(_theta3(theta))
+        buf = np.empty((4, 3))  # one allocation, two views
+        if not leg_pj_into(self.kernel_params, th, buf):
+            _theta3(theta)  # raises the ShapeError for the non-finite angles
+        return buf[0], buf[1:]
 
     def jacobian_foot(self, theta: object) -> np.ndarray:
         """Translational foot Jacobian (3, 3) in {s}; see :meth:`foot_position_and_jacobian`."""

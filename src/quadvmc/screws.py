@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from quadvmc.errors import ShapeError, as_array
+from quadvmc.jit import kernel
 
 SMALL_ANGLE = 1e-9
 """Below this rotation angle [rad] the exponential/log use their limits."""
@@ -212,3 +213,155 @@ def _ad_raw(V: np.ndarray) -> np.ndarray:
     out[3:, 3:] = W
     out[3:, :3] = _skew_raw(V[3:])
     return out
+
+
+# --------------------------------------------------------------------------
+# Kernels of the product of exponentials (compiled by quadvmc.jit).
+
+
+@kernel
+def exp6_scalars(
+    wx: float, wy: float, wz: float, vx: float, vy: float, vz: float, theta: float
+) -> tuple[float, ...]:
+    """e^{[S] theta} of a screw S = [w; v] as 12 floats: R (3, 3) row-major, then p.
+
+    Implements eq. (8): for a unit w, R = I + sin(theta)[w] + (1 - cos(theta))[w]^2 and
+    p = (I theta + (1 - cos(theta))[w] + (theta - sin(theta))[w]^2) v; for w = 0 a
+    translation v theta; any other w is taken as |w| times a unit axis (exponential
+    coordinates S theta).
+    """
+    nw = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if nw * abs(theta) < SMALL_ANGLE:
+        return (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, vx * theta, vy * theta, vz * theta)
+    if nw != 1.0:
+        wx, wy, wz, vx, vy, vz, theta = (
+            wx / nw,
+            wy / nw,
+            wz / nw,
+            vx / nw,
+            vy / nw,
+            vz / nw,
+            (theta * nw),
+        )
+    s, c = math.sin(theta), math.cos(theta)
+    k = 1.0 - c
+    # [w]^2 = w w^T - I for a unit w
+    a00, a11, a22 = wx * wx - 1.0, wy * wy - 1.0, wz * wz - 1.0
+    a01, a02, a12 = wx * wy, wx * wz, wy * wz
+    r00, r01, r02 = 1.0 + k * a00, -s * wz + k * a01, s * wy + k * a02
+    r10, r11, r12 = s * wz + k * a01, 1.0 + k * a11, -s * wx + k * a12
+    r20, r21, r22 = -s * wy + k * a02, s * wx + k * a12, 1.0 + k * a22
+    ts = theta - s
+    g00, g01, g02 = theta + ts * a00, -k * wz + ts * a01, k * wy + ts * a02
+    g10, g11, g12 = k * wz + ts * a01, theta + ts * a11, -k * wx + ts * a12
+    g20, g21, g22 = -k * wy + ts * a02, k * wx + ts * a12, theta + ts * a22
+    return (
+        r00, r01, r02, r10, r11, r12, r20, r21, r22,
+        g00 * vx + g01 * vy + g02 * vz,
+        g10 * vx + g11 * vy + g12 * vz,
+        g20 * vx + g21 * vy + g22 * vz,
+    )  # fmt: skip
+
+
+@kernel
+def poe_fk_into(S: np.ndarray, M: np.ndarray, theta: np.ndarray, T: np.ndarray) -> None:
+    """Forward kinematics by the product of exponentials, into T (4, 4).
+
+    Implements eq. (7) and (13): T = e^{[S_1] theta_1} ... e^{[S_n] theta_n} M.
+
+    Args:
+        S: Screw axes (6, n), columns [w; v] in the frame of M.
+        M: Home pose (4, 4) of the end effector.
+        theta: Joint coordinates (n,) [rad or m].
+        T: (4, 4) output.
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    px = py = pz = 0.0
+    for i in range(S.shape[1]):
+        e = exp6_scalars(S[0, i], S[1, i], S[2, i], S[3, i], S[4, i], S[5, i], theta[i])
+        # (R, p) <- (R e_R, R e_p + p)
+        px, py, pz = (
+            r00 * e[9] + r01 * e[10] + r02 * e[11] + px,
+            r10 * e[9] + r11 * e[10] + r12 * e[11] + py,
+            r20 * e[9] + r21 * e[10] + r22 * e[11] + pz,
+        )
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+            r00 * e[0] + r01 * e[3] + r02 * e[6],
+            r00 * e[1] + r01 * e[4] + r02 * e[7],
+            r00 * e[2] + r01 * e[5] + r02 * e[8],
+            r10 * e[0] + r11 * e[3] + r12 * e[6],
+            r10 * e[1] + r11 * e[4] + r12 * e[7],
+            r10 * e[2] + r11 * e[5] + r12 * e[8],
+            r20 * e[0] + r21 * e[3] + r22 * e[6],
+            r20 * e[1] + r21 * e[4] + r22 * e[7],
+            r20 * e[2] + r21 * e[5] + r22 * e[8],
+        )
+    for j in range(3):
+        T[0, j] = r00 * M[0, j] + r01 * M[1, j] + r02 * M[2, j]
+        T[1, j] = r10 * M[0, j] + r11 * M[1, j] + r12 * M[2, j]
+        T[2, j] = r20 * M[0, j] + r21 * M[1, j] + r22 * M[2, j]
+        T[3, j] = 0.0
+    T[0, 3] = r00 * M[0, 3] + r01 * M[1, 3] + r02 * M[2, 3] + px
+    T[1, 3] = r10 * M[0, 3] + r11 * M[1, 3] + r12 * M[2, 3] + py
+    T[2, 3] = r20 * M[0, 3] + r21 * M[1, 3] + r22 * M[2, 3] + pz
+    T[3, 3] = 1.0
+
+
+@kernel
+def poe_jacobian_space_into(S: np.ndarray, theta: np.ndarray, J: np.ndarray) -> None:
+    """Space Jacobian (6, n) into J: column i is Ad_{e^{[S_1] t_1} ... e^{[S_(i-1)] t_(i-1)}} S_i.
+
+    Implements eq. (15)-(16) and (22) in the frame of the axes S (6, n); with
+    T = (R, p), Ad_T [w; v] = [R w; p x (R w) + R v] (eq. 20).
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    px = py = pz = 0.0
+    for i in range(S.shape[1]):
+        wx = r00 * S[0, i] + r01 * S[1, i] + r02 * S[2, i]
+        wy = r10 * S[0, i] + r11 * S[1, i] + r12 * S[2, i]
+        wz = r20 * S[0, i] + r21 * S[1, i] + r22 * S[2, i]
+        J[0, i], J[1, i], J[2, i] = wx, wy, wz
+        J[3, i] = py * wz - pz * wy + r00 * S[3, i] + r01 * S[4, i] + r02 * S[5, i]
+        J[4, i] = pz * wx - px * wz + r10 * S[3, i] + r11 * S[4, i] + r12 * S[5, i]
+        J[5, i] = px * wy - py * wx + r20 * S[3, i] + r21 * S[4, i] + r22 * S[5, i]
+        e = exp6_scalars(S[0, i], S[1, i], S[2, i], S[3, i], S[4, i], S[5, i], theta[i])
+        px, py, pz = (
+            r00 * e[9] + r01 * e[10] + r02 * e[11] + px,
+            r10 * e[9] + r11 * e[10] + r12 * e[11] + py,
+            r20 * e[9] + r21 * e[10] + r22 * e[11] + pz,
+        )
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+            r00 * e[0] + r01 * e[3] + r02 * e[6],
+            r00 * e[1] + r01 * e[4] + r02 * e[7],
+            r00 * e[2] + r01 * e[5] + r02 * e[8],
+            r10 * e[0] + r11 * e[3] + r12 * e[6],
+            r10 * e[1] + r11 * e[4] + r12 * e[7],
+            r10 * e[2] + r11 * e[5] + r12 * e[8],
+            r20 * e[0] + r21 * e[3] + r22 * e[6],
+            r20 * e[1] + r21 * e[4] + r22 * e[7],
+            r20 * e[2] + r21 * e[5] + r22 * e[8],
+        )
+
+
+def poe_fk(S: object, M: object, theta: object) -> np.ndarray:
+    """Pose (4, 4) T = e^{[S_1] theta_1} ... e^{[S_n] theta_n} M (eq. 7, 13).
+
+    Args:
+        S: Screw axes (6, n).
+        M: Home pose (4, 4).
+        theta: Joint coordinates (n,).
+    """
+    S_ = np.ascontiguousarray(as_array(S, (6, -1), "S"))
+    th = np.ascontiguousarray(as_array(theta, (S_.shape[1],), "theta"))
+    T = np.empty((4, 4))
+    poe_fk_into(S_, np.ascontiguousarray(as_array(M, (4, 4), "M")), th, T)
+    return T
+
+
+def poe_jacobian_space(S: object, theta: object) -> np.ndarray:
+    """Space Jacobian (6, n) of screw axes S (6, n) at theta (n,) (eq. 15-16, 22)."""
+    S_ = np.ascontiguousarray(as_array(S, (6, -1), "S"))
+    th = np.ascontiguousarray(as_array(theta, (S_.shape[1],), "theta"))
+    J = np.empty((6, S_.shape[1]))
+    poe_jacobian_space_into(S_, th, J)
+    return J
