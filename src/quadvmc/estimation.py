@@ -300,7 +300,15 @@ class LegOdometryEstimator:
             obs: Sensor readings.
             stance: (4,) bool, which feet are taken to be still on the ground.
         """
-        R = quat_to_matrix(obs.quat)
+        quat = obs.quat
+        R = np.empty((3, 3))
+        if not (
+            type(quat) is np.ndarray
+            and quat.shape == (4,)
+            and quat.dtype == np.float64
+            and quat_to_matrix_into(quat, R)
+        ):
+            R = quat_to_matrix(quat)  # converts, or raises for a bad quaternion
         s = self.state
         estimator_update(
             s, self.kernel_params, self.kernel_legs, R, obs.gyro, obs.acc, obs.q, obs.qd,

@@ -131,6 +131,11 @@ class MujocoSim:
         self._xfrc = d.xfrc_applied
         self._warning_number = d.warning.number
         self._ctrl_buf = np.empty(12)
+        self._nsd = int(self.model.nsensordata)
+        self._obs_size = self._nsd + 7 + 6 + 9  # sensors, qpos and qvel of the trunk, R
+        self._sl_quat = slice(self._s_quat, self._s_quat + 4)
+        self._sl_gyro = slice(self._s_gyro, self._s_gyro + 3)
+        self._sl_acc = slice(self._s_acc, self._s_acc + 3)
         self._kp_all = np.full((4, 3), float(self._kp))
         self._kd_all = np.full((4, 3), float(self._kd))
         self._aid_list = np.ascontiguousarray(self._aid, dtype=np.int64)
@@ -263,18 +268,20 @@ class MujocoSim:
         ``time``: a one-step sensor latency, as on a real robot. The ground truth
         is the state now.
         """
-        sd = self._sd.copy()  # one copy; the readings below are views of it
-        a = self._s_quat
-        quat = sd[a : a + 4]
-        a = self._s_gyro
-        gyro = sd[a : a + 3]
-        a = self._s_acc
-        acc = sd[a : a + 3]
-        q = sd[self._qsl].reshape(4, 3) if self._qsl is not None else sd[self._s_qpos].reshape(4, 3)
-        qd = (
-            sd[self._vsl].reshape(4, 3) if self._vsl is not None else sd[self._s_qvel].reshape(4, 3)
-        )
-        touch = sd[self._tsl] if self._tsl is not None else sd[self._s_touch]
+        # one copy of the sensors and the trunk's state, and R; the readings are views
+        buf = np.empty(self._obs_size)
+        if not observe_into(self._sd, self._qpos, self._qvel, self._root_q, self._root_v, buf):
+            raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
+        sd = buf
+        quat, gyro, acc = sd[self._sl_quat], sd[self._sl_gyro], sd[self._sl_acc]
+        if self._qsl is not None and self._vsl is not None and self._tsl is not None:
+            q, qd, touch = sd[self._qsl].reshape(4, 3), sd[self._vsl].reshape(4, 3), sd[self._tsl]
+        else:
+            q, qd = sd[self._s_qpos].reshape(4, 3), sd[self._s_qvel].reshape(4, 3)
+            touch = sd[self._s_touch]
+        n = self._nsd
+        truth = BodyState(buf[n : n + 3], buf[n + 7 : n + 10], buf[n + 13 :].reshape(3, 3),
+                          buf[n + 10 : n + 13])  # fmt: skip
         nz = self.noise
         if self._noisy:
             r = self.rng
@@ -288,7 +295,7 @@ class MujocoSim:
                 half = r.normal(0.0, nz.orientation, 3) / 2.0
                 dq = np.array((1.0, *half))
                 quat = _quat_mul(quat, dq / np.linalg.norm(dq))
-        return Observation(float(self.data.time), quat, gyro, acc, q, qd, touch, self.truth())
+        return Observation(float(self.data.time), quat, gyro, acc, q, qd, touch, truth)
 
     def truth(self) -> BodyState:
         """Ground-truth trunk state from the free joint.
@@ -361,6 +368,28 @@ def servo_ctrl_into(
     for k in range(12):
         ctrl[actuator[k]] = buf[k]
     return True
+
+
+@kernel
+def observe_into(
+    sensordata: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    root_q: int,
+    root_v: int,
+    out: np.ndarray,
+) -> bool:
+    """Copy the sensors, the trunk's qpos (7) and qvel (6) and its rotation matrix R_ws
+    (9, row-major, from the free joint's quaternion) into out, in that order. Returns
+    False for a zero or non-finite quaternion."""
+    n = sensordata.shape[0]
+    for i in range(n):
+        out[i] = sensordata[i]
+    for i in range(7):
+        out[n + i] = qpos[root_q + i]
+    for i in range(6):
+        out[n + 7 + i] = qvel[root_v + i]
+    return quat_to_matrix_into(out[n + 3 : n + 7], out[n + 13 : n + 22].reshape(3, 3))
 
 
 @kernel
