@@ -34,9 +34,13 @@ def _parse_push(text: str) -> tuple[float, float]:
 
 def _simulate(args: argparse.Namespace) -> int:
     import dataclasses
+    import time
 
     from quadvmc.config import ExperimentConfig, PushParams
     from quadvmc.experiments import run
+
+    # the interpreter and the imports so far: the process's CPU time (start-up is CPU bound)
+    t_import = time.process_time()
 
     cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
     if args.controller is not None:  # the flag overrides the file only when given
@@ -78,6 +82,12 @@ def _simulate(args: argparse.Namespace) -> int:
         "real_time_factor",
     )
     print(json.dumps({k: m[k] for k in keys}, indent=2))
+    if m.get("loop_s") is not None:
+        print(
+            f"wall: start-up {t_import + m['startup_s']:.2f} s (interpreter and imports "
+            f"{t_import:.2f}, model, controller and first tick {m['startup_s']:.2f}), loop "
+            f"{m['loop_s']:.2f} s ({m['loop_real_time_factor']:.0f}x real time)"
+        )
     names = ("config.toml", "log.csv", "metrics.json", "attitude.png", "com.png", "status.json")
     written = [n for n in names if (out / n).is_file()]
     print(f"wrote {out}/: {', '.join(written)}")

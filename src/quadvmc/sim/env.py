@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -64,6 +65,32 @@ class SensorNoise:
         )
 
 
+MODEL_CACHE_SIZE = 8
+"""Compiled models kept per process (a worker running many episodes compiles once)."""
+
+_models: dict[str, object] = {}
+
+
+def compiled_model(xml: str) -> Any:
+    """A fresh ``MjModel`` of an MJCF string, compiled once per process and copied.
+
+    Each simulator gets its own copy (it writes the servo gains into its model), so
+    episodes and simulators never share state; the copy costs about a tenth of a
+    compile.
+    """
+    import copy
+
+    import mujoco
+
+    model = _models.get(xml)
+    if model is None:
+        model = mujoco.MjModel.from_xml_string(xml)
+        if len(_models) >= MODEL_CACHE_SIZE:
+            _models.pop(next(iter(_models)))
+        _models[xml] = model
+    return copy.copy(model)
+
+
 class MujocoSim:
     """MuJoCo simulation of a robot built from its parameters.
 
@@ -90,7 +117,7 @@ class MujocoSim:
         self.rng = np.random.default_rng(seed)
         self._noisy = self.noise.any
         self.xml = build_mjcf(robot, self.options)
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.model = compiled_model(self.xml)
         self.data = mujoco.MjData(self.model)
         self.index = ModelIndex.from_model(self.model)
         ix = self.index
