@@ -190,6 +190,7 @@ def _run_body(
     fell, fall_time, fall_reason = False, None, None
     pushing = False
     next_report = 1.0
+    t_first = t_loop_end = None  # [speed] wall clock after the first tick and at the end
     try:
         for k in range(n_ticks + 1):
             t = sim.time
@@ -232,6 +233,8 @@ def _run_body(
                 break
             sim.apply(cmd)
             sim.step(n_sub)
+            if k == 0:
+                t_first = time.perf_counter()
             if progress is not None and t >= next_report:
                 progress(f"t = {t:.0f} / {sim_p.duration:.0f} s")
                 next_report += 1.0
@@ -240,6 +243,7 @@ def _run_body(
         t_fail = exc.time if exc.time is not None else sim.time
         fell, fall_time, fall_reason = True, t_fail, f"divergence: {exc}"
     finally:
+        t_loop_end = time.perf_counter()
         # Whatever happened, keep what was recorded.
         log = log_rows.array()
         ser = series_rows.array()
@@ -288,6 +292,13 @@ def _run_body(
     wall = time.perf_counter() - t_wall
     metrics["wall_s"] = wall
     metrics["real_time_factor"] = (float(s["t"][-1]) / wall) if wall > 0 and n_ser else None
+    # [speed] start-up (model, controller, first tick: the kernels' load) apart from the loop
+    if t_first is not None and t_loop_end is not None and t_loop_end > t_first:
+        metrics["startup_s"] = t_first - t_wall
+        metrics["loop_s"] = t_loop_end - t_first
+        metrics["loop_real_time_factor"] = (float(s["t"][-1]) - sim_p.control_period) / (
+            t_loop_end - t_first
+        )
     metrics["interrupted"] = interrupted
     if path is not None and rd is not None:
         rd.write_text("metrics.json", json.dumps(_jsonable(metrics), indent=2) + "\n")
