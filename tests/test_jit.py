@@ -1,0 +1,196 @@
+"""The kernels (quadvmc.jit): compiled and interpreted give the same numbers.
+
+Each per-tick formula is written once, as a kernel that numba compiles; the tests run
+the compiled kernel and its interpreted source (:func:`quadvmc.jit.python_version`) on
+random inputs and require the same floats, bit for bit where only +, -, *, / and the
+C library's functions are involved. What the formulas compute is checked against the
+references elsewhere (PoE path, finite differences, MuJoCo, Pinocchio, modern_robotics).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quadvmc import jit, screws
+from quadvmc.controllers.common import legs_ik_or_hold, swing_to_ground_into
+from quadvmc.controllers.paper_vmc import vmc_leg_torques_into
+from quadvmc.dynamics import LegDynamics, rne_into
+from quadvmc.estimation import (
+    ESTIMATOR_STATE_SIZE,
+    LegOdometryEstimator,
+    estimator_update,
+    quat_to_matrix_into,
+)
+from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift, trot_body, trot_targets
+from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj, leg_pose_jacobian
+from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.sim.env import servo_ctrl_into
+from quadvmc.sim.mjcf import servo_ctrl
+
+ROBOT = RobotParams()
+LEGS = [LegKinematics(ROBOT, n) for n in LEG_NAMES]
+P4 = np.array([leg.kernel_params for leg in LEGS])
+
+
+def both(fn, *args):  # type: ignore[no-untyped-def]
+    """(compiled result, interpreted result) of a kernel."""
+    return fn(*args), jit.python_version(fn)(*args)
+
+
+def test_jit_hypot_is_cpythons_bit_for_bit(rng: np.random.Generator) -> None:
+    xs = np.concatenate([rng.uniform(-1, 1, 20000), rng.normal(0, 1e3, 2000), [0.0, -0.0, 3.0]])
+    ys = np.concatenate([rng.uniform(-1, 1, 20000), rng.normal(0, 1e-3, 2000), [0.0, 5.0, 4.0]])
+    for x, y in zip(xs.tolist(), ys.tolist(), strict=True):
+        assert jit.hypot(x, y) == math.hypot(x, y)
+    for x, y in [(1e-310, 2e-310), (1e300, 1e300), (math.inf, math.nan), (math.nan, 1.0)]:
+        a, b = jit.hypot(x, y), math.hypot(x, y)
+        assert a == b or (math.isnan(a) and math.isnan(b))
+
+
+def test_leg_kernels_compiled_equal_interpreted(rng: np.random.Generator) -> None:
+    for leg in LEGS:
+        P = leg.kernel_params
+        for _ in range(50):
+            t = rng.uniform(-1.0, 1.0, 3).tolist()
+            a, b = both(leg_pj, P, *t)
+            assert a == b
+            x, y, z = rng.uniform(-0.8, 0.8, 3).tolist()
+            for flip in (False, True):
+                a, b = both(leg_ik, P, x, y, z, flip)
+                assert a == b
+            o1, o2 = np.empty(34), np.empty(34)
+            leg_pose_jacobian(P, *t, o1)
+            jit.python_version(leg_pose_jacobian)(P, *t, o2)
+            assert np.array_equal(o1, o2)
+
+
+def test_leg_pose_jacobian_equals_the_poe_path(rng: np.random.Generator) -> None:
+    for leg in LEGS:
+        for _ in range(20):
+            th = rng.uniform(-1.0, 1.0, 3)
+            T, J = leg.fk_and_jacobian(th)
+            assert T == pytest.approx(leg.fk(th), abs=1e-12)
+            assert J == pytest.approx(leg.jacobian_space(th), abs=1e-12)
+            p, Jv = leg.foot_position_and_jacobian(th)
+            assert p == pytest.approx(T[:3, 3], abs=1e-12)
+
+
+def _random_screws(rng: np.random.Generator, n: int) -> np.ndarray:
+    S = np.empty((6, n))
+    for i in range(n):
+        if i % 3 == 2:  # prismatic
+            v = rng.normal(size=3)
+            S[:, i] = np.concatenate([np.zeros(3), v / np.linalg.norm(v)])
+        else:
+            w = rng.normal(size=3)
+            w /= np.linalg.norm(w)
+            S[:, i] = screws.screw_axis(w, rng.normal(size=3))
+    return S
+
+
+def test_poe_kernels_against_the_matrix_exponentials(rng: np.random.Generator) -> None:
+    for n in (1, 3, 6):
+        S = _random_screws(rng, n)
+        M = screws.exp6(rng.normal(size=6))
+        th = rng.uniform(-2.0, 2.0, n)
+        T_ref = np.eye(4)
+        for i in range(n):
+            T_ref = T_ref @ screws.exp6(S[:, i] * th[i])
+        T_ref = T_ref @ M
+        assert screws.poe_fk(S, M, th) == pytest.approx(T_ref, abs=1e-12)
+        # the space Jacobian against finite differences: [V_s] = dT T^-1
+        J = screws.poe_jacobian_space(S, th)
+        h = 1e-6
+        for i in range(n):
+            d = np.zeros(n)
+            d[i] = h
+            dT = (screws.poe_fk(S, M, th + d) - screws.poe_fk(S, M, th - d)) / (2 * h)
+            V = dT @ screws.trans_inv(T_ref)
+            col = np.concatenate(
+                [screws.unskew(V[:3, :3] - (V[:3, :3] + V[:3, :3].T) / 2), V[:3, 3]]
+            )
+            assert J[:, i] == pytest.approx(col, abs=1e-7)
+        T1, T2 = np.empty((4, 4)), np.empty((4, 4))
+        screws.poe_fk_into(S, M, th, T1)
+        jit.python_version(screws.poe_fk_into)(S, M, th, T2)
+        assert np.array_equal(T1, T2)
+
+
+def test_rne_compiled_equal_interpreted(rng: np.random.Generator) -> None:
+    leg = LegDynamics(ROBOT, "LH")
+    args = (leg.A, leg.G, leg._M_rel_inv, *rng.normal(size=(3, 3)), np.array([0, 0, -9.81]))
+    F = rng.normal(size=6) * 10
+    t1, f1, t2, f2 = np.empty(3), np.empty(6), np.empty(3), np.empty(6)
+    rne_into(*args, F, t1, f1)
+    jit.python_version(rne_into)(*args, F, t2, f2)
+    assert t1 == pytest.approx(t2, abs=1e-12) and f1 == pytest.approx(f2, abs=1e-12)
+
+
+def test_gait_kernels_compiled_equal_interpreted() -> None:
+    for profile in ("cycloid", "linear", "blend"):
+        g = TrotGait(GaitParams(stance_profile=profile), ROBOT)
+        for t in np.linspace(0.0, 9.0, 601).tolist():
+            o1, o2 = np.empty((3, 4, 3)), np.empty((3, 4, 3))
+            args = (g.kernel_params, g.kernel_table, g.kernel_hips, t)
+            assert trot_targets(*args, o1) == jit.python_version(trot_targets)(*args, o2)
+            assert np.array_equal(o1, o2)
+            a, b = both(trot_body, g.kernel_params, g.kernel_table, t)
+            assert a == b
+    for u in np.linspace(0.0, 0.5, 51).tolist():
+        assert both(cycloid, u, 0.5)[0] == both(cycloid, u, 0.5)[1]
+        a, b = both(cycloid_lift, u, 0.5, 0.1)
+        assert a == b
+
+
+def test_controller_kernels_compiled_equal_interpreted(rng: np.random.Generator) -> None:
+    for _ in range(30):
+        q = rng.uniform(-0.5, 0.5, (4, 3)) + np.array([0.0, -0.4, 0.9])
+        stance = rng.random(4) < 0.5
+        F = rng.normal(size=6) * 100
+        R = screws.exp3(rng.normal(size=3) * 0.1)
+        o1, o2 = np.empty((4, 3)), np.empty((4, 3))
+        vmc_leg_torques_into(F, R, P4, q, stance, o1)
+        jit.python_version(vmc_leg_torques_into)(F, R, P4, q, stance, o2)
+        assert np.array_equal(o1, o2)
+        feet = np.array([leg.foot_position(q[i]) for i, leg in enumerate(LEGS)])
+        targets = feet + rng.normal(size=(4, 3)) * 0.3  # some out of reach
+        legs_ik_or_hold(P4, targets, q, o1)
+        jit.python_version(legs_ik_or_hold)(P4, targets, q, o2)
+        assert np.array_equal(o1, o2)
+        p1, p2 = feet.copy(), feet.copy()
+        swing_to_ground_into(p1, stance, P4, q, 0.05)
+        jit.python_version(swing_to_ground_into)(p2, stance, P4, q, 0.05)
+        assert np.array_equal(p1, p2)
+
+
+def test_servo_ctrl_into_is_servo_ctrl(rng: np.random.Generator) -> None:
+    q, qd, ff = rng.normal(size=(3, 4, 3))
+    kp, kd = rng.uniform(0, 3000, (4, 3)), rng.uniform(0, 50, (4, 3))
+    aid = np.arange(12)[::-1].copy()
+    buf, ctrl = np.empty(12), np.zeros(12)
+    assert servo_ctrl_into(q, qd, ff, kp, kd, aid, buf, ctrl)
+    assert np.array_equal(ctrl[aid], servo_ctrl(q, qd, ff, kp, kd).reshape(-1))
+    q[1, 2] = math.nan
+    ctrl2 = ctrl.copy()
+    assert not servo_ctrl_into(q, qd, ff, kp, kd, aid, buf, ctrl2)
+    assert np.array_equal(ctrl, ctrl2)  # nothing written
+
+
+def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -> None:
+    est = LegOdometryEstimator(ROBOT)
+    s1, s2 = np.zeros(ESTIMATOR_STATE_SIZE), np.zeros(ESTIMATOR_STATE_SIZE)
+    for k in range(40):
+        quat = np.array([1.0, *(rng.normal(size=3) * 0.05)])
+        R = np.empty((3, 3))
+        assert quat_to_matrix_into(quat, R)
+        args = (
+            est.kernel_params, est.kernel_legs, R, rng.normal(size=3), rng.normal(size=3),
+            rng.normal(size=(4, 3)) * 0.3, rng.normal(size=(4, 3)), rng.random(4) < 0.6,
+            0.001 * k,
+        )  # fmt: skip
+        estimator_update(s1, *args)
+        jit.python_version(estimator_update)(s2, *args)
+        assert np.array_equal(s1, s2)
