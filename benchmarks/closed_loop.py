@@ -220,14 +220,20 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
         writer.close()
     T = T[:k_end] / n_sub  # per physics step
     total = T.sum(axis=1)
+    fused = bool(getattr(ctrl, "fused", False))  # estimator inside a one-call tick
     steps = step_each[: k_end * n_sub]
     tick_us = (T[:, 4] + T[:, 5]) * n_sub * 1e6
+    med = {n: float(np.median(T[:, i]) * 1e6) for i, n in enumerate(PARTS)}
+    mean = {n: float(np.mean(T[:, i]) * 1e6) for i, n in enumerate(PARTS)}
+    if fused or state is None:
+        med["estimator"] = mean["estimator"] = math.nan  # counted in "controller"
     return {
         "n_sub": n_sub,
+        "one_call_tick": fused,
         "steps": int(k_end * n_sub),
         "fell": k_end < n_ticks,
-        "parts_median_us": {n: float(np.median(T[:, i]) * 1e6) for i, n in enumerate(PARTS)},
-        "parts_mean_us": {n: float(np.mean(T[:, i]) * 1e6) for i, n in enumerate(PARTS)},
+        "parts_median_us": med,
+        "parts_mean_us": mean,
         "step_median_us": float(np.median(total) * 1e6),
         "step_mean_us": float(np.mean(total) * 1e6),
         "mj_step_median_us": float(np.median(steps) * 1e6),
@@ -376,6 +382,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"{name:<11}{parts}{m['step_median_us']:>9.2f}{m['ratio']:>7.2f}"
             f"{m['tick_median_us']:>7.1f}{m['real_time_factor']:>6.0f}  {line}"
         )
+    print("  (estimator nan: none has none; a one-call tick runs it inside, under controller)")
     print("  means per step [us]:")
     for name in names:
         m = out["controllers"][name]

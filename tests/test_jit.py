@@ -194,3 +194,49 @@ def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -
         estimator_update(s1, *args)
         jit.python_version(estimator_update)(s2, *args)
         assert np.array_equal(s1, s2)
+
+
+@pytest.mark.parametrize(
+    ("name", "settings"),
+    [
+        ("none", {}),
+        ("none", {"weight_feedforward": False, "swing_to_ground": False}),
+        ("paper-vmc", {}),
+        ("paper-vmc", {"force_feet": "planned", "desired_speed": "planned"}),
+    ],
+)
+def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, object]) -> None:
+    """The fused tick (position_tick, paper_vmc_tick) gives the commands, bit for bit,
+    that the controller's methods give one by one, over a noisy trot with a push."""
+    import dataclasses
+
+    from quadvmc.controllers import make_controller
+    from quadvmc.controllers.registry import ControllerConfig, controller_spec
+    from quadvmc.gait import GaitParams
+    from quadvmc.quadruped import Quadruped
+    from quadvmc.sim.env import MujocoSim, SensorNoise
+
+    params = dataclasses.replace(controller_spec(name).params_type(), **settings)
+    cfg = ControllerConfig(name=name, settings={name: params})
+    gait = GaitParams(stand_time=0.2, ramp_time=0.5)
+    fused = make_controller(None, ROBOT, gait, cfg)
+    parts = make_controller(None, ROBOT, gait, cfg)
+    assert fused.fused  # type: ignore[attr-defined]
+    noise = SensorNoise(gyro=0.01, acc=0.05, joint_pos=0.001, joint_vel=0.01, foot_force=2.0)
+    sim = MujocoSim(ROBOT, noise=noise, seed=1)
+    quad = Quadruped(ROBOT)
+    z0 = gait.nominal_com_height(ROBOT)
+    sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
+    for c in (fused, parts):
+        c.reset(np.array([0.0, 0.0, z0]))
+    for k in range(1500):
+        if k == 1000:
+            sim.set_external_force(np.array([0.0, 100.0, 0.0]))
+        obs = sim.observe()
+        a, b = fused.step(obs), parts.step_by_parts(obs)  # type: ignore[attr-defined]
+        for x, y in ((a.q_des, b.q_des), (a.qd_des, b.qd_des), (a.tau_ff, b.tau_ff)):
+            assert np.array_equal(x, y), k
+        assert fused.log_values() == parts.log_values()
+        sim.apply(a)
+        sim.step(1)
+    assert fused.statistics() == parts.statistics()

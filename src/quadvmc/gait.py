@@ -585,6 +585,8 @@ class TrotGait:
         stance_even = np.ones(4, dtype=bool)
         stance_even[list(self._swing_idx[0])] = False
         self._stance_masks = (stance_even, ~stance_even)
+        self.stance_masks = (stance_even.copy(), ~stance_even)
+        """Planned stance (4,) bool in even and in odd half cycles."""
         self._all_stance = np.ones(4, dtype=bool)
 
         # Per-half-cycle table (closed form, no integration): X_k body x at the start

@@ -48,27 +48,47 @@ class ContactParams:
             )
 
 
+@kernel
+def contact_update_into(contact: np.ndarray, foot_force: np.ndarray, on: float, off: float) -> None:
+    """Foot contact with hysteresis, in place: a foot in contact (1.0) leaves it when
+    its normal force [N] drops below ``off``, a foot off the ground (0.0) touches down
+    when it exceeds ``on``."""
+    for i in range(4):
+        f = foot_force[i]
+        if contact[i] != 0.0:
+            if f < off:
+                contact[i] = 0.0
+        elif f > on:
+            contact[i] = 1.0
+
+
 class ContactDetector:
-    """Which feet touch the ground, from the foot sensors (see :class:`ContactParams`)."""
+    """Which feet touch the ground, from the foot sensors (see :class:`ContactParams`).
+
+    Attributes:
+        state: (4,) 1.0 for a foot in contact, 0.0 otherwise (:func:`contact_update_into`).
+    """
 
     def __init__(self, params: ContactParams) -> None:
         self.params = params
-        self.contact = [True, True, True, True]
+        self.state = np.ones(4)
+
+    @property
+    def contact(self) -> list[bool]:
+        """Contact flags (4,) now."""
+        return [v != 0.0 for v in self.state.tolist()]
 
     def reset(self) -> None:
         """All feet on the ground (a run starts standing)."""
-        self.contact = [True, True, True, True]
+        self.state[:] = 1.0
 
     def update(self, foot_force: np.ndarray) -> list[bool]:
         """Contact flags (4,) after this reading."""
-        on, off = self.params.on_force, self.params.off_force
-        for i, f in enumerate(foot_force.tolist()):
-            if self.contact[i]:
-                if f < off:
-                    self.contact[i] = False
-            elif f > on:
-                self.contact[i] = True
-        return list(self.contact)
+        contact_update_into(
+            self.state, np.asarray(foot_force, dtype=float), self.params.on_force,
+            self.params.off_force,
+        )  # fmt: skip
+        return self.contact
 
 
 class StateSource:
@@ -231,6 +251,17 @@ class PlannedTrot:
 
     def reset(self) -> None:
         self._q_prev = None
+
+    @property
+    def previous(self) -> tuple[np.ndarray | None, float]:
+        """The last set-points (4, 3) [rad] (None before the first) and their time [s]."""
+        return self._q_prev, self._t_prev
+
+    def record(self, q_des: np.ndarray, t: float) -> None:
+        """Take q_des (4, 3) [rad] at t [s] as the last set-points (a caller that
+        computed them itself, e.g. a fused controller kernel)."""
+        self._q_prev = q_des
+        self._t_prev = t
 
     def set_points(
         self, t: float, q_meas: np.ndarray, rpy: tuple[float, float, float] | None = None

@@ -29,12 +29,15 @@ from quadvmc.controllers.common import (
     ContactParams,
     PlannedTrot,
     StateSource,
+    contact_update_into,
     foot_force_torques,
+    legs_ik_or_hold,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
-from quadvmc.gait import GaitParams, TrotGait
-from quadvmc.interface import JointCommand, Observation, heading
+from quadvmc.estimation import estimator_update, quat_to_matrix_into
+from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
+from quadvmc.interface import BodyState, JointCommand, Observation, heading
 from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics, leg_pj
 from quadvmc.params import RobotParams
@@ -113,6 +116,29 @@ class VmcGains:
         )
 
 
+@kernel
+def vmc_wrench(
+    gains: np.ndarray, vx: float, vy: float, vz: float, z: float, vdx: float, vdy: float,
+    vdz: float, z_des: float,
+) -> tuple[float, float, float, float, float, float]:  # fmt: skip
+    """The virtual spring-damper's wrench (m_x, m_y, m_z [N m], f_x, f_y, f_z [N]).
+
+    Implements eq. (40), signs corrected (:class:`VirtualSpringDamper`): gains
+    (kd_x, kd_y, kp_z, kd_z, max_force); velocity (vx, vy, vz) [m/s] and height z [m]
+    against their desired values; each force component saturated at +-max_force;
+    m = r x f with r = (0, 0, z - z_des).
+    """
+    lim = gains[4]
+    fx = -gains[0] * (vx - vdx)
+    fy = -gains[1] * (vy - vdy)
+    dz = z - z_des
+    fz = -gains[2] * dz - gains[3] * (vz - vdz)
+    fx = lim if fx > lim else (-lim if fx < -lim else fx)
+    fy = lim if fy > lim else (-lim if fy < -lim else fy)
+    fz = lim if fz > lim else (-lim if fz < -lim else fz)
+    return (-dz * fy, dz * fx, 0.0, fx, fy, fz)
+
+
 class VirtualSpringDamper:
     """The paper's virtual model at the CoM (eq. 36-41, signs corrected).
 
@@ -138,6 +164,8 @@ class VirtualSpringDamper:
 
     def __init__(self, gains: VmcGains) -> None:
         self.gains = gains
+        g = gains
+        self.kernel_gains = np.array((g.kd_x, g.kd_y, g.kp_z, g.kd_z, g.max_force), dtype=float)
 
     def wrench(self, v: np.ndarray, z: float, v_des: np.ndarray, z_des: float) -> np.ndarray:
         """Control wrench F_control = [m; f] (6,) on the body, in the world frame (eq. 40).
@@ -158,17 +186,7 @@ class VirtualSpringDamper:
     ) -> tuple[float, float, float, float, float, float]:  # fmt: skip
         """:meth:`wrench` of floats: velocity (vx, vy, vz) [m/s] and height z [m] against
         their desired values; returns (m_x, m_y, m_z [N m], f_x, f_y, f_z [N])."""
-        g = self.gains
-        lim = g.max_force
-        fx = -g.kd_x * (vx - vdx)
-        fy = -g.kd_y * (vy - vdy)
-        dz = z - z_des
-        fz = -g.kp_z * dz - g.kd_z * (vz - vdz)
-        fx = lim if fx > lim else (-lim if fx < -lim else fx)
-        fy = lim if fy > lim else (-lim if fy < -lim else fy)
-        fz = lim if fz > lim else (-lim if fz < -lim else fz)
-        # m = r x f with r = (0, 0, dz)
-        return (-dz * fy, dz * fx, 0.0, fx, fy, fz)
+        return vmc_wrench(self.kernel_gains, vx, vy, vz, z, vdx, vdy, vdz, z_des)
 
     def leg_torques(
         self,
@@ -252,6 +270,101 @@ def vmc_leg_torques_into(
         out[i, 2] = c - m_w2
 
 
+TICK_PARAM_SIZE = 10
+"""Length of :func:`paper_vmc_tick`'s settings: contact on/off force [N], late swing,
+trusted stance window (low, high), cycle time [s], desired height [m], force feet
+"planned" (1/0), desired speed "planned" (1/0), foot radius (unused, 0)."""
+
+
+@kernel
+def paper_vmc_tick(
+    g: np.ndarray, table: np.ndarray, hips: np.ndarray, masks: np.ndarray, legs: np.ndarray,
+    params: np.ndarray, gains: np.ndarray, contact: np.ndarray, est_state: np.ndarray,
+    est_params: np.ndarray, q_prev: np.ndarray, prev: np.ndarray, quat: np.ndarray,
+    gyro: np.ndarray, acc: np.ndarray, q: np.ndarray, qd: np.ndarray, foot_force: np.ndarray,
+    t: float, cmd: np.ndarray, misc: np.ndarray,
+) -> int:  # fmt: skip
+    """One ``paper-vmc`` tick in one call: the same kernels, in the order of
+    :meth:`PaperVmcController.step` (estimator state, planned feet, the planned set-points
+    by IK, the wrench of eq. (40), its stance-leg torques of eq. (41)).
+
+    Args:
+        g, table, hips: The gait's kernel parameters (:class:`TrotGait`).
+        masks: (2, 4) bool planned stance in even / odd half cycles.
+        legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
+        params: (TICK_PARAM_SIZE,) settings.
+        gains: The virtual spring-damper's gains (:func:`vmc_wrench`).
+        contact: (4,) contact state, updated (:func:`contact_update_into`).
+        est_state, est_params: The estimator's state (updated) and settings.
+        q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
+        prev: (has previous set-points 1/0, their time [s]).
+        quat, gyro, acc, q, qd, foot_force, t: The observation.
+        cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
+        misc: (19,) out: the wrench F (6,) in {w}, R_ws (9,), the force feet (4,) 1/0.
+
+    Returns:
+        The number of feet carrying the wrench, or -1 (nothing changed) for a zero or
+        non-finite IMU quaternion.
+    """
+    R = misc[6:15].reshape(3, 3)
+    if not quat_to_matrix_into(quat, R):
+        return -1
+    k, u = trot_half(g, t)
+    T = g[0]
+    planned = np.ones(4, dtype=np.bool_)
+    if k >= 0:
+        planned[:] = masks[k % 2]
+    # the feet that carry the wrench
+    stance = planned.copy()
+    if params[7] == 0.0:
+        contact_update_into(contact, foot_force, params[0], params[1])
+        for i in range(4):
+            late = k >= 0 and not planned[i] and u / T >= params[2]
+            stance[i] = contact[i] != 0.0 and (planned[i] or late)
+    # the planned stance feet trusted to be still (PlannedTrot.trusted_stance)
+    still = planned.copy()
+    if not t < g[1]:
+        ph = ((k % 2) * T + u) / params[5]
+        ph = ph if ph < 1.0 else 0.0
+        uu = (ph % 0.5) / 0.5
+        if not (params[3] <= uu <= params[4]):
+            still[:] = False
+    for i in range(4):
+        still[i] = still[i] and stance[i]
+    estimator_update(est_state, est_params, legs, R, gyro, acc, q, qd, still, t)
+    # planned set-points (PlannedTrot.set_points, foot frame "planned")
+    feet = np.empty((3, 4, 3))
+    trot_targets(g, table, hips, t, feet)
+    q_des = cmd[0]
+    legs_ik_or_hold(legs, feet[0], q_prev, q_des)
+    dt = t - prev[1]
+    for i in range(4):
+        for j in range(3):
+            if prev[0] == 0.0 or dt <= 0:
+                cmd[1, i, j] = 0.0
+            else:
+                cmd[1, i, j] = (q_des[i, j] - q_prev[i, j]) / dt
+    # the wrench in the heading frame, eq. (40)
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    vx, vy, vz = est_state[3], est_state[4], est_state[5]
+    body = trot_body(g, table, t)
+    v_x_des = body[1] if params[8] != 0.0 else body[3]
+    m0, m1, m2, f0, f1, f2 = vmc_wrench(
+        gains, cy * vx + sy * vy, -sy * vx + cy * vy, vz, est_state[2], v_x_des, 0.0, 0.0,
+        params[6],
+    )  # fmt: skip
+    F = misc[0:6]
+    F[0], F[1], F[2] = cy * m0 - sy * m1, sy * m0 + cy * m1, m2
+    F[3], F[4], F[5] = cy * f0 - sy * f1, sy * f0 + cy * f1, f2
+    vmc_leg_torques_into(F, R, legs, q, stance, cmd[2])
+    n = 0
+    for i in range(4):
+        misc[15 + i] = 1.0 if stance[i] else 0.0
+        n += 1 if stance[i] else 0
+    return n
+
+
 @dataclass(frozen=True)
 class PaperVmcParams:
     """Settings of ``paper-vmc`` (module docstring).
@@ -301,6 +414,20 @@ class PaperVmcController:
         self.last_wrench = np.zeros(6)
         self._force_ticks = 0
         self._ticks = 0
+        # the one-call tick (paper_vmc_tick) covers the estimator's state in the planned
+        # foot frame; the other set-ups run the steps one by one (step_by_parts)
+        self.fused = cfg.state_source == "estimator" and params.foot_frame == "planned"
+        lo, hi = self._window
+        c = params.contact
+        self._tick_params = np.array(
+            (
+                c.on_force, c.off_force, LATE_SWING, lo, hi, gait.cycle_time, self.z_des,
+                1.0 if params.force_feet == "planned" else 0.0,
+                1.0 if params.desired_speed == "planned" else 0.0, 0.0,
+            ),
+            dtype=float,
+        )  # fmt: skip
+        self._masks = np.array(self.gait.stance_masks)
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
@@ -320,6 +447,36 @@ class PaperVmcController:
         return touching & (planned | late)
 
     def step(self, obs: Observation) -> JointCommand:
+        if not self.fused:
+            return self.step_by_parts(obs)
+        t = float(obs.t)
+        est = self.state.estimator
+        q_prev, t_prev = self.trot.previous
+        gt = self.gait
+        cmd = np.empty((3, 4, 3))
+        misc = np.empty(19)
+        n = paper_vmc_tick(
+            gt.kernel_params, gt.kernel_table, gt.kernel_hips, self._masks, self.trot.kernel_legs,
+            self._tick_params, self.vmc.kernel_gains, self.contacts.state, est.state,
+            est.kernel_params, obs.q if q_prev is None else q_prev,
+            np.array((0.0 if q_prev is None else 1.0, t_prev)), obs.quat, obs.gyro, obs.acc,
+            obs.q, obs.qd, obs.foot_force, t, cmd, misc,
+        )  # fmt: skip
+        if n < 0:  # a bad quaternion: the step by parts raises the error
+            return self.step_by_parts(obs)
+        q_des = cmd[0]
+        self.trot.record(q_des, t)
+        s = est.state
+        self.state.last = BodyState(s[0:3].copy(), s[3:6].copy(), misc[6:15].reshape(3, 3),
+                                    obs.gyro)  # fmt: skip
+        self.last_wrench = misc[0:6]
+        self._ticks += 1
+        self._force_ticks += n
+        return JointCommand(q_des, cmd[1], cmd[2])
+
+    def step_by_parts(self, obs: Observation) -> JointCommand:
+        """:meth:`step` one method at a time (any set-up; the reference of the one-call
+        tick :func:`paper_vmc_tick`, which gives the same numbers)."""
         t = obs.t
         planned = self.gait.in_stance(t)
         stance = self.force_feet(t, obs, planned)

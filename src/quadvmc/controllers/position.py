@@ -21,14 +21,18 @@ import numpy as np
 
 from quadvmc.controllers.common import (
     FOOT_FRAMES,
+    SAG_LIMIT,
     PlannedTrot,
     StateSource,
+    legs_ik_or_hold,
     stance_force_torques_into,
+    swing_to_ground_into,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
-from quadvmc.gait import GaitParams, TrotGait
+from quadvmc.gait import GaitParams, TrotGait, trot_half, trot_targets
 from quadvmc.interface import JointCommand, Observation
+from quadvmc.jit import kernel
 from quadvmc.params import RobotParams
 
 
@@ -55,6 +59,54 @@ class PositionParams:
             raise ParameterError("foot_frame", self.foot_frame, f"expected one of {FOOT_FRAMES}")
 
 
+@kernel
+def position_tick(
+    g: np.ndarray, table: np.ndarray, hips: np.ndarray, masks: np.ndarray, legs: np.ndarray,
+    params: np.ndarray, q_prev: np.ndarray, prev: np.ndarray, q: np.ndarray, t: float,
+    cmd: np.ndarray,
+) -> None:  # fmt: skip
+    """One ``none`` tick (foot frame "planned") in one call: the same kernels, in the
+    order of :meth:`PositionController.step_by_parts`.
+
+    Args:
+        g, table, hips: The gait's kernel parameters (:class:`TrotGait`).
+        masks: (2, 4) bool planned stance in even / odd half cycles.
+        legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
+        params: (weight [N], weight feedforward 1/0, swing to ground 1/0, sag limit [m]).
+        q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
+        prev: (has previous set-points 1/0, their time [s]).
+        q: Measured joint angles (4, 3) [rad].
+        t: Time [s].
+        cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
+    """
+    k, _ = trot_half(g, t)
+    stance = np.ones(4, dtype=np.bool_)
+    if k >= 0:
+        stance[:] = masks[k % 2]
+    feet = np.empty((3, 4, 3))
+    trot_targets(g, table, hips, t, feet)
+    p_h = feet[0]
+    if params[2] != 0.0:
+        swing_to_ground_into(p_h, stance, legs, q, params[3])
+    q_des = cmd[0]
+    legs_ik_or_hold(legs, p_h, q_prev, q_des)
+    dt = t - prev[1]
+    for i in range(4):
+        for j in range(3):
+            if prev[0] == 0.0 or dt <= 0:
+                cmd[1, i, j] = 0.0
+            else:
+                cmd[1, i, j] = (q_des[i, j] - q_prev[i, j]) / dt
+    if params[1] == 0.0:
+        cmd[2, :, :] = 0.0
+        return
+    n = 0
+    for i in range(4):
+        n += 1 if stance[i] else 0
+    # the ground pushes each stance foot up with its share of the weight
+    stance_force_torques_into(legs, q, stance, 0.0, 0.0, params[0] / n, cmd[2])
+
+
 class PositionController:
     """Tracks the planned trot with the joint servos (default gains, no feedforward)."""
 
@@ -71,12 +123,41 @@ class PositionController:
         self.state = StateSource(robot, cfg.state_source, cfg.estimator)
         self._window = cfg.estimator.stance_window
         self._zero = np.zeros((4, 3))
+        # the one-call tick (position_tick) covers the planned foot frame
+        self.fused = params.foot_frame == "planned"
+        self._tick_params = np.array(
+            (
+                self.weight,
+                1.0 if params.weight_feedforward else 0.0,
+                1.0 if params.swing_to_ground else 0.0,
+                SAG_LIMIT,
+            ),
+            dtype=float,
+        )
+        self._masks = np.array(self.gait.stance_masks)
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
         self.state.reset(p0)
 
     def step(self, obs: Observation) -> JointCommand:
+        if not self.fused:
+            return self.step_by_parts(obs)
+        t = float(obs.t)
+        q_prev, t_prev = self.trot.previous
+        g = self.gait
+        cmd = np.empty((3, 4, 3))
+        position_tick(
+            g.kernel_params, g.kernel_table, g.kernel_hips, self._masks, self.trot.kernel_legs,
+            self._tick_params, obs.q if q_prev is None else q_prev,
+            np.array((0.0 if q_prev is None else 1.0, t_prev)), obs.q, t, cmd,
+        )  # fmt: skip
+        self.trot.record(cmd[0], t)
+        return JointCommand(cmd[0], cmd[1], cmd[2])
+
+    def step_by_parts(self, obs: Observation) -> JointCommand:
+        """:meth:`step` one method at a time (any set-up; the reference of the one-call
+        tick :func:`position_tick`, which gives the same numbers)."""
         t = obs.t
         rpy = None
         if self.params.foot_frame == "measured-attitude":
