@@ -382,7 +382,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"{name:<11}{parts}{m['step_median_us']:>9.2f}{m['ratio']:>7.2f}"
             f"{m['tick_median_us']:>7.1f}{m['real_time_factor']:>6.0f}  {line}"
         )
-    print("  (estimator nan: none has none; a one-call tick runs it inside, under controller)")
+    print("  (estimator nan: not run (none), or run inside the one-call tick (under controller))")
     print("  means per step [us]:")
     for name in names:
         m = out["controllers"][name]

@@ -25,27 +25,13 @@ from quadvmc.errors import as_array
 from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import RobotParams
-from quadvmc.screws import exp6_scalars
+from quadvmc.screws import adjoint_into, exp6_scalars
 
 STANDARD_GRAVITY = 9.81
 """Gravitational acceleration [m/s^2] used by default."""
 
 GRAVITY_IN_BODY = (0.0, 0.0, -STANDARD_GRAVITY)
 """Gravity vector [m/s^2] in {s} for a level body."""
-
-
-@kernel
-def _adjoint_of(R: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
-    """[Ad_T] (6, 6) of T = (R, p) into out: [[R, 0], [[p] R, R]] (eq. 20)."""
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = R[i, j]
-            out[i + 3, j + 3] = R[i, j]
-            out[i, j + 3] = 0.0
-    for j in range(3):
-        out[3, j] = -p[2] * R[1, j] + p[1] * R[2, j]
-        out[4, j] = p[2] * R[0, j] - p[0] * R[2, j]
-        out[5, j] = -p[1] * R[0, j] + p[0] * R[1, j]
 
 
 @kernel
@@ -125,7 +111,7 @@ def rne_into(
                 e[3 * r] * Mi[0, 3] + e[3 * r + 1] * Mi[1, 3] + e[3 * r + 2] * Mi[2, 3] + e[9 + r]
             )
         Ad = Ads[i]
-        _adjoint_of(R, p, Ad)
+        adjoint_into(R, p, Ad)
         for r in range(6):
             acc_v = 0.0
             acc_a = 0.0
@@ -148,7 +134,7 @@ def rne_into(
         for c in range(3):
             R[r, c] = Mt[r, c]
         p[r] = Mt[r, 3]
-    _adjoint_of(R, p, Ad_next)
+    adjoint_into(R, p, Ad_next)
     GV = np.empty(6)
     F_new = np.empty(6)
     for i in range(n - 1, -1, -1):

@@ -42,12 +42,9 @@ def exp3(omega_theta: np.ndarray) -> np.ndarray:
     Rodrigues' formula; the same as eq. (45) with the unit axis and angle
     folded into one vector.
     """
-    wt = as_array(omega_theta, (3,), "omega_theta")
-    theta = float(np.linalg.norm(wt))
-    if theta < SMALL_ANGLE:
-        return np.eye(3) + skew(wt)
-    K = skew(wt / theta)
-    return np.eye(3) + math.sin(theta) * K + (1.0 - math.cos(theta)) * (K @ K)
+    wx, wy, wz = as_array(omega_theta, (3,), "omega_theta").tolist()
+    e = exp6_scalars(wx, wy, wz, 0.0, 0.0, 0.0, 1.0)
+    return np.array(e[:9]).reshape(3, 3)
 
 
 def log3(R: np.ndarray) -> np.ndarray:
@@ -80,21 +77,11 @@ def exp6(S_theta: np.ndarray) -> np.ndarray:
     (I theta + (1 - cos theta)[omega] + (theta - sin theta)[omega]^2) v for a
     unit omega; a pure translation when omega = 0.
     """
-    St = as_array(S_theta, (6,), "S_theta")
+    wx, wy, wz, vx, vy, vz = as_array(S_theta, (6,), "S_theta").tolist()
+    e = exp6_scalars(wx, wy, wz, vx, vy, vz, 1.0)
     T = np.eye(4)
-    wt, vt = St[:3], St[3:]
-    theta = float(np.linalg.norm(wt))
-    if theta < SMALL_ANGLE:
-        T[:3, 3] = vt
-        return T
-    w = wt / theta
-    v = vt / theta
-    K = skew(w)
-    K2 = K @ K
-    T[:3, :3] = np.eye(3) + math.sin(theta) * K + (1.0 - math.cos(theta)) * K2
-    T[:3, 3] = (
-        np.eye(3) * theta + (1.0 - math.cos(theta)) * K + (theta - math.sin(theta)) * K2
-    ) @ v
+    T[:3, :3] = np.array(e[:9]).reshape(3, 3)
+    T[:3, 3] = e[9:]
     return T
 
 
@@ -152,8 +139,10 @@ def adjoint(T: np.ndarray) -> np.ndarray:
     Implements eq. (20): [[R, 0], [[p] R, R]]. Wrenches map with its transpose:
     F_a = Ad_{T_ba}^T F_b.
     """
-    T = as_array(T, (4, 4), "T")
-    return _adjoint_raw(T[:3, :3], T[:3, 3])
+    T = np.ascontiguousarray(as_array(T, (4, 4), "T"))
+    out = np.empty((6, 6))
+    adjoint_into(T[:3, :3], T[:3, 3], out)
+    return out
 
 
 def ad(V: np.ndarray) -> np.ndarray:
@@ -186,24 +175,6 @@ def screw_axis(omega: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 def _skew_raw(w: np.ndarray) -> np.ndarray:
     return np.array(((0.0, -w[2], w[1]), (w[2], 0.0, -w[0]), (-w[1], w[0], 0.0)))
-
-
-def _exp6_raw(S: np.ndarray, theta: float) -> tuple[np.ndarray, np.ndarray]:
-    """(R, p) of e^{[S] theta} for a screw S with unit omega (revolute joint)."""
-    K = _skew_raw(S[:3])
-    K2 = K @ K
-    s, c = math.sin(theta), math.cos(theta)
-    R = np.eye(3) + s * K + (1.0 - c) * K2
-    p = (theta * S[3:]) + (1.0 - c) * (K @ S[3:]) + (theta - s) * (K2 @ S[3:])
-    return R, p
-
-
-def _adjoint_raw(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    Ad = np.zeros((6, 6))
-    Ad[:3, :3] = R
-    Ad[3:, 3:] = R
-    Ad[3:, :3] = _skew_raw(p) @ R
-    return Ad
 
 
 def _ad_raw(V: np.ndarray) -> np.ndarray:
@@ -261,6 +232,21 @@ def exp6_scalars(
         g10 * vx + g11 * vy + g12 * vz,
         g20 * vx + g21 * vy + g22 * vz,
     )  # fmt: skip
+
+
+@kernel
+def adjoint_into(R: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """[Ad_T] (6, 6) of T = (R, p) into out, for twists [omega; v]: [[R, 0], [[p] R, R]]
+    (eq. 20)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = R[i, j]
+            out[i + 3, j + 3] = R[i, j]
+            out[i, j + 3] = 0.0
+    for j in range(3):
+        out[3, j] = -p[2] * R[1, j] + p[1] * R[2, j]
+        out[4, j] = p[2] * R[0, j] - p[0] * R[2, j]
+        out[5, j] = -p[1] * R[0, j] + p[0] * R[1, j]
 
 
 @kernel
