@@ -324,24 +324,27 @@ def startup(controller: str, duration: float) -> dict[str, Any]:
     return res
 
 
-def worker(controller: str, episodes: int, duration: float, loop_step_us: float) -> dict[str, Any]:
-    """Episodes of ``run`` in one process: episode 1 (start-up) against 2..N."""
+def worker(controller: str, episodes: int, duration: float) -> dict[str, Any]:
+    """Episodes of ``run`` in one process: each episode's wall time against its loop's
+    own (``metrics["loop_s"]``: from the end of the first tick to the end)."""
     from quadvmc.experiments import run
 
     cfg = _config(controller, duration)
-    walls = []
+    walls, loops = [], []
     for _ in range(episodes):
         t0 = time.perf_counter()
-        run(cfg, None, figures=False)
+        res = run(cfg, None, figures=False)
         walls.append(time.perf_counter() - t0)
-    steps = round(duration / cfg.sim.mjcf.timestep)
+        loops.append(float(res.metrics.get("loop_s", math.nan)))
     later = float(np.median(walls[1:])) if len(walls) > 1 else math.nan
+    loop = float(np.median(loops[1:])) if len(loops) > 1 else math.nan
     return {
         "episodes": episodes,
         "episode_s": walls,
+        "loop_s": loops,
         "episode_2_to_n_median_s": later,
-        "loop_only_s": loop_step_us * 1e-6 * steps,
-        "episode_over_loop": later / (loop_step_us * 1e-6 * steps),
+        "loop_only_s": loop,
+        "episode_over_loop": later / loop,
     }
 
 
@@ -401,13 +404,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         f"(kernels) {st['first_tick_s']:.2f}; then 20 s simulated in {st['run_s']:.2f} s "
         f"({20.0 / st['run_s']:.0f}x real time)  {ok}"
     )
-    loop_us = out["controllers"][ref]["step_mean_us"]
-    w = worker(ref, args.episodes, 2.0, loop_us)
+    w = worker(ref, args.episodes, 2.0)
     out["worker"] = w
     print(
         f"worker ({ref}, {args.episodes} episodes of 2 s in one process): episode 1 "
         f"{w['episode_s'][0]:.3f} s, episodes 2..N {w['episode_2_to_n_median_s']:.3f} s "
-        f"= {w['episode_over_loop']:.2f}x the loop alone ({w['loop_only_s']:.3f} s)"
+        f"= {w['episode_over_loop']:.3f}x its loop alone ({w['loop_only_s']:.3f} s)"
     )
     if args.json:
         print(json.dumps(out))

@@ -240,15 +240,13 @@ class MujocoSim:
             )
 
     def _set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float) -> None:
-        kp_a = kp.reshape(-1) if isinstance(kp, np.ndarray) else np.full(12, float(kp))
-        kd_a = kd.reshape(-1) if isinstance(kd, np.ndarray) else np.full(12, float(kd))
-        # one reduction each: negative or non-finite gains are refused (NaN fails >= 0)
-        if not (float(kp_a.min()) >= 0.0 and float(kd_a.min()) >= 0.0) or not math.isfinite(
-            float(kp_a.sum() + kd_a.sum())
-        ):
-            raise ParameterError("command.kp/kd", (kp_a.tolist(), kd_a.tolist()), "expected >= 0")
-        self._biasprm[self._aid, 1] = -kp_a
-        self._biasprm[self._aid, 2] = -kd_a
+        kp_a, kd_a = _joint_array(kp), _joint_array(kd)
+        # negative or non-finite gains are refused (NaN fails >= 0)
+        if not gains_into(kp_a, kd_a, self._aid_list, self._biasprm):
+            raise ParameterError(
+                "command.kp/kd", (kp_a.reshape(-1).tolist(), kd_a.reshape(-1).tolist()),
+                "expected >= 0",
+            )  # fmt: skip
 
     def servo_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """The servo gains (kp, kd) in force now, (4, 3) each."""
@@ -417,6 +415,24 @@ def observe_into(
     for i in range(6):
         out[n + 7 + i] = qvel[root_v + i]
     return quat_to_matrix_into(out[n + 3 : n + 7], out[n + 13 : n + 22].reshape(3, 3))
+
+
+@kernel
+def gains_into(kp: np.ndarray, kd: np.ndarray, actuator: np.ndarray, biasprm: np.ndarray) -> bool:
+    """Servo gains kp [N m/rad], kd [N m s/rad] (4, 3) into the actuators' bias
+    (biasprm[a, 1] = -kp, biasprm[a, 2] = -kd, see build_mjcf). Returns False, writing
+    nothing, unless every gain is finite and >= 0."""
+    for i in range(4):
+        for j in range(3):
+            a, b = kp[i, j], kd[i, j]
+            if not (a >= 0.0 and b >= 0.0 and math.isfinite(a + b)):
+                return False
+    for i in range(4):
+        for j in range(3):
+            k = actuator[3 * i + j]
+            biasprm[k, 1] = -kp[i, j]
+            biasprm[k, 2] = -kd[i, j]
+    return True
 
 
 @kernel
