@@ -147,8 +147,8 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
 
         state.update = timed_update
 
-    T = np.zeros((n_ticks, len(PARTS)))
-    step_each = np.zeros(n_ticks * n_sub)
+    marks: list[tuple[float, ...]] = []
+    steps_each: list[float] = []
     log_rows = RowBuffer(len(columns))
     series = RowBuffer(8)
     model, data = sim.model, sim.data
@@ -161,7 +161,6 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
         k_end = n_ticks
         t_top = clock()
         for k in range(n_ticks):
-            row = T[k]
             t = sim.time
             if t >= next_flush:
                 writer.flush()
@@ -195,33 +194,41 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             c6 = clock()
             sim.apply(cmd)
             c7 = clock()
-            chk = 0.0
-            for j in range(n_sub):
+            phys = chk = 0.0
+            for _ in range(n_sub):
                 s0 = clock()
                 mujoco.mj_step(model, data)
                 s1 = clock()
                 sim.check(t)
-                chk += clock() - s1
-                step_each[k * n_sub + j] = s1 - s0
+                s2 = clock()
+                phys += s1 - s0
+                chk += s2 - s1
+                steps_each.append(s1 - s0)
             c8 = clock()
-            e = est[0] - e0
-            phys = float(step_each[k * n_sub : (k + 1) * n_sub].sum())
-            row[0] = phys
-            row[1] = chk
-            row[2] = c7 - c6
-            row[3] = c2 - c1
-            row[4] = e
-            row[5] = (c4 - c3) - e
-            row[6] = c1 - c0
-            row[7] = (c3 - c2) + (c5 - c4)
-            # everything else between two loop tops (time, flush, fall checks, clocks)
-            row[8] = (c0 - t_top) + (c6 - c5) + (c8 - c7 - phys - chk)
+            # raw marks only in the loop (the parts are worked out after it)
+            marks.append((t_top, c0, c1, c2, c3, c4, c5, c6, c7, c8, est[0] - e0, phys, chk))
             t_top = c8
         writer.close()
-    T = T[:k_end] / n_sub  # per physics step
+    M = np.array(marks[:k_end]).reshape(-1, 13)
+    top, c0, c1, c2, c3, c4, c5, c6, c7, c8, e, phys, chk = M.T
+    T = np.column_stack(
+        [
+            phys,
+            chk,
+            c7 - c6,  # actuation
+            c2 - c1,  # sensing
+            e,  # estimator
+            (c4 - c3) - e,  # controller
+            c1 - c0,  # disturbance
+            (c3 - c2) + (c5 - c4),  # logging
+            # everything else between two loop tops (time, flush, fall checks, clocks)
+            (c0 - top) + (c6 - c5) + (c8 - c7 - phys - chk),
+        ]
+    )
+    T = T / n_sub  # per physics step
     total = T.sum(axis=1)
     fused = bool(getattr(ctrl, "fused", False))  # estimator inside a one-call tick
-    steps = step_each[: k_end * n_sub]
+    steps = np.array(steps_each[: k_end * n_sub])
     tick_us = (T[:, 4] + T[:, 5]) * n_sub * 1e6
     med = {n: float(np.median(T[:, i]) * 1e6) for i, n in enumerate(PARTS)}
     mean = {n: float(np.mean(T[:, i]) * 1e6) for i, n in enumerate(PARTS)}

@@ -157,24 +157,25 @@ class RowBuffer:
         self.width = int(width)
         self._chunk = int(chunk)
         self._full: list[np.ndarray] = []
-        self._cur = np.empty((self._chunk, self.width))
-        self._n = 0
+        self._rows: list[tuple[float, ...]] = []  # the current chunk, as tuples
 
     def append(self, row: Sequence[float]) -> None:
-        """Add one row."""
-        if self._n == self._chunk:
-            self._full.append(self._cur)
-            self._cur = np.empty((self._chunk, self.width))
-            self._n = 0
-        self._cur[self._n] = row
-        self._n += 1
+        """Add one row (a list append; a full chunk becomes one numpy block)."""
+        if len(row) != self.width:
+            raise ValueError(f"row: expected {self.width} values, received {len(row)}")
+        rows = self._rows
+        rows.append(tuple(row))  # a copy (no copy of a tuple), as numpy would keep
+        if len(rows) == self._chunk:
+            self._full.append(np.array(rows, dtype=float))
+            rows.clear()
 
     def __len__(self) -> int:
-        return len(self._full) * self._chunk + self._n
+        return len(self._full) * self._chunk + len(self._rows)
 
     def array(self) -> np.ndarray:
         """All rows as one (N, width) array (a copy)."""
-        return np.concatenate([*self._full, self._cur[: self._n]], axis=0)
+        cur = np.array(self._rows, dtype=float).reshape(-1, self.width)
+        return np.concatenate([*self._full, cur], axis=0)
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
