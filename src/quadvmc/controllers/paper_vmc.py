@@ -297,10 +297,11 @@ def paper_vmc_tick(
         contact: (4,) contact state, updated (:func:`contact_update_into`).
         est_state, est_params: The estimator's state (updated) and settings.
         q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
-        prev: (has previous set-points 1/0, their time [s]).
+        prev: (has previous set-points 1/0, their time [s]), updated to (1, t).
         quat, gyro, acc, q, qd, foot_force, t: The observation.
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
-        misc: (19,) out: the wrench F (6,) in {w}, R_ws (9,), the force feet (4,) 1/0.
+        misc: (25,) out: the wrench F (6,) in {w}, R_ws (9,), the force feet (4,) 1/0,
+            the estimated CoM position (3,) [m] and velocity (3,) [m/s].
 
     Returns:
         The number of feet carrying the wrench, or -1 (nothing changed) for a zero or
@@ -362,6 +363,9 @@ def paper_vmc_tick(
     for i in range(4):
         misc[15 + i] = 1.0 if stance[i] else 0.0
         n += 1 if stance[i] else 0
+    for i in range(6):
+        misc[19 + i] = est_state[i]
+    prev[0], prev[1] = 1.0, t
     return n
 
 
@@ -428,6 +432,12 @@ class PaperVmcController:
             dtype=float,
         )  # fmt: skip
         self._masks = np.array(self.gait.stance_masks)
+        g = self.gait
+        self._consts = (
+            g.kernel_params, g.kernel_table, g.kernel_hips, self._masks, self.trot.kernel_legs,
+            self._tick_params, self.vmc.kernel_gains,
+        )  # fmt: skip
+        self._prev = np.zeros(2)
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
@@ -452,23 +462,20 @@ class PaperVmcController:
         t = float(obs.t)
         est = self.state.estimator
         q_prev, t_prev = self.trot.previous
-        gt = self.gait
+        prev = self._prev
+        prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
-        misc = np.empty(19)
+        misc = np.empty(25)
         n = paper_vmc_tick(
-            gt.kernel_params, gt.kernel_table, gt.kernel_hips, self._masks, self.trot.kernel_legs,
-            self._tick_params, self.vmc.kernel_gains, self.contacts.state, est.state,
-            est.kernel_params, obs.q if q_prev is None else q_prev,
-            np.array((0.0 if q_prev is None else 1.0, t_prev)), obs.quat, obs.gyro, obs.acc,
-            obs.q, obs.qd, obs.foot_force, t, cmd, misc,
+            *self._consts, self.contacts.state, est.state, est.kernel_params,
+            obs.q if q_prev is None else q_prev, prev, obs.quat, obs.gyro, obs.acc, obs.q,
+            obs.qd, obs.foot_force, t, cmd, misc,
         )  # fmt: skip
         if n < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
         q_des = cmd[0]
         self.trot.record(q_des, t)
-        s = est.state
-        self.state.last = BodyState(s[0:3].copy(), s[3:6].copy(), misc[6:15].reshape(3, 3),
-                                    obs.gyro)  # fmt: skip
+        self.state.last = BodyState(misc[19:22], misc[22:25], misc[6:15].reshape(3, 3), obs.gyro)
         self.last_wrench = misc[0:6]
         self._ticks += 1
         self._force_ticks += n
