@@ -11,7 +11,7 @@ import numpy as np
 
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import EstimatorParams, LegOdometryEstimator
-from quadvmc.gait import TrotGait, homogeneous_transform, world_to_body
+from quadvmc.gait import TrotGait, homogeneous_transform, trot_half, world_to_body
 from quadvmc.interface import BodyState, Observation
 from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
@@ -226,6 +226,34 @@ def stance_force_torques_into(
             out[i, 0] = out[i, 1] = out[i, 2] = 0.0
 
 
+@kernel
+def set_point_rates_into(
+    q_des: np.ndarray, q_prev: np.ndarray, has_prev: bool, dt: float, out: np.ndarray
+) -> None:
+    """qd_des (4, 3) [rad/s] into out by differencing successive set-points [rad] over
+    dt [s]; zero before the first set-point or for dt <= 0."""
+    for i in range(4):
+        for j in range(3):
+            if not has_prev or dt <= 0:
+                out[i, j] = 0.0
+            else:
+                out[i, j] = (q_des[i, j] - q_prev[i, j]) / dt
+
+
+@kernel
+def trot_trusted(g: np.ndarray, t: float, lo: float, hi: float, cycle_time: float) -> bool:
+    """Whether the planned stance feet are trusted to be still at t [s]: always while
+    standing, else within the part (lo, hi) of each stance phase (away from touch-down
+    and lift-off). g: the gait's kernel parameters; cycle_time [s]."""
+    if t < g[1]:
+        return True
+    k, u = trot_half(g, t)
+    ph = ((k % 2) * g[0] + u) / cycle_time
+    ph = ph if ph < 1.0 else 0.0
+    r = (ph % 0.5) / 0.5
+    return lo <= r <= hi
+
+
 class PlannedTrot:
     """The planned trot (eq. 42-47) as joint set-points, by analytic IK per leg.
 
@@ -283,11 +311,10 @@ class PlannedTrot:
         hold = self._q_prev if self._q_prev is not None else q_meas
         q_des = np.empty((4, 3))
         legs_ik_or_hold(self.kernel_legs, p_s, hold, q_des)
-        dt = t - self._t_prev
-        if self._q_prev is None or dt <= 0:
-            qd_des = np.zeros((4, 3))
-        else:
-            qd_des = (q_des - self._q_prev) / dt
+        qd_des = np.empty((4, 3))
+        q_prev = self._q_prev
+        set_point_rates_into(q_des, q_des if q_prev is None else q_prev, q_prev is not None,
+                             t - self._t_prev, qd_des)  # fmt: skip
         self._q_prev = q_des
         self._t_prev = t
         return q_des, qd_des
@@ -313,10 +340,7 @@ class PlannedTrot:
     ) -> np.ndarray:
         """Planned stance feet trusted to be still: not near touch-down or lift-off."""
         g = self.gait
-        if t < g.gait.stand_time:
-            return stance
         lo, hi = window
-        u = (g.phase(t) % 0.5) / 0.5
-        if lo <= u <= hi:
+        if trot_trusted(g.kernel_params, t, lo, hi, g.gait.cycle_time):
             return stance
         return np.zeros(4, dtype=bool)

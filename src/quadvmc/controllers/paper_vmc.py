@@ -32,6 +32,8 @@ from quadvmc.controllers.common import (
     contact_update_into,
     foot_force_torques,
     legs_ik_or_hold,
+    set_point_rates_into,
+    trot_trusted,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
@@ -323,28 +325,17 @@ def paper_vmc_tick(
             late = k >= 0 and not planned[i] and u / T >= params[2]
             stance[i] = contact[i] != 0.0 and (planned[i] or late)
     # the planned stance feet trusted to be still (PlannedTrot.trusted_stance)
-    still = planned.copy()
-    if not t < g[1]:
-        ph = ((k % 2) * T + u) / params[5]
-        ph = ph if ph < 1.0 else 0.0
-        uu = (ph % 0.5) / 0.5
-        if not (params[3] <= uu <= params[4]):
-            still[:] = False
+    trusted = trot_trusted(g, t, params[3], params[4], params[5])
+    still = np.empty(4, dtype=np.bool_)
     for i in range(4):
-        still[i] = still[i] and stance[i]
+        still[i] = trusted and planned[i] and stance[i]
     estimator_update(est_state, est_params, legs, R, gyro, acc, q, qd, still, t)
     # planned set-points (PlannedTrot.set_points, foot frame "planned")
     feet = np.empty((3, 4, 3))
     trot_targets(g, table, hips, t, feet)
     q_des = cmd[0]
     legs_ik_or_hold(legs, feet[0], q_prev, q_des)
-    dt = t - prev[1]
-    for i in range(4):
-        for j in range(3):
-            if prev[0] == 0.0 or dt <= 0:
-                cmd[1, i, j] = 0.0
-            else:
-                cmd[1, i, j] = (q_des[i, j] - q_prev[i, j]) / dt
+    set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
     # the wrench in the heading frame, eq. (40)
     yaw = math.atan2(R[1, 0], R[0, 0])
     cy, sy = math.cos(yaw), math.sin(yaw)

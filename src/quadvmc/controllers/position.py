@@ -25,6 +25,7 @@ from quadvmc.controllers.common import (
     PlannedTrot,
     StateSource,
     legs_ik_or_hold,
+    set_point_rates_into,
     stance_force_torques_into,
     swing_to_ground_into,
 )
@@ -90,13 +91,7 @@ def position_tick(
         swing_to_ground_into(p_h, stance, legs, q, params[3])
     q_des = cmd[0]
     legs_ik_or_hold(legs, p_h, q_prev, q_des)
-    dt = t - prev[1]
-    for i in range(4):
-        for j in range(3):
-            if prev[0] == 0.0 or dt <= 0:
-                cmd[1, i, j] = 0.0
-            else:
-                cmd[1, i, j] = (q_des[i, j] - q_prev[i, j]) / dt
+    set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
     if params[1] == 0.0:
         cmd[2, :, :] = 0.0
         return
