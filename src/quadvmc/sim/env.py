@@ -135,12 +135,7 @@ class MujocoSim:
         self._s_acc = sa["imu_acc"][0]
         self._s_qpos = np.array([sa[f"{n}_pos"][0] for n in _joint_list()])
         self._s_qvel = np.array([sa[f"{n}_vel"][0] for n in _joint_list()])
-        # contiguous sensor blocks read as slices (faster than fancy indexing)
-        self._qsl = _as_slice(self._s_qpos)
-        self._vsl = _as_slice(self._s_qvel)
-        touch = np.array([sa[n][0] for n in touch_sensor_names()])
-        self._tsl = _as_slice(touch)
-        self._s_touch = touch
+        self._s_touch = np.array([sa[n][0] for n in touch_sensor_names()])
         self._foot_geoms = {int(g): i for i, g in enumerate(ix.foot_geom_id)}
         self._floor = ix.floor_geom_id
         self._kp = self.options.servo_kp
@@ -158,11 +153,19 @@ class MujocoSim:
         self._xfrc = d.xfrc_applied
         self._warning_number = d.warning.number
         self._ctrl_buf = np.empty(12)
-        self._nsd = int(self.model.nsensordata)
-        self._obs_size = self._nsd + 7 + 6 + 9  # sensors, qpos and qvel of the trunk, R
-        self._sl_quat = slice(self._s_quat, self._s_quat + 4)
-        self._sl_gyro = slice(self._s_gyro, self._s_gyro + 3)
-        self._sl_acc = slice(self._s_acc, self._s_acc + 3)
+        # observe's gather: quat (4), gyro (3), acc (3), joint angles (12), rates (12),
+        # foot forces (4); then the trunk's qpos (7), qvel (6) and R (9)
+        self._obs_index = np.concatenate(
+            [
+                np.arange(self._s_quat, self._s_quat + 4),
+                np.arange(self._s_gyro, self._s_gyro + 3),
+                np.arange(self._s_acc, self._s_acc + 3),
+                self._s_qpos,
+                self._s_qvel,
+                self._s_touch,
+            ]
+        ).astype(np.int64)
+        self._obs_size = 38 + 7 + 6 + 9
         self._kp_all = np.full((4, 3), float(self._kp))
         self._kd_all = np.full((4, 3), float(self._kd))
         self._aid_list = np.ascontiguousarray(self._aid, dtype=np.int64)
@@ -293,20 +296,14 @@ class MujocoSim:
         ``time``: a one-step sensor latency, as on a real robot. The ground truth
         is the state now.
         """
-        # one copy of the sensors and the trunk's state, and R; the readings are views
+        # one gather of the readings and the trunk's state, and R; all views of it
         buf = np.empty(self._obs_size)
-        if not observe_into(self._sd, self._qpos, self._qvel, self._root_q, self._root_v, buf):
+        if not observe_into(self._sd, self._obs_index, self._qpos, self._qvel, self._root_q,
+                            self._root_v, buf):  # fmt: skip
             raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
-        sd = buf
-        quat, gyro, acc = sd[self._sl_quat], sd[self._sl_gyro], sd[self._sl_acc]
-        if self._qsl is not None and self._vsl is not None and self._tsl is not None:
-            q, qd, touch = sd[self._qsl].reshape(4, 3), sd[self._vsl].reshape(4, 3), sd[self._tsl]
-        else:
-            q, qd = sd[self._s_qpos].reshape(4, 3), sd[self._s_qvel].reshape(4, 3)
-            touch = sd[self._s_touch]
-        n = self._nsd
-        truth = BodyState(buf[n : n + 3], buf[n + 7 : n + 10], buf[n + 13 :].reshape(3, 3),
-                          buf[n + 10 : n + 13])  # fmt: skip
+        quat, gyro, acc = buf[0:4], buf[4:7], buf[7:10]
+        q, qd, touch = buf[10:22].reshape(4, 3), buf[22:34].reshape(4, 3), buf[34:38]
+        truth = BodyState(buf[38:41], buf[45:48], buf[51:60].reshape(3, 3), buf[48:51])
         nz = self.noise
         if self._noisy:
             r = self.rng
@@ -398,18 +395,19 @@ def servo_ctrl_into(
 @kernel
 def observe_into(
     sensordata: np.ndarray,
+    index: np.ndarray,
     qpos: np.ndarray,
     qvel: np.ndarray,
     root_q: int,
     root_v: int,
     out: np.ndarray,
 ) -> bool:
-    """Copy the sensors, the trunk's qpos (7) and qvel (6) and its rotation matrix R_ws
-    (9, row-major, from the free joint's quaternion) into out, in that order. Returns
-    False for a zero or non-finite quaternion."""
-    n = sensordata.shape[0]
+    """Gather the readings ``sensordata[index]``, then the trunk's qpos (7) and qvel (6)
+    and its rotation matrix R_ws (9, row-major, from the free joint's quaternion) into
+    out, in that order. Returns False for a zero or non-finite quaternion."""
+    n = index.shape[0]
     for i in range(n):
-        out[i] = sensordata[i]
+        out[i] = sensordata[index[i]]
     for i in range(7):
         out[n + i] = qpos[root_q + i]
     for i in range(6):
@@ -453,13 +451,6 @@ def state_check(
     for i in range(nv):
         total += qvel[i]
     return 0 if math.isfinite(total) else 1
-
-
-def _as_slice(idx: np.ndarray) -> slice | None:
-    """A slice equal to a run of consecutive indices, else None."""
-    if len(idx) and np.all(np.diff(idx) == 1):
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-    return None
 
 
 def _joint_list() -> list[str]:
