@@ -293,3 +293,16 @@ def test_the_command_s_joint_torques_are_what_mujoco_applies(robot: RobotParams)
     )
     assert np.allclose(tau.reshape(-1), tau_mj, atol=1e-9)
     assert np.isclose(abs(tau[0, 2]), robot.torque_limits[2])
+
+
+def test_simulators_built_from_one_cached_model_do_not_share_state(robot: RobotParams) -> None:
+    """The compiled model is cached per process; each simulator has its own copy."""
+    a, b = MujocoSim(robot), MujocoSim(robot)
+    assert a.model is not b.model
+    q = Quadruped(robot).ik(Quadruped(robot).nominal_feet(0.62))
+    for s in (a, b):
+        s.reset(q, 0.75)
+    kp = np.full((4, 3), 123.0)
+    a.apply(JointCommand(q, np.zeros((4, 3)), np.zeros((4, 3)), kp=kp, kd=np.zeros((4, 3))))
+    assert np.all(a.servo_gains()[0] == 123.0)
+    assert np.all(b.servo_gains()[0] == MjcfOptions().servo_kp)

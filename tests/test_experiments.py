@@ -383,3 +383,16 @@ def test_the_example_controller_stands_still() -> None:
     assert abs(m["distance_m"]) < 1e-3
     lo, hi = m["vertical_range_mm"]
     assert -3.0 < lo <= hi < 3.0
+
+
+def test_a_run_reports_its_start_up_apart_from_its_loop() -> None:
+    import dataclasses
+
+    from quadvmc.config import ExperimentConfig
+    from quadvmc.experiments import run
+
+    cfg = ExperimentConfig()
+    res = run(cfg.replace(sim=dataclasses.replace(cfg.sim, duration=0.2)), None, figures=False)
+    m = res.metrics
+    assert 0 < m["startup_s"] < m["wall_s"] and 0 < m["loop_s"] < m["wall_s"]
+    assert m["loop_real_time_factor"] > 0
