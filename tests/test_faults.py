@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -20,7 +21,14 @@ import pytest
 
 from quadvmc import cli
 from quadvmc.config import ExperimentConfig, PushParams
-from quadvmc.errors import FootUnreachable, JointLimitError, ParameterError, ShapeError
+from quadvmc.errors import (
+    FootUnreachable,
+    JointLimitError,
+    ParameterError,
+    RunInterrupted,
+    ShapeError,
+    SimulationError,
+)
 from quadvmc.experiments import run
 from quadvmc.logs import CsvLogWriter, read_csv, write_csv
 from quadvmc.params import LinkInertia
@@ -440,3 +448,24 @@ def test_link_inertia_and_nominal_feet_check_their_types() -> None:
     for bad in ("x", math.nan, -0.5):
         with pytest.raises(ParameterError, match="stance_height"):
             quad.nominal_feet(bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    "exc",
+    [
+        ParameterError("controller.state_source", "truth", "expected estimator or ground-truth"),
+        ShapeError("q", "shape (4, 3)", "shape (3,)"),
+        FootUnreachable("RF", 0.9, (0.1, 0.6)),
+        JointLimitError("LH", "knee", 0.2, (-2.7, -0.5)),
+        SimulationError("NaN in qacc", time=1.25),
+        RunInterrupted(15, 2.0, "runs/x"),
+    ],
+    ids=lambda e: type(e).__name__,
+)
+def test_errors_cross_process_boundaries(exc: Exception) -> None:
+    """A worker's error reaches the parent whole (a pool unpickles it): same type,
+    same message, same fields; before, ParameterError broke the process pool."""
+    back = pickle.loads(pickle.dumps(exc))
+    assert type(back) is type(exc)
+    assert str(back) == str(exc)
+    assert vars(back) == vars(exc)

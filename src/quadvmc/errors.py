@@ -29,6 +29,10 @@ class ParameterError(QuadvmcError, ValueError):
         self.reason = reason
         super().__init__(f"{field} = {value!r}: {reason}")
 
+    def __reduce__(self) -> tuple[object, ...]:
+        # [reliability] rebuilt from its fields in a parent process (a pool's worker)
+        return (type(self), (self.field, self.value, self.reason))
+
 
 class ShapeError(QuadvmcError, ValueError):
     """An array argument has the wrong shape or contains NaN/inf."""
@@ -38,6 +42,10 @@ class ShapeError(QuadvmcError, ValueError):
         self.expected = expected
         self.received = received
         super().__init__(f"{name}: expected {expected}, received {received}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        # [reliability] rebuilt from its fields in a parent process (a pool's worker)
+        return (type(self), (self.name, self.expected, self.received))
 
 
 class FootUnreachable(QuadvmcError, ValueError):
@@ -58,6 +66,10 @@ class FootUnreachable(QuadvmcError, ValueError):
             f"of reach [{self.reach[0]:.4f}, {self.reach[1]:.4f}] m"
         )
 
+    def __reduce__(self) -> tuple[object, ...]:
+        # [reliability] rebuilt from its fields in a parent process (a pool's worker)
+        return (type(self), (self.leg, self.distance, self.reach))
+
 
 class JointLimitError(QuadvmcError, ValueError):
     """An IK solution exists but violates a joint position limit."""
@@ -71,6 +83,10 @@ class JointLimitError(QuadvmcError, ValueError):
             f"leg {leg}: target needs {joint} = {self.angle:.4f} rad, outside the joint "
             f"limits [{self.limits[0]:.4f}, {self.limits[1]:.4f}] rad"
         )
+
+    def __reduce__(self) -> tuple[object, ...]:
+        # [reliability] rebuilt from its fields in a parent process (a pool's worker)
+        return (type(self), (self.leg, self.joint, self.angle, self.limits))
 
 
 class SimulationError(QuadvmcError, RuntimeError):
