@@ -22,13 +22,18 @@ from quadvmc.controllers.balance import (
     composite_inertia,
 )
 from quadvmc.controllers.force_qp import (
+    FORCE_SCALE,
     ForceDistributionQP,
     ForceQpParams,
+    accept_forces,
     fallback_forces,
+    friction_pyramid,
+    qp_terms,
     wrench_matrix,
 )
 from quadvmc.errors import ParameterError
 from quadvmc.interface import JointCommand
+from quadvmc.jit import python_version
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import LEG_NAMES, RobotParams
 from quadvmc.quadruped import Quadruped
@@ -71,6 +76,54 @@ def test_qp_forces_stay_in_the_cones_and_bounds(
         f = qp.solve(r, s, w)
         check_inside(f, s, p, CONE_TOL)
     assert qp.fallbacks == 0
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    stance=st.lists(st.booleans(), min_size=4, max_size=4).filter(any),
+    values=st.lists(st.floats(-2.0, 2.0), min_size=12 + 6 + 12 + 6, max_size=12 + 6 + 12 + 6),
+)
+def test_qp_terms_are_the_weighted_least_squares(stance: list[bool], values: list[float]) -> None:
+    """H and g of the QP's kernel (compiled and interpreted) against the cost of the
+    module docstring written with numpy: 0.5 x^T H x + g^T x equals
+    ||A f - b||^2_S + alpha ||f||^2 + beta ||f - f_prev||^2 up to a constant and
+    the scaling, for f = FORCE_SCALE x."""
+    v = np.array(values)
+    r, S = v[:12].reshape(4, 3), np.abs(v[12:18]) * 100.0 + 1.0
+    f_prev, b = v[18:30].reshape(4, 3) * 100.0, v[30:] * 300.0
+    mask = np.array(stance)
+    n = int(mask.sum())
+    alpha, beta = 1e-3, 2e-3
+    A_ref = wrench_matrix(r[mask])
+    H_ref = A_ref.T @ np.diag(S) @ A_ref + (alpha + beta) * np.eye(3 * n)
+    g_ref = -(A_ref.T @ (S * b) + beta * f_prev[mask].reshape(-1))
+    c = 1.0 / (FORCE_SCALE**2 * H_ref.diagonal().max())
+    for fn in (qp_terms, python_version(qp_terms)):
+        rs, A = np.zeros((n, 3)), np.zeros((6, 3 * n))
+        H, g = np.zeros((3 * n, 3 * n)), np.zeros(3 * n)
+        fn(r, mask, S, b, f_prev, alpha + beta, beta, FORCE_SCALE, rs, A, H, g)
+        assert A == pytest.approx(A_ref)
+        assert H == pytest.approx(H_ref * FORCE_SCALE**2 * c, rel=1e-12)
+        assert g == pytest.approx(g_ref * FORCE_SCALE * c, rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("fn", [accept_forces, python_version(accept_forces)], ids=["jit", "py"])
+def test_accept_forces_checks_every_constraint(fn: object) -> None:
+    """The solution check refuses a value past any pyramid face or normal bound and
+    a NaN, and scatters an accepted solution to the stance feet."""
+    mu, lo, hi = 0.25, 10.0, 800.0
+    C = friction_pyramid(mu, 2)
+    lower = np.tile([-1e20] * 4 + [lo / FORCE_SCALE], 2)
+    upper = np.tile([0.0] * 4 + [hi / FORCE_SCALE], 2)
+    mask = np.array([True, False, False, True])
+    good = np.array([20.0, -20.0, 400.0, 0.0, 0.0, 300.0]) / FORCE_SCALE
+    out = np.full((4, 3), 7.0)
+    assert fn(good, C, lower, upper, mask, FORCE_SCALE, out)  # type: ignore[operator]
+    assert out == pytest.approx(np.array([[20, -20, 400], [0, 0, 0], [0, 0, 0], [0, 0, 300]]))
+    for k, bad in ((0, 101.0), (1, -101.0), (2, 810.0), (2, 5.0), (5, math.nan)):
+        x = good.copy()
+        x[k] = bad / FORCE_SCALE
+        assert not fn(x, C, lower, upper, mask, FORCE_SCALE, out)  # type: ignore[operator]
 
 
 def test_qp_delivers_a_feasible_wrench() -> None:

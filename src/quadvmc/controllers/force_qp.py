@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
+from quadvmc.jit import kernel
 
 N_FEET = 4
 _INF = 1e20
@@ -102,21 +103,131 @@ def wrench_matrix(r: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
 
     Args:
         r: Foot positions (n, 3) [m] relative to the CoM.
-        out: A (6, 3 n) array from an earlier call for the same n, refilled in place
-            (its force rows, the identity blocks, are kept).
+        out: A (6, 3 n) array to fill in place.
     """
-    n = len(r)
+    rs = np.ascontiguousarray(r, dtype=float)
     if out is None:
-        out = np.zeros((6, 3 * n))
-        for c in range(0, 3 * n, 3):
-            out[3, c] = out[4, c + 1] = out[5, c + 2] = 1.0
-    rs = np.asarray(r, dtype=float)
-    rx, ry, rz = rs[:, 0], rs[:, 1], rs[:, 2]
-    # m = r x f
-    out[0, 1::3], out[0, 2::3] = -rz, ry
-    out[1, 0::3], out[1, 2::3] = rz, -rx
-    out[2, 0::3], out[2, 1::3] = -ry, rx
+        out = np.zeros((6, 3 * len(rs)))
+    fill_wrench_matrix(rs, out)
     return out
+
+
+@kernel
+def fill_wrench_matrix(r: np.ndarray, out: np.ndarray) -> None:
+    """Fill A (6, 3 n) for n feet at r (n, 3): rows m = r x f, then f (identity blocks)."""
+    for j in range(r.shape[0]):
+        c = 3 * j
+        rx, ry, rz = r[j, 0], r[j, 1], r[j, 2]
+        for row in range(6):
+            for k in range(3):
+                out[row, c + k] = 0.0
+        # m = r x f
+        out[0, c + 1], out[0, c + 2] = -rz, ry
+        out[1, c + 0], out[1, c + 2] = rz, -rx
+        out[2, c + 0], out[2, c + 1] = -ry, rx
+        out[3, c + 0] = out[4, c + 1] = out[5, c + 2] = 1.0
+
+
+@kernel
+def qp_terms(
+    r: np.ndarray,
+    stance: np.ndarray,
+    S: np.ndarray,
+    wrench: np.ndarray,
+    f_prev: np.ndarray,
+    damping: float,
+    smoothing: float,
+    scale: float,
+    rs: np.ndarray,
+    A: np.ndarray,
+    H: np.ndarray,
+    g: np.ndarray,
+) -> None:
+    """The scaled QP of the module docstring over the n stance feet, in place.
+
+    With A the wrench matrix of the stance feet: H = A^T S A + damping I and
+    g = -(A^T S wrench + smoothing f_prev), for x = f / scale, both divided by the
+    largest diagonal entry of H (:data:`FORCE_SCALE`).
+
+    Args:
+        r: All feet (4, 3) [m] relative to the CoM.
+        stance: (4,) bool, the feet in the QP (n of them).
+        S: Row weights (6,), moment rows then force rows.
+        wrench: Desired wrench [m; f] (6,).
+        f_prev: Last forces of all feet (4, 3) [N].
+        damping: alpha + beta, added to the diagonal.
+        smoothing: beta, the pull toward ``f_prev``.
+        scale: Force scale [N] of the variables.
+        rs: (n, 3) work array; A: (6, 3 n) work array, the wrench matrix.
+        H: (3 n, 3 n) output; g: (3 n,) output.
+    """
+    j = 0
+    for i in range(r.shape[0]):
+        if stance[i]:
+            for k in range(3):
+                rs[j, k] = r[i, k]
+                g[3 * j + k] = smoothing * f_prev[i, k]
+            j += 1
+    fill_wrench_matrix(rs, A)
+    m = A.shape[1]
+    hmax = 0.0
+    for a in range(m):
+        ga = 0.0
+        for k in range(6):
+            ga += A[k, a] * S[k] * wrench[k]
+        g[a] += ga
+        for b in range(a, m):
+            h = 0.0
+            for k in range(6):
+                h += A[k, a] * S[k] * A[k, b]
+            H[a, b] = h
+            H[b, a] = h
+        H[a, a] += damping
+        if H[a, a] > hmax:
+            hmax = H[a, a]
+    c = 1.0 / (scale * scale * hmax)
+    for a in range(m):
+        g[a] *= -scale * c
+        for b in range(m):
+            H[a, b] *= scale * scale * c
+
+
+@kernel
+def accept_forces(
+    x: np.ndarray,
+    C: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    stance: np.ndarray,
+    scale: float,
+    out: np.ndarray,
+) -> bool:
+    """Check a solution x (3 n,) (scaled) against the constraints lower <= C x <= upper
+    (:func:`friction_pyramid`), with a tolerance of 1e-3 of the largest |x| (at least
+    1e-3 / scale); if they hold, write the forces (4, 3) [N] into ``out`` (zero for
+    the feet not in stance). False for a violation or a NaN."""
+    tol = 1.0 / scale
+    for a in range(x.shape[0]):
+        if not abs(x[a]) <= tol:  # also NaN
+            tol = abs(x[a])
+    if not math.isfinite(tol):
+        return False
+    tol *= 1e-3
+    for row in range(C.shape[0]):
+        v = 0.0
+        for a in range(x.shape[0]):
+            v += C[row, a] * x[a]
+        if v - upper[row] > tol or lower[row] - v > tol:
+            return False
+    j = 0
+    for i in range(out.shape[0]):
+        for k in range(3):
+            out[i, k] = 0.0
+        if stance[i]:
+            for k in range(3):
+                out[i, k] = x[3 * j + k] * scale
+            j += 1
+    return True
 
 
 def fallback_forces(
@@ -163,7 +274,10 @@ class ForceDistributionQP:
         self._ready: dict[int, bool] = {}
         self._bounds: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}
         self._set_bounds: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._A = {n: wrench_matrix(np.zeros((n, 3))) for n in range(1, N_FEET + 1)}
+        self._A = {n: np.zeros((6, 3 * n)) for n in range(1, N_FEET + 1)}
+        self._H = {n: np.zeros((3 * n, 3 * n)) for n in range(1, N_FEET + 1)}
+        self._g = {n: np.zeros(3 * n) for n in range(1, N_FEET + 1)}
+        self._rs = {n: np.zeros((n, 3)) for n in range(1, N_FEET + 1)}
         self._C = {n: friction_pyramid(params.mu, n) for n in range(1, N_FEET + 1)}
         self.f_prev = np.zeros((N_FEET, 3))
         self.solves = 0
@@ -205,26 +319,29 @@ class ForceDistributionQP:
         p = self.params
         lo = p.fz_min if fz_min is None else fz_min
         hi = p.fz_max if fz_max is None else fz_max
-        flags = stance.tolist() if isinstance(stance, np.ndarray) else list(stance)
-        idx = [i for i in range(N_FEET) if flags[i]]
-        n = len(idx)
+        mask = np.asarray(stance, dtype=np.bool_)
+        n = int(mask.sum())
         self.solves += 1
-        out = np.zeros((N_FEET, 3))
         if n == 0:
-            self.f_prev = out
+            self.f_prev = np.zeros((N_FEET, 3))
             self.last_status = "no stance"
-            return out
-        A = wrench_matrix(np.asarray(r, dtype=float)[idx], self._A[n])
-        AtS = A.T * (self._S if weights is None else weights)
-        H = AtS @ A
-        H.flat[:: 3 * n + 1] += p.regularization + p.smoothing
-        g = AtS @ wrench
-        g += p.smoothing * self.f_prev[idx].reshape(-1)
-        # scaled: x = f / s, cost / c (see FORCE_SCALE)
+            return self.f_prev.copy()
         s = FORCE_SCALE
-        c = 1.0 / (s * s * float(H.diagonal().max()))
-        H *= s * s * c
-        g *= -s * c
+        H, g, A = self._H[n], self._g[n], self._A[n]
+        qp_terms(
+            np.asarray(r, dtype=float),
+            mask,
+            self._S if weights is None else np.asarray(weights, dtype=float),
+            np.asarray(wrench, dtype=float),
+            self.f_prev,
+            p.regularization + p.smoothing,
+            p.smoothing,
+            s,
+            self._rs[n],
+            A,
+            H,
+            g,
+        )
         C = self._C[n]
         bounds = self._bounds.get((n, lo, hi))
         if bounds is None:
@@ -248,22 +365,16 @@ class ForceDistributionQP:
         else:
             qp.update(H=H, f=g, bupper=u_, blower=l_)
             self._set_bounds[n] = bounds
-        x = np.zeros(3 * n)
+        out = np.empty((N_FEET, 3))
         if ok:
             xs, _, flag, _ = qp.solve()
-            x = np.asarray(xs, dtype=float)
-            ok = flag > 0 and math.isfinite(float(x.sum()))
-        if ok:
-            viol = C @ x  # the constraints, checked (scaled units)
-            tol = 1e-3 * max(1.0 / s, float(np.abs(x).max()))
-            ok = float((viol - u_).max()) <= tol and float((l_ - viol).max()) <= tol
+            ok = flag > 0 and accept_forces(xs, C, l_, u_, mask, s, out)
         if not ok:
             self.fallbacks += 1
             self.last_status = "fallback"
-            out = fallback_forces(wrench[3:], stance, p.mu, lo, hi)
+            out = fallback_forces(wrench[3:], mask, p.mu, lo, hi)
             self._ready[n] = False  # set up afresh: the failed active set is not reused
         else:
             self.last_status = "solved"
-            out[idx] = (x * s).reshape(n, 3)
         self.f_prev = out
         return out.copy()
