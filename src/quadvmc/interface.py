@@ -18,6 +18,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from quadvmc.jit import kernel
+
 
 @dataclass
 class BodyState:
@@ -41,6 +43,7 @@ class BodyState:
         return rpy_from_matrix(self.R)
 
 
+@kernel
 def heading(R: np.ndarray) -> float:
     """Yaw [rad] of a body orientation: the heading of its x axis on the ground."""
     return math.atan2(float(R[1, 0]), float(R[0, 0]))

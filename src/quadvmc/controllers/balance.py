@@ -41,10 +41,11 @@ from quadvmc.controllers.common import (
 )
 from quadvmc.controllers.force_qp import ForceDistributionQP, ForceQpParams, fallback_forces
 from quadvmc.controllers.registry import ControllerConfig, register_controller
-from quadvmc.errors import FootUnreachable, ParameterError, check_nonnegative, check_positive
+from quadvmc.errors import ParameterError, check_nonnegative, check_positive
 from quadvmc.gait import GaitParams, TrotGait
 from quadvmc.interface import JointCommand, Observation, heading
-from quadvmc.kinematics import LegKinematics
+from quadvmc.jit import kernel
+from quadvmc.kinematics import REACH_TOL, LegKinematics, leg_ik, leg_pj
 from quadvmc.params import LEG_NAMES, RobotParams
 
 _TWO_PI = 2.0 * math.pi
@@ -97,6 +98,24 @@ class BodyGains:
     def __post_init__(self) -> None:
         for f in self.__dataclass_fields__:
             check_nonnegative(f"gains.{f}", getattr(self, f))
+
+
+GAIN_FIELDS: tuple[str, ...] = (
+    "kd_x",
+    "kp_x",
+    "max_x_error",
+    "kp_y",
+    "kd_y",
+    "max_y_error",
+    "kp_z",
+    "kd_z",
+    "kp_rp",
+    "kd_rp",
+    "kp_yaw",
+    "kd_yaw",
+    "max_attitude_error",
+)
+"""The gains :func:`body_wrench` takes, in its order (the rest are used outside it)."""
 
 
 ABLATION_SWITCHES: tuple[str, ...] = (
@@ -242,6 +261,252 @@ def composite_inertia(robot: RobotParams, stance_height: float) -> tuple[float, 
     return float(I[0]), float(I[1]), float(I[2])
 
 
+@kernel
+def body_wrench(
+    R: np.ndarray,
+    p: np.ndarray,
+    v: np.ndarray,
+    omega: np.ndarray,
+    roll: float,
+    pitch: float,
+    fk: np.ndarray,
+    G: np.ndarray,
+    setpoint: np.ndarray,
+    inertia: np.ndarray,
+    lateral_share: float,
+    use_drift_correction: bool,
+    use_attitude: bool,
+    r_w: np.ndarray,
+    wrench: np.ndarray,
+) -> tuple[float, float, float, float]:
+    """Step 2 of the module docstring: the desired body wrench, in world axes.
+
+    Args:
+        R: Body orientation (3, 3); p, v: CoM position [m] and velocity [m/s] (3,);
+            omega: angular velocity (3,) [rad/s] in {s}; roll, pitch [rad].
+        fk: Per leg (4, 12) the foot position in {s} and its Jacobian (:func:`leg_pj`).
+        G: The gains, :data:`GAIN_FIELDS` in order.
+        setpoint: (v_cmd [m/s], x_cmd [m], z_des [m], g [m/s^2], mass [kg],
+            path_gain [1/s], max_path_speed [m/s]).
+        inertia: Diagonal body inertia (3,) [kg m^2].
+        lateral_share: Share of the lateral terms (1 on three or four feet).
+        use_drift_correction, use_attitude: The switches of :class:`BalanceParams`.
+        r_w: Output (4, 3): the feet relative to the CoM, world axes [m].
+        wrench: Output (6,): [moment; force] [N m, N], world axes.
+
+    Returns:
+        (yaw [rad], forward and lateral speed in the heading frame [m/s], the
+        lateral speed command of the drift correction [m/s]).
+    """
+    for i in range(4):
+        for a in range(3):
+            r_w[i, a] = R[a, 0] * fk[i, 0] + R[a, 1] * fk[i, 1] + R[a, 2] * fk[i, 2]
+    yaw = heading(R)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    px, py, pz = p[0], p[1], p[2]
+    vx, vy, vz = v[0], v[1], v[2]
+    v_fwd, v_lat = cy * vx + sy * vy, -sy * vx + cy * vy
+    v_cmd, x_cmd, z_des, g, m = setpoint[0], setpoint[1], setpoint[2], setpoint[3], setpoint[4]
+    path_gain, max_path_speed = setpoint[5], setpoint[6]
+    y_lat = -sy * px + cy * py  # the path is the x axis of {w}
+    v_lat_cmd = 0.0
+    if use_drift_correction:
+        v_lat_cmd = max(-max_path_speed, min(max_path_speed, -path_gain * y_lat))
+    (kd_x, kp_x, max_x, kp_y, kd_y, max_y, kp_z, kd_z, kp_rp, kd_rp, kp_yaw, kd_yaw, lim) = (
+        G[0], G[1], G[2], G[3], G[4], G[5], G[6], G[7], G[8], G[9], G[10], G[11], G[12]
+    )  # fmt: skip
+    x_fwd = cy * px + sy * py
+    e_x = max(-max_x, min(max_x, x_cmd - x_fwd))
+    a_x = kd_x * (v_cmd - v_fwd) + kp_x * e_x
+    e_y = max(-max_y, min(max_y, -y_lat)) if use_drift_correction else 0.0
+    a_y = lateral_share * (kp_y * e_y + kd_y * (0.0 - v_lat))
+    a_z = kp_z * (z_des - pz) + kd_z * (0.0 - vz) + g
+    fh0, fh1 = m * a_x, m * a_y
+    wrench[3] = cy * fh0 - sy * fh1
+    wrench[4] = sy * fh0 + cy * fh1
+    wrench[5] = m * a_z
+    wrench[0] = wrench[1] = wrench[2] = 0.0
+    if use_attitude:
+        wx_s, wy_s, wz_s = omega[0], omega[1], omega[2]
+        w0 = R[0, 0] * wx_s + R[0, 1] * wy_s + R[0, 2] * wz_s
+        w1 = R[1, 0] * wx_s + R[1, 1] * wy_s + R[1, 2] * wz_s
+        w2 = R[2, 0] * wx_s + R[2, 1] * wy_s + R[2, 2] * wz_s
+        wh0, wh1 = cy * w0 + sy * w1, -sy * w0 + cy * w1
+        e_r = max(-lim, min(lim, -roll))
+        e_p = max(-lim, min(lim, -pitch))
+        e_yaw = max(-lim, min(lim, -yaw)) if use_drift_correction else 0.0
+        mh0 = inertia[0] * (kp_rp * e_r - kd_rp * wh0)
+        mh1 = inertia[1] * (kp_rp * e_p - kd_rp * wh1)
+        wrench[0] = cy * mh0 - sy * mh1
+        wrench[1] = sy * mh0 + cy * mh1
+        wrench[2] = inertia[2] * (kp_yaw * e_yaw + kd_yaw * (0.0 - w2))
+    return yaw, v_fwd, v_lat, v_lat_cmd
+
+
+@kernel
+def swing_target(
+    R: np.ndarray,
+    hip: np.ndarray,
+    z_body: float,
+    r: float,
+    lift: np.ndarray,
+    offset: tuple[float, float],
+    yaw: float,
+    drop: float,
+    lift_height: float,
+) -> tuple[float, float, float]:
+    """Swing foot target in {s}: the compound cycloid of eq. (42)-(43) from the
+    lift-off point to the placement.
+
+    Args:
+        R: Body orientation (3, 3); hip: the hip in {s} (3,) [m]; z_body: CoM height [m].
+        r: Swing progress (may pass 1 for a late foot).
+        lift: Lift-off point (3,) in {s} [m].
+        offset: Placement (fore-aft, lateral) [m] from the hip, heading frame.
+        yaw: Heading [rad].
+        drop: How far below the CoM [m] the touchdown point lies (negative z).
+        lift_height: H [m].
+    """
+    hw0 = R[0, 0] * hip[0] + R[0, 1] * hip[1] + R[0, 2] * hip[2]
+    hw1 = R[1, 0] * hip[0] + R[1, 1] * hip[1] + R[1, 2] * hip[2]
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    td0 = hw0 + cy * offset[0] - sy * offset[1]
+    td1 = hw1 + sy * offset[0] + cy * offset[1]
+    td2 = drop
+    tx = R[0, 0] * td0 + R[1, 0] * td1 + R[2, 0] * td2
+    ty = R[0, 1] * td0 + R[1, 1] * td1 + R[2, 1] * td2
+    tz = R[0, 2] * td0 + R[1, 2] * td1 + R[2, 2] * td2
+    rr = min(1.0, max(0.0, r))
+    c = rr - math.sin(_TWO_PI * rr) / _TWO_PI  # eq. (42)'s x profile, 0 -> 1
+    # eq. (42)-(43)'s lift profile, 0 -> 1 -> 0
+    if rr <= 0.5:
+        up = 2.0 * (rr - math.sin(2.0 * _TWO_PI * rr) / (2.0 * _TWO_PI))
+    else:
+        up = 2.0 * (1.0 - rr + math.sin(2.0 * _TWO_PI * rr) / (2.0 * _TWO_PI))
+    lx, ly, lz = lift[0], lift[1], lift[2]
+    return lx + (tx - lx) * c, ly + (ty - ly) * c, lz + (tz - lz) * c + lift_height * up
+
+
+@kernel
+def reachable_ik(
+    P: np.ndarray, target: tuple[float, float, float], shrink: np.ndarray
+) -> tuple[float, float, float, int]:
+    """IK of a target (:func:`leg_ik`); one out of reach is pulled toward the hip by
+    the factors ``shrink`` until it is reachable (a large placement near the
+    workspace's edge), so the foot still goes toward it instead of freezing.
+
+    Returns:
+        (t1, t2, t3 [rad], k): k the index of the factor used; len(shrink) if none
+        reached (the angles are then meaningless).
+    """
+    hx, hy, hz = P[0], P[1], P[2]
+    tx, ty, tz = target
+    for k in range(shrink.shape[0]):
+        s = shrink[k]
+        t1, t2, t3, d = leg_ik(P, hx + s * (tx - hx), hy + s * (ty - hy), hz + s * (tz - hz), False)
+        if P[9] - REACH_TOL <= d <= P[10] + REACH_TOL:
+            return t1, t2, t3, k
+    return 0.0, 0.0, 0.0, shrink.shape[0]
+
+
+@kernel
+def leg_commands(
+    P: np.ndarray,
+    fk: np.ndarray,
+    R: np.ndarray,
+    p: np.ndarray,
+    stance: np.ndarray,
+    loaded: np.ndarray,
+    f: np.ndarray,
+    anchor: np.ndarray,
+    has_anchor: np.ndarray,
+    progress: np.ndarray,
+    lift: np.ndarray,
+    offset: tuple[float, float],
+    yaw: float,
+    drops: np.ndarray,
+    lift_height: float,
+    shrink: np.ndarray,
+    q_prev: np.ndarray,
+    dt: float,
+    q_des: np.ndarray,
+    qd_des: np.ndarray,
+    tau: np.ndarray,
+) -> int:
+    """Steps 4-5 of the module docstring for the four legs.
+
+    A stance leg holds the point where it touched down (``anchor`` in world axes,
+    set on the first stance tick, ``has_anchor``) and, loaded, gets
+    tau = -J_v^T R^T f (:func:`foot_force_torques`); a swing leg follows
+    :func:`swing_target`. Each target goes through :func:`reachable_ik`; one that
+    cannot be reached keeps the last set-point ``q_prev``.
+
+    Args:
+        P: Legs' kernel parameters (4, LEG_PARAM_SIZE); fk: (4, 12) from :func:`leg_pj`.
+        R, p: Body orientation (3, 3) and CoM position (3,) [m].
+        stance, loaded: (4,) bool, the legs in stance and those carrying force.
+        f: QP foot forces (4, 3) [N], world axes (ground on foot).
+        anchor, has_anchor: (4, 3) [m] and (4,) bool, updated in place.
+        progress: Swing progress per leg (4,); lift: lift-off points (4, 3) in {s}.
+        offset, yaw, lift_height: See :func:`swing_target`; drops (4,) per leg.
+        shrink: Reach factors (:func:`reachable_ik`).
+        q_prev: Last set-points (4, 3) [rad]; dt: time since them [s] (0: none).
+        q_des, qd_des, tau: Outputs (4, 3) [rad, rad/s, N m]; stance rates are zero.
+
+    Returns:
+        The number of targets that were out of reach as asked.
+    """
+    unreachable = 0
+    px, py, pz = p[0], p[1], p[2]
+    for i in range(4):
+        tau[i, 0] = tau[i, 1] = tau[i, 2] = 0.0
+        if stance[i]:
+            if not has_anchor[i]:
+                for a in range(3):
+                    r_a = R[a, 0] * fk[i, 0] + R[a, 1] * fk[i, 1] + R[a, 2] * fk[i, 2]
+                    anchor[i, a] = p[a] + r_a
+                has_anchor[i] = True
+            dx, dy, dz = anchor[i, 0] - px, anchor[i, 1] - py, anchor[i, 2] - pz
+            target = (
+                R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz,
+                R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz,
+                R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz,
+            )
+            if loaded[i]:
+                fx, fy, fz = f[i, 0], f[i, 1], f[i, 2]
+                # the force in {s}: R^T f
+                gx = R[0, 0] * fx + R[1, 0] * fy + R[2, 0] * fz
+                gy = R[0, 1] * fx + R[1, 1] * fy + R[2, 1] * fz
+                gz = R[0, 2] * fx + R[1, 2] * fy + R[2, 2] * fz
+                tau[i, 0], tau[i, 1], tau[i, 2] = foot_force_torques(fk[i, 3:], gx, gy, gz)
+        else:
+            has_anchor[i] = False
+            target = swing_target(
+                R, P[i, 0:3], pz, progress[i], lift[i], offset, yaw, drops[i], lift_height
+            )
+        t1, t2, t3, k = reachable_ik(P[i], target, shrink)
+        if k > 0:
+            unreachable += 1
+        if k == shrink.shape[0]:
+            t1, t2, t3 = q_prev[i, 0], q_prev[i, 1], q_prev[i, 2]
+        q_des[i, 0], q_des[i, 1], q_des[i, 2] = t1, t2, t3
+        for a in range(3):
+            if stance[i] or dt <= 0.0:
+                qd_des[i, a] = 0.0
+            else:
+                qd_des[i, a] = (q_des[i, a] - q_prev[i, a]) / max(1e-6, dt)
+    return unreachable
+
+
+@kernel
+def legs_pj(P: np.ndarray, q: np.ndarray, out: np.ndarray) -> None:
+    """:func:`leg_pj` of the four legs (P (4, LEG_PARAM_SIZE), q (4, 3)) into out (4, 12)."""
+    for i in range(4):
+        v = leg_pj(P[i], q[i, 0], q[i, 1], q[i, 2])
+        for k in range(12):
+            out[i, k] = v[k]
+
+
 STANCE, SWING = 0, 1
 
 MIN_SWING = 0.6
@@ -297,11 +562,23 @@ class BalanceController:
             if params.placement_gain is not None
             else math.sqrt(self.z_des / self.g)
         )
-        self.hips = [tuple(robot.hip_position(n).tolist()) for n in LEG_NAMES]
         self.foot_radius = robot.foot_radius
-        n = len(LEG_NAMES)
-        self.kp = np.empty((n, 3))
-        self.kd = np.empty((n, 3))
+        # the kernels' inputs and work arrays, made once
+        self._P = np.array([leg.kernel_params for leg in self.legs])
+        self._G = np.array([getattr(params.gains, f) for f in GAIN_FIELDS], dtype=float)
+        self._inertia = np.array(self.inertia, dtype=float)
+        self._setpoint = np.array(
+            (0.0, 0.0, self.z_des, self.g, self.mass, params.path_gain, params.max_path_speed)
+        )
+        self._shrink = np.array(REACH_SHRINK)
+        self._fk = np.zeros((4, 12))
+        self._r_w = np.zeros((4, 3))
+        self._wrench = np.zeros(6)
+        self._progress = np.zeros(4)
+        self._drops = np.zeros(4)
+        self._lift = np.zeros((4, 3))
+        self._anchor = np.zeros((4, 3))
+        self._has_anchor = np.zeros(4, dtype=bool)
         self._reset_legs()
         self.last_wrench = np.zeros(6)
         self.last_fallback = 0.0
@@ -319,8 +596,8 @@ class BalanceController:
         self.x_cmd = 0.0
         self._t_prev = 0.0
         self.t_event = [0.0] * 4
-        self.anchor_w: list[tuple[float, float, float] | None] = [None] * 4
-        self.lift_s: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * 4
+        self._lift[:] = 0.0  # lift-off points in {s}
+        self._has_anchor[:] = False  # stance anchors in world axes, set at touchdown
         self.q_prev: np.ndarray | None = None
 
     def reset(self, p0: np.ndarray) -> None:
@@ -336,16 +613,16 @@ class BalanceController:
     def step(self, obs: Observation) -> JointCommand:
         p = self.params
         t = obs.t
-        q = obs.q
         contact = self.contacts.update(obs.foot_force)
         planned = self.gait.in_stance(t).tolist()
-        qq = q.tolist()
-        fk = [leg.pj_scalar(*qq[i]) for i, leg in enumerate(self.legs)]
+        fk = self._fk
+        legs_pj(self._P, obs.q, fk)
         # 1. leg phases: lift-off from the clock; touchdown from contact (or clock)
         was = self.planned_prev
         self.planned_prev = planned
+        phase = self.phase
         for i in range(4):
-            if self.phase[i] == STANCE and was[i] and not planned[i]:
+            if phase[i] == STANCE and was[i] and not planned[i]:
                 self.lift_due[i] = t  # the clock ends this stance
         for i in range(4):
             # lift-off when the clock ends the planned stance (an early touchdown
@@ -353,39 +630,35 @@ class BalanceController:
             # than two other feet are on the ground (a late touchdown), for at
             # most max_liftoff_delay
             due = self.lift_due[i]
-            if self.phase[i] == STANCE and due is not None:
+            if phase[i] == STANCE and due is not None:
                 # the feet that stay: on the ground and not about to lift off
                 others = sum(
                     1
                     for j in range(4)
-                    if j != i
-                    and self.phase[j] == STANCE
-                    and contact[j]
-                    and self.lift_due[j] is None
+                    if j != i and phase[j] == STANCE and contact[j] and self.lift_due[j] is None
                 )
                 if not p.use_contact_events or others >= 2 or t - due >= p.max_liftoff_delay:
                     self._delayed += int(t > due)
                     self.lift_due[i] = None
                 else:
                     continue
-                self.phase[i] = SWING
+                phase[i] = SWING
                 self.t_event[i] = t
                 # a delayed lift-off swings faster, to land on the clock
                 self.swing_time[i] = max(MIN_SWING * self.T_sw, self.T_sw - (t - due))
-                self.anchor_w[i] = None
-                self.lift_s[i] = (fk[i][0], fk[i][1], fk[i][2])
-            elif self.phase[i] == SWING:
+                self._lift[i] = fk[i, :3]
+            elif phase[i] == SWING:
                 r = (t - self.t_event[i]) / self.swing_time[i]
                 if p.use_contact_events:
                     if contact[i] and r >= p.early_touchdown:
-                        self.phase[i] = STANCE
+                        phase[i] = STANCE
                         self._early += int(r < 1.0)
                         self._late += int(r > 1.0)
                         self.t_event[i] = t
                 elif planned[i]:
-                    self.phase[i] = STANCE
+                    phase[i] = STANCE
                     self.t_event[i] = t
-        stance = [self.phase[i] == STANCE for i in range(4)]
+        stance = [phase[i] == STANCE for i in range(4)]
         # feet that carry force: in stance and touching (the clock alone when off)
         loaded = [stance[i] and (contact[i] or not p.use_contact_events) for i in range(4)]
         # leg odometry trusts a loaded foot once it has settled after touchdown
@@ -393,189 +666,97 @@ class BalanceController:
         still = [loaded[i] and (t - self.t_event[i] >= settle or t < settle) for i in range(4)]
         state = self.state.update(obs, still)
         R = state.R
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.ravel().tolist()
-        px, py, pz = state.p.tolist()
-        # foot positions relative to the CoM in world axes
-        r_w = np.empty((4, 3))
-        for i in range(4):
-            fx, fy, fz = fk[i][:3]
-            r_w[i] = (
-                r00 * fx + r01 * fy + r02 * fz,
-                r10 * fx + r11 * fy + r12 * fz,
-                r20 * fx + r21 * fy + r22 * fz,
-            )
-        yaw = heading(R)
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        vx, vy, vz = state.v.tolist()
-        v_fwd, v_lat = cy * vx + sy * vy, -sy * vx + cy * vy
-        v_cmd = self.gait.commanded_speed(t)
-        y_lat = -sy * px + cy * py  # the path is the x axis of {w}
-        v_lat_cmd = 0.0
-        if p.use_drift_correction:
-            v_lat_cmd = max(-p.max_path_speed, min(p.max_path_speed, -p.path_gain * y_lat))
 
         # 2. desired wrench (heading frame), then world axes
         G = p.gains
-        m = self.mass
         dt = t - self._t_prev if self.q_prev is not None else 0.0
+        v_cmd = self.gait.commanded_speed(t)
         self.x_cmd += v_cmd * dt
-        x_fwd = cy * px + sy * py
-        e_x = max(-G.max_x_error, min(G.max_x_error, self.x_cmd - x_fwd))
-        a_x = G.kd_x * (v_cmd - v_fwd) + G.kp_x * e_x
-        e_y = max(-G.max_y_error, min(G.max_y_error, -y_lat)) if p.use_drift_correction else 0.0
+        sp = self._setpoint
+        sp[0], sp[1] = v_cmd, self.x_cmd
+        n_loaded = sum(loaded)
         # on two diagonal feet a sideways force comes with a roll moment about the
         # support line: the lateral terms act (scaled) only there
-        n_loaded = sum(loaded)
-        lat = 1.0 if n_loaded >= 3 else G.two_foot_lateral_scale
-        a_y = lat * (G.kp_y * e_y + G.kd_y * (0.0 - v_lat))
-        a_z = G.kp_z * (self.z_des - pz) + G.kd_z * (0.0 - vz) + self.g
-        f_h = (m * a_x, m * a_y, m * a_z)
-        F_w = (cy * f_h[0] - sy * f_h[1], sy * f_h[0] + cy * f_h[1], f_h[2])
-        M_w = (0.0, 0.0, 0.0)
-        if p.use_attitude:
-            roll, pitch, _ = state.rpy
-            wx_s, wy_s, wz_s = state.omega.tolist()
-            w_w = (
-                r00 * wx_s + r01 * wy_s + r02 * wz_s,
-                r10 * wx_s + r11 * wy_s + r12 * wz_s,
-                r20 * wx_s + r21 * wy_s + r22 * wz_s,
-            )
-            w_h = (cy * w_w[0] + sy * w_w[1], -sy * w_w[0] + cy * w_w[1], w_w[2])
-            lim = G.max_attitude_error
-            e_r = max(-lim, min(lim, -roll))
-            e_p = max(-lim, min(lim, -pitch))
-            e_yaw = max(-lim, min(lim, -yaw)) if p.use_drift_correction else 0.0
-            kd_yaw_rate = G.kd_yaw * (0.0 - w_h[2])
-            Ix, Iy, Iz = self.inertia
-            m_h = (
-                Ix * (G.kp_rp * e_r - G.kd_rp * w_h[0]),
-                Iy * (G.kp_rp * e_p - G.kd_rp * w_h[1]),
-                Iz * (G.kp_yaw * e_yaw + kd_yaw_rate),
-            )
-            M_w = (cy * m_h[0] - sy * m_h[1], sy * m_h[0] + cy * m_h[1], m_h[2])
-        wrench = np.array((*M_w, *F_w))
-        self.last_wrench = wrench
+        roll, pitch, _ = state.rpy
+        yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
+            R,
+            state.p,
+            state.v,
+            state.omega,
+            roll,
+            pitch,
+            fk,
+            self._G,
+            sp,
+            self._inertia,
+            1.0 if n_loaded >= 3 else G.two_foot_lateral_scale,
+            p.use_drift_correction,
+            p.use_attitude,
+            self._r_w,
+            self._wrench,
+        )
+        self.last_wrench = wrench = self._wrench.copy()
 
         # 3. force distribution
         loaded_a = np.array(loaded)
         if p.use_qp:
             f = self.qp.solve(
-                r_w, loaded_a, wrench, weights=self._S_many if n_loaded >= 3 else None
+                self._r_w, loaded_a, wrench, weights=self._S_many if n_loaded >= 3 else None
             )
             self.last_fallback = 1.0 if self.qp.last_status == "fallback" else 0.0
         else:
             q_ = p.qp
-            f = fallback_forces(np.array(F_w), loaded_a, q_.mu, q_.fz_min, q_.fz_max)
+            f = fallback_forces(wrench[3:], loaded_a, q_.mu, q_.fz_min, q_.fz_max)
             self.last_fallback = 0.0
 
         # 4. set-points, gains and torques per leg
-        q_des = np.empty((4, 3))
-        tau = np.zeros((4, 3))
-        kp_sw, kd_sw = p.swing_kp, p.swing_kd
-        kp_st = p.stance_kp if p.use_compliant_stance else kp_sw
-        kd_st = p.stance_kd if p.use_compliant_stance else kd_sw
-        for i in range(4):
-            f_leg = fk[i]
-            if stance[i]:
-                if self.anchor_w[i] is None:
-                    rx, ry, rz = r_w[i].tolist()
-                    self.anchor_w[i] = (px + rx, py + ry, pz + rz)
-                ax, ay, az = self.anchor_w[i]  # type: ignore[misc]
-                dx, dy, dz = ax - px, ay - py, az - pz
-                target = (
-                    r00 * dx + r10 * dy + r20 * dz,
-                    r01 * dx + r11 * dy + r21 * dz,
-                    r02 * dx + r12 * dy + r22 * dz,
-                )
-                self.kp[i] = kp_st
-                self.kd[i] = kd_st
-                if loaded[i]:
-                    fx, fy, fz = f[i].tolist()
-                    # the force in {s}: R^T f
-                    gx = r00 * fx + r10 * fy + r20 * fz
-                    gy = r01 * fx + r11 * fy + r21 * fz
-                    gz = r02 * fx + r12 * fy + r22 * fz
-                    tau[i] = foot_force_torques(f_leg[3:], gx, gy, gz)
-            else:
-                target = self._swing_target(i, t, R, pz, (v_fwd, v_lat), (v_cmd, v_lat_cmd), yaw)
-                self.kp[i] = kp_sw
-                self.kd[i] = kd_sw
-            q_des[i] = self._reachable_ik(i, target, qq[i])
-        if self.q_prev is None:
-            qd_des = np.zeros((4, 3))
-        else:
-            qd_des = (q_des - self.q_prev) / max(1e-6, t - self._t_prev)
-            for i in range(4):
-                if stance[i]:
-                    qd_des[i] = 0.0
-        self.q_prev = q_des
-        self._t_prev = t
-        return JointCommand(q_des, qd_des, tau, self.kp.copy(), self.kd.copy())
-
-    def _swing_target(
-        self,
-        i: int,
-        t: float,
-        R: np.ndarray,
-        z_body: float,
-        v: tuple[float, float],
-        v_cmd: tuple[float, float],
-        yaw: float,
-    ) -> tuple[float, float, float]:
-        """Swing foot target (3,) in {s}: compound cycloid from lift-off to the placement."""
-        p = self.params
-        T_i = self.swing_time[i]
-        r = (t - self.t_event[i]) / T_i
-        hx, hy, hz = self.hips[i]
-        # placement in the heading frame, relative to the hip
-        off_x = v_cmd[0] * self.T_st / 2.0
-        off_y = v_cmd[1] * self.T_st / 2.0
+        off_x, off_y = v_cmd * self.T_st / 2.0, v_lat_cmd * self.T_st / 2.0
         if p.use_foot_placement:
             cx, cyl = p.placement_clip
             k = self.k_place
-            off_x += max(-cx, min(cx, k * (v[0] - v_cmd[0])))
-            off_y += max(-cyl, min(cyl, k * (v[1] - v_cmd[1])))
-        # hip position in world axes relative to the CoM, then the touchdown point
-        h_w = R @ np.array((hx, hy, hz))
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        reach = 0.0
-        if r > 1.0:
-            reach = min(p.reach_down_max, p.reach_down_speed * (r - 1.0) * T_i)
-        td_w = np.array(
-            (
-                h_w[0] + cy * off_x - sy * off_y,
-                h_w[1] + sy * off_x + cy * off_y,
-                self.foot_radius - z_body - p.touchdown_depth - reach,
-            )
+            off_x += max(-cx, min(cx, k * (v_fwd - v_cmd)))
+            off_y += max(-cyl, min(cyl, k * (v_lat - v_lat_cmd)))
+        progress, drops = self._progress, self._drops
+        z_body = float(state.p[2])
+        kp_sw, kd_sw = p.swing_kp, p.swing_kd
+        kp_st = p.stance_kp if p.use_compliant_stance else kp_sw
+        kd_st = p.stance_kd if p.use_compliant_stance else kd_sw
+        kp, kd = np.empty((4, 3)), np.empty((4, 3))
+        for i in range(4):
+            T_i = self.swing_time[i]
+            r = (t - self.t_event[i]) / T_i
+            progress[i] = r
+            reach = min(p.reach_down_max, p.reach_down_speed * (r - 1.0) * T_i) if r > 1.0 else 0.0
+            drops[i] = self.foot_radius - z_body - p.touchdown_depth - reach
+            kp[i] = kp_st if stance[i] else kp_sw
+            kd[i] = kd_st if stance[i] else kd_sw
+        q_des, qd_des, tau = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
+        self._unreachable += leg_commands(
+            self._P,
+            fk,
+            R,
+            state.p,
+            np.array(stance),
+            loaded_a,
+            f,
+            self._anchor,
+            self._has_anchor,
+            progress,
+            self._lift,
+            (off_x, off_y),
+            yaw,
+            drops,
+            self.H,
+            self._shrink,
+            obs.q if self.q_prev is None else self.q_prev,
+            dt,
+            q_des,
+            qd_des,
+            tau,
         )
-        td_s = R.T @ td_w
-        lx, ly, lz = self.lift_s[i]
-        rr = min(1.0, max(0.0, r))
-        c = rr - math.sin(_TWO_PI * rr) / _TWO_PI  # eq. (42)'s x profile, 0 -> 1
-        # eq. (42)-(43)'s lift profile, 0 -> 1 -> 0
-        if rr <= 0.5:
-            lift = 2.0 * (rr - math.sin(2.0 * _TWO_PI * rr) / (2.0 * _TWO_PI))
-        else:
-            lift = 2.0 * (1.0 - rr + math.sin(2.0 * _TWO_PI * rr) / (2.0 * _TWO_PI))
-        tx, ty, tz = td_s.tolist()
-        return (lx + (tx - lx) * c, ly + (ty - ly) * c, lz + (tz - lz) * c + self.H * lift)
-
-    def _reachable_ik(
-        self, i: int, target: tuple[float, float, float], q_now: list[float]
-    ) -> tuple[float, float, float]:
-        """IK of a target; one out of reach is pulled toward the hip until it is
-        reachable (a large placement near the workspace's edge), so the foot still
-        goes toward it instead of freezing in the air."""
-        leg = self.legs[i]
-        hx, hy, hz = self.hips[i]
-        tx, ty, tz = target
-        for s in REACH_SHRINK:
-            try:
-                return leg.ik_scalar(hx + s * (tx - hx), hy + s * (ty - hy), hz + s * (tz - hz))
-            except FootUnreachable:
-                self._unreachable += int(s == 1.0)
-        prev = self.q_prev[i] if self.q_prev is not None else q_now
-        return (float(prev[0]), float(prev[1]), float(prev[2]))
+        self.q_prev = q_des
+        self._t_prev = t
+        return JointCommand(q_des, qd_des, tau, kp, kd)
 
     def log_values(self) -> list[float]:
         W = self.last_wrench

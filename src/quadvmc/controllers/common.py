@@ -13,6 +13,7 @@ from quadvmc.errors import FootUnreachable, ParameterError, check_nonnegative
 from quadvmc.estimation import EstimatorParams, LegOdometryEstimator
 from quadvmc.gait import TrotGait, homogeneous_transform, world_to_body
 from quadvmc.interface import BodyState, Observation
+from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics
 from quadvmc.params import LEG_NAMES, RobotParams
 
@@ -112,8 +113,9 @@ class StateSource:
         return [*s.v.tolist(), float(s.p[2])]
 
 
+@kernel
 def foot_force_torques(
-    jac: Sequence[float], fx: float, fy: float, fz: float
+    jac: Sequence[float] | np.ndarray, fx: float, fy: float, fz: float
 ) -> tuple[float, float, float]:
     """tau = -J_v^T f (statics, eq. 23; the stance share of eq. 41): the joint torques
     [N m] with which a leg makes the ground push the body with f at its foot.
@@ -121,7 +123,7 @@ def foot_force_torques(
     The leg pushes the ground with -f, so that the ground pushes the body with +f.
 
     Args:
-        jac: The translational foot Jacobian in {s}, 9 numbers row-major
+        jac: The translational foot Jacobian in {s}, 9 numbers row-major (a tuple or array)
             (``LegKinematics.pj_scalar(...)[3:]``).
         fx, fy, fz: The force [N] on the body, in {s}.
     """
