@@ -429,9 +429,12 @@ def leg_commands(
     shrink: np.ndarray,
     q_prev: np.ndarray,
     dt: float,
+    gains: tuple[float, float, float, float],
     q_des: np.ndarray,
     qd_des: np.ndarray,
     tau: np.ndarray,
+    kp: np.ndarray,
+    kd: np.ndarray,
 ) -> int:
     """Steps 4-5 of the module docstring for the four legs.
 
@@ -451,7 +454,9 @@ def leg_commands(
         offset, yaw, lift_height: See :func:`swing_target`; drops (4,) per leg.
         shrink: Reach factors (:func:`reachable_ik`).
         q_prev: Last set-points (4, 3) [rad]; dt: time since them [s] (0: none).
+        gains: Servo (kp, kd) of stance legs, then of swing legs [N m/rad, N m s/rad].
         q_des, qd_des, tau: Outputs (4, 3) [rad, rad/s, N m]; stance rates are zero.
+        kp, kd: Outputs (4, 3), the servo gains per joint.
 
     Returns:
         The number of targets that were out of reach as asked.
@@ -460,6 +465,9 @@ def leg_commands(
     px, py, pz = p[0], p[1], p[2]
     for i in range(4):
         tau[i, 0] = tau[i, 1] = tau[i, 2] = 0.0
+        g_p, g_d = (gains[0], gains[1]) if stance[i] else (gains[2], gains[3])
+        kp[i, 0] = kp[i, 1] = kp[i, 2] = g_p
+        kd[i, 0] = kd[i, 1] = kd[i, 2] = g_d
         if stance[i]:
             if not has_anchor[i]:
                 for a in range(3):
@@ -721,16 +729,14 @@ class BalanceController:
         kp_sw, kd_sw = p.swing_kp, p.swing_kd
         kp_st = p.stance_kp if p.use_compliant_stance else kp_sw
         kd_st = p.stance_kd if p.use_compliant_stance else kd_sw
-        kp, kd = np.empty((4, 3)), np.empty((4, 3))
         for i in range(4):
             T_i = self.swing_time[i]
             r = (t - self.t_event[i]) / T_i
             progress[i] = r
             reach = min(p.reach_down_max, p.reach_down_speed * (r - 1.0) * T_i) if r > 1.0 else 0.0
             drops[i] = self.foot_radius - z_body - p.touchdown_depth - reach
-            kp[i] = kp_st if stance[i] else kp_sw
-            kd[i] = kd_st if stance[i] else kd_sw
         q_des, qd_des, tau = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
+        kp, kd = np.empty((4, 3)), np.empty((4, 3))
         self._unreachable += leg_commands(
             self._P,
             fk,
@@ -750,9 +756,12 @@ class BalanceController:
             self._shrink,
             obs.q if self.q_prev is None else self.q_prev,
             dt,
+            (kp_st, kd_st, kp_sw, kd_sw),
             q_des,
             qd_des,
             tau,
+            kp,
+            kd,
         )
         self.q_prev = q_des
         self._t_prev = t

@@ -320,7 +320,7 @@ class ForceDistributionQP:
         lo = p.fz_min if fz_min is None else fz_min
         hi = p.fz_max if fz_max is None else fz_max
         mask = np.asarray(stance, dtype=np.bool_)
-        n = int(mask.sum())
+        n = int(np.count_nonzero(mask))
         self.solves += 1
         if n == 0:
             self.f_prev = np.zeros((N_FEET, 3))
