@@ -42,13 +42,11 @@ from quadvmc.controllers.common import (
 from quadvmc.controllers.force_qp import ForceDistributionQP, ForceQpParams, fallback_forces
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
-from quadvmc.gait import GaitParams, TrotGait
+from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift
 from quadvmc.interface import JointCommand, Observation, heading
 from quadvmc.jit import kernel
-from quadvmc.kinematics import REACH_TOL, LegKinematics, leg_ik, leg_pj
+from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.params import LEG_NAMES, RobotParams
-
-_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -377,12 +375,8 @@ def swing_target(
     ty = R[0, 1] * td0 + R[1, 1] * td1 + R[2, 1] * td2
     tz = R[0, 2] * td0 + R[1, 2] * td1 + R[2, 2] * td2
     rr = min(1.0, max(0.0, r))
-    c = rr - math.sin(_TWO_PI * rr) / _TWO_PI  # eq. (42)'s x profile, 0 -> 1
-    # eq. (42)-(43)'s lift profile, 0 -> 1 -> 0
-    if rr <= 0.5:
-        up = 2.0 * (rr - math.sin(2.0 * _TWO_PI * rr) / (2.0 * _TWO_PI))
-    else:
-        up = 2.0 * (1.0 - rr + math.sin(2.0 * _TWO_PI * rr) / (2.0 * _TWO_PI))
+    c = cycloid(rr, 1.0)[0]  # eq. (42)'s fore-aft profile, 0 -> 1
+    up = cycloid_lift(rr, 1.0, 1.0)[0]  # eq. (42)-(43)'s lift profile, 0 -> 1 -> 0
     lx, ly, lz = lift[0], lift[1], lift[2]
     return lx + (tx - lx) * c, ly + (ty - ly) * c, lz + (tz - lz) * c + lift_height * up
 
@@ -403,8 +397,9 @@ def reachable_ik(
     tx, ty, tz = target
     for k in range(shrink.shape[0]):
         s = shrink[k]
-        t1, t2, t3, d = leg_ik(P, hx + s * (tx - hx), hy + s * (ty - hy), hz + s * (tz - hz), False)
-        if P[9] - REACH_TOL <= d <= P[10] + REACH_TOL:
+        x, y, z = hx + s * (tx - hx), hy + s * (ty - hy), hz + s * (tz - hz)
+        t1, t2, t3, _, reachable = leg_ik(P, x, y, z, False)
+        if reachable:
             return t1, t2, t3, k
     return 0.0, 0.0, 0.0, shrink.shape[0]
 
