@@ -415,11 +415,14 @@ def leg_commands(
     f: np.ndarray,
     anchor: np.ndarray,
     has_anchor: np.ndarray,
-    progress: np.ndarray,
+    t: float,
+    t_event: np.ndarray,
+    swing_time: np.ndarray,
     lift: np.ndarray,
     offset: tuple[float, float],
     yaw: float,
-    drops: np.ndarray,
+    drop: float,
+    reach_down: tuple[float, float],
     lift_height: float,
     shrink: np.ndarray,
     q_prev: np.ndarray,
@@ -445,8 +448,12 @@ def leg_commands(
         stance, loaded: (4,) bool, the legs in stance and those carrying force.
         f: QP foot forces (4, 3) [N], world axes (ground on foot).
         anchor, has_anchor: (4, 3) [m] and (4,) bool, updated in place.
-        progress: Swing progress per leg (4,); lift: lift-off points (4, 3) in {s}.
-        offset, yaw, lift_height: See :func:`swing_target`; drops (4,) per leg.
+        t: Time [s]; t_event, swing_time: (4,) each swing's start and duration [s].
+        lift: Lift-off points (4, 3) in {s}.
+        offset, yaw, lift_height: See :func:`swing_target`.
+        drop: The touchdown point's height below the CoM [m] (negative) on time;
+            a late foot reaches further down, at ``reach_down`` = (speed [m/s],
+            furthest [m]).
         shrink: Reach factors (:func:`reachable_ik`).
         q_prev: Last set-points (4, 3) [rad]; dt: time since them [s] (0: none).
         gains: Servo (kp, kd) of stance legs, then of swing legs [N m/rad, N m s/rad].
@@ -484,8 +491,11 @@ def leg_commands(
                 tau[i, 0], tau[i, 1], tau[i, 2] = foot_force_torques(fk[i, 3:], gx, gy, gz)
         else:
             has_anchor[i] = False
+            T_i = swing_time[i]
+            r = (t - t_event[i]) / T_i
+            reach = min(reach_down[1], reach_down[0] * (r - 1.0) * T_i) if r > 1.0 else 0.0
             target = swing_target(
-                R, P[i, 0:3], pz, progress[i], lift[i], offset, yaw, drops[i], lift_height
+                R, P[i, 0:3], pz, r, lift[i], offset, yaw, drop - reach, lift_height
             )
         t1, t2, t3, k = reachable_ik(P[i], target, shrink)
         if k > 0:
@@ -517,6 +527,92 @@ MIN_SWING = 0.6
 
 REACH_SHRINK = (1.0, 0.99, 0.98, 0.96, 0.94, 0.92, 0.9, 0.85, 0.8)
 """Factors toward the hip tried for a target out of the leg's reach."""
+
+
+@kernel
+def leg_phases(
+    t: float,
+    planned: np.ndarray,
+    contact: np.ndarray,
+    fk: np.ndarray,
+    phase: np.ndarray,
+    planned_prev: np.ndarray,
+    lift_due: np.ndarray,
+    t_event: np.ndarray,
+    swing_time: np.ndarray,
+    lift: np.ndarray,
+    use_contact_events: bool,
+    timing: tuple[float, float, float, float],
+    stance: np.ndarray,
+    loaded: np.ndarray,
+    still: np.ndarray,
+) -> tuple[int, int, int]:
+    """Step 1 of the module docstring: the legs' phases, in place.
+
+    A leg lifts off when the clock ends its planned stance (an early touchdown stays
+    down until then) but, with contact events, not while fewer than two other feet
+    are on the ground and staying (a late touchdown), for at most
+    ``max_liftoff_delay``; a delayed lift-off swings faster, to land on the clock.
+    A swinging foot that touches after ``early_touchdown`` of its swing lands
+    (with contact events; else the clock lands it).
+
+    Args:
+        t: Time [s]; planned, contact: (4,) bool, the clock's stance and the sensors'.
+        fk: (4, 12) from :func:`leg_pj` (the lift-off points).
+        phase: (4,) int, STANCE or SWING; planned_prev: (4,) bool, last tick's clock;
+            lift_due: (4,) the time the clock ended the stance (NaN: not due);
+            t_event: (4,) [s] last touchdown or lift-off; swing_time: (4,) [s];
+            lift: (4, 3) lift-off points in {s}. All updated.
+        use_contact_events: :class:`BalanceParams` switch.
+        timing: (T_sw [s], max_liftoff_delay [s], early_touchdown [-],
+            odometry_settle_time [s]).
+        stance, loaded, still: Outputs (4,) bool: in stance; carrying force (in
+            stance and touching, or the clock alone without contact events); trusted
+            by leg odometry (loaded and settled since touchdown).
+
+    Returns:
+        (delayed lift-offs, early touchdowns, late touchdowns) of this tick.
+    """
+    T_sw, max_delay, early_td, settle = timing
+    delayed = early = late = 0
+    for i in range(4):
+        if phase[i] == STANCE and planned_prev[i] and not planned[i]:
+            lift_due[i] = t  # the clock ends this stance
+        planned_prev[i] = planned[i]
+    for i in range(4):
+        due = lift_due[i]
+        if phase[i] == STANCE and not math.isnan(due):
+            # the feet that stay: on the ground and not about to lift off
+            others = 0
+            for j in range(4):
+                if j != i and phase[j] == STANCE and contact[j] and math.isnan(lift_due[j]):
+                    others += 1
+            if not use_contact_events or others >= 2 or t - due >= max_delay:
+                delayed += t > due
+                lift_due[i] = math.nan
+            else:
+                continue
+            phase[i] = SWING
+            t_event[i] = t
+            swing_time[i] = max(MIN_SWING * T_sw, T_sw - (t - due))
+            for a in range(3):
+                lift[i, a] = fk[i, a]
+        elif phase[i] == SWING:
+            r = (t - t_event[i]) / swing_time[i]
+            if use_contact_events:
+                if contact[i] and r >= early_td:
+                    phase[i] = STANCE
+                    early += r < 1.0
+                    late += r > 1.0
+                    t_event[i] = t
+            elif planned[i]:
+                phase[i] = STANCE
+                t_event[i] = t
+    for i in range(4):
+        stance[i] = phase[i] == STANCE
+        loaded[i] = stance[i] and (contact[i] or not use_contact_events)
+        still[i] = loaded[i] and (t - t_event[i] >= settle or t < settle)
+    return delayed, early, late
 
 
 class BalanceController:
@@ -577,11 +673,19 @@ class BalanceController:
         self._fk = np.zeros((4, 12))
         self._r_w = np.zeros((4, 3))
         self._wrench = np.zeros(6)
-        self._progress = np.zeros(4)
-        self._drops = np.zeros(4)
+        self._reach_down = (params.reach_down_speed, params.reach_down_max)
         self._lift = np.zeros((4, 3))
         self._anchor = np.zeros((4, 3))
         self._has_anchor = np.zeros(4, dtype=bool)
+        self._stance = np.ones(4, dtype=bool)
+        self._loaded = np.ones(4, dtype=bool)
+        self._still = np.ones(4, dtype=bool)
+        self._timing = (
+            self.T_sw,
+            params.max_liftoff_delay,
+            params.early_touchdown,
+            params.odometry_settle_time,
+        )
         self._reset_legs()
         self.last_wrench = np.zeros(6)
         self.last_fallback = 0.0
@@ -592,13 +696,13 @@ class BalanceController:
 
     # ------------------------------------------------------------------ state
     def _reset_legs(self) -> None:
-        self.phase = [STANCE] * 4
-        self.planned_prev = [True] * 4
-        self.lift_due: list[float | None] = [None] * 4
-        self.swing_time = [self.T_sw] * 4
+        self.phase = np.full(4, STANCE, dtype=np.int64)
+        self.planned_prev = np.ones(4, dtype=bool)
+        self.lift_due = np.full(4, math.nan)  # NaN: no lift-off due
+        self.swing_time = np.full(4, self.T_sw)
         self.x_cmd = 0.0
         self._t_prev = 0.0
-        self.t_event = [0.0] * 4
+        self.t_event = np.zeros(4)
         self._lift[:] = 0.0  # lift-off points in {s}
         self._has_anchor[:] = False  # stance anchors in world axes, set at touchdown
         self.q_prev: np.ndarray | None = None
@@ -617,57 +721,31 @@ class BalanceController:
         p = self.params
         t = obs.t
         contact = self.contacts.update(obs.foot_force)
-        planned = self.gait.in_stance(t).tolist()
         fk = self._fk
         legs_pj(self._P, obs.q, fk)
         # 1. leg phases: lift-off from the clock; touchdown from contact (or clock)
-        was = self.planned_prev
-        self.planned_prev = planned
-        phase = self.phase
-        for i in range(4):
-            if phase[i] == STANCE and was[i] and not planned[i]:
-                self.lift_due[i] = t  # the clock ends this stance
-        for i in range(4):
-            # lift-off when the clock ends the planned stance (an early touchdown
-            # stays down until then), but, with contact events, not while fewer
-            # than two other feet are on the ground (a late touchdown), for at
-            # most max_liftoff_delay
-            due = self.lift_due[i]
-            if phase[i] == STANCE and due is not None:
-                # the feet that stay: on the ground and not about to lift off
-                others = sum(
-                    1
-                    for j in range(4)
-                    if j != i and phase[j] == STANCE and contact[j] and self.lift_due[j] is None
-                )
-                if not p.use_contact_events or others >= 2 or t - due >= p.max_liftoff_delay:
-                    self._delayed += int(t > due)
-                    self.lift_due[i] = None
-                else:
-                    continue
-                phase[i] = SWING
-                self.t_event[i] = t
-                # a delayed lift-off swings faster, to land on the clock
-                self.swing_time[i] = max(MIN_SWING * self.T_sw, self.T_sw - (t - due))
-                self._lift[i] = fk[i, :3]
-            elif phase[i] == SWING:
-                r = (t - self.t_event[i]) / self.swing_time[i]
-                if p.use_contact_events:
-                    if contact[i] and r >= p.early_touchdown:
-                        phase[i] = STANCE
-                        self._early += int(r < 1.0)
-                        self._late += int(r > 1.0)
-                        self.t_event[i] = t
-                elif planned[i]:
-                    phase[i] = STANCE
-                    self.t_event[i] = t
-        stance = [phase[i] == STANCE for i in range(4)]
-        # feet that carry force: in stance and touching (the clock alone when off)
-        loaded = [stance[i] and (contact[i] or not p.use_contact_events) for i in range(4)]
-        # leg odometry trusts a loaded foot once it has settled after touchdown
-        settle = p.odometry_settle_time
-        still = [loaded[i] and (t - self.t_event[i] >= settle or t < settle) for i in range(4)]
-        state = self.state.update(obs, still)
+        stance_a, loaded_a, still_a = self._stance, self._loaded, self._still
+        delayed, early, late = leg_phases(
+            t,
+            self.gait.in_stance(t),
+            np.array(contact),
+            fk,
+            self.phase,
+            self.planned_prev,
+            self.lift_due,
+            self.t_event,
+            self.swing_time,
+            self._lift,
+            p.use_contact_events,
+            self._timing,
+            stance_a,
+            loaded_a,
+            still_a,
+        )
+        self._delayed += delayed
+        self._early += early
+        self._late += late
+        state = self.state.update(obs, still_a)
         R = state.R
 
         # 2. desired wrench (heading frame), then world axes
@@ -677,7 +755,7 @@ class BalanceController:
         self.x_cmd += v_cmd * dt
         sp = self._setpoint
         sp[0], sp[1] = v_cmd, self.x_cmd
-        n_loaded = sum(loaded)
+        n_loaded = int(np.count_nonzero(loaded_a))
         # on two diagonal feet a sideways force comes with a roll moment about the
         # support line: the lateral terms act (scaled) only there
         roll, pitch, _ = state.rpy
@@ -701,7 +779,6 @@ class BalanceController:
         self.last_wrench = wrench = self._wrench.copy()
 
         # 3. force distribution
-        loaded_a = np.array(loaded)
         if p.use_qp:
             f = self.qp.solve(
                 self._r_w, loaded_a, wrench, weights=self._S_many if n_loaded >= 3 else None
@@ -719,17 +796,10 @@ class BalanceController:
             k = self.k_place
             off_x += max(-cx, min(cx, k * (v_fwd - v_cmd)))
             off_y += max(-cyl, min(cyl, k * (v_lat - v_lat_cmd)))
-        progress, drops = self._progress, self._drops
-        z_body = float(state.p[2])
+        drop = self.foot_radius - float(state.p[2]) - p.touchdown_depth
         kp_sw, kd_sw = p.swing_kp, p.swing_kd
         kp_st = p.stance_kp if p.use_compliant_stance else kp_sw
         kd_st = p.stance_kd if p.use_compliant_stance else kd_sw
-        for i in range(4):
-            T_i = self.swing_time[i]
-            r = (t - self.t_event[i]) / T_i
-            progress[i] = r
-            reach = min(p.reach_down_max, p.reach_down_speed * (r - 1.0) * T_i) if r > 1.0 else 0.0
-            drops[i] = self.foot_radius - z_body - p.touchdown_depth - reach
         q_des, qd_des, tau = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
         kp, kd = np.empty((4, 3)), np.empty((4, 3))
         self._unreachable += leg_commands(
@@ -737,16 +807,19 @@ class BalanceController:
             fk,
             R,
             state.p,
-            np.array(stance),
+            stance_a,
             loaded_a,
             f,
             self._anchor,
             self._has_anchor,
-            progress,
+            t,
+            self.t_event,
+            self.swing_time,
             self._lift,
             (off_x, off_y),
             yaw,
-            drops,
+            drop,
+            self._reach_down,
             self.H,
             self._shrink,
             obs.q if self.q_prev is None else self.q_prev,
