@@ -756,8 +756,6 @@ class BalanceController:
         sp = self._setpoint
         sp[0], sp[1] = v_cmd, self.x_cmd
         n_loaded = int(np.count_nonzero(loaded_a))
-        # on two diagonal feet a sideways force comes with a roll moment about the
-        # support line: the lateral terms act (scaled) only there
         roll, pitch, _ = state.rpy
         yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
             R,
@@ -770,6 +768,8 @@ class BalanceController:
             self._G,
             sp,
             self._inertia,
+            # on two diagonal feet a sideways force comes with a roll moment about
+            # the support line: the lateral terms act (scaled) only on more
             1.0 if n_loaded >= 3 else G.two_foot_lateral_scale,
             p.use_drift_correction,
             p.use_attitude,
