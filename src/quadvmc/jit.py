@@ -16,9 +16,12 @@ carries data); the public methods around them check inputs and raise quadvmc's e
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import math
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -37,7 +40,49 @@ def _load_numba() -> Any:
     return numba
 
 
+STAMP_NAME = ".quadvmc-kernels-stamp"
+"""File beside quadvmc's numba caches (in the package's ``__pycache__``) that names
+the sources they were compiled from."""
+
+
+def source_stamp(package_dir: Path) -> str:
+    """A digest of every ``.py`` file of the package (relative path, mtime, size)."""
+    h = hashlib.sha256()
+    for f in sorted(package_dir.rglob("*.py")):
+        st = f.stat()
+        h.update(f"{f.relative_to(package_dir)}:{st.st_mtime_ns}:{st.st_size};".encode())
+    return h.hexdigest()
+
+
+def drop_stale_caches(package_dir: Path) -> bool:
+    """Remove quadvmc's numba cache files if any source changed since they were made.
+
+    numba keys a kernel's cache by its own file's timestamp only, so a kernel that
+    calls a kernel of another module would keep running the old callee after that
+    module is edited. Editing any quadvmc source therefore drops every quadvmc
+    cache (they are rebuilt on first use). Returns whether caches were dropped.
+    Caches that numba keeps elsewhere (an installed, read-only package) are not
+    touched: their sources do not change.
+    """
+    stamp_file = package_dir / "__pycache__" / STAMP_NAME
+    try:
+        stamp = source_stamp(package_dir)
+        if stamp_file.is_file() and stamp_file.read_text() == stamp:
+            return False
+        for pattern in ("*.nbi", "*.nbc"):
+            for f in package_dir.rglob(pattern):
+                with contextlib.suppress(OSError):  # another process got there first
+                    f.unlink()
+        stamp_file.parent.mkdir(exist_ok=True)
+        stamp_file.write_text(stamp)
+    except OSError:  # a read-only install: nothing to do
+        return False
+    return True
+
+
 _numba = _load_numba()
+if _numba is not None:
+    drop_stale_caches(Path(__file__).resolve().parent)
 
 ENABLED: bool = _numba is not None
 """Whether kernels are compiled (numba importable and not switched off)."""
