@@ -81,7 +81,7 @@ def test_replayed_poses_equal_the_simulated_ones(
             seen[float(d.time)] = pos
             return super().observe()
 
-    monkeypatch.setattr("quadvmc.experiments.MujocoSim", RecordingSim)
+    monkeypatch.setattr("quadvmc.experiments.runner.MujocoSim", RecordingSim)
     cfg = ExperimentConfig.from_dict({"controller": {"name": "paper-vmc"}}).replace(
         sim=SimParams(duration=2.0),
         push=PushParams(force=100.0, start=1.5, duration=0.2, direction_deg=60.0),

@@ -40,7 +40,12 @@ import numpy as np
 
 from quadvmc.config import ExperimentConfig
 from quadvmc.errors import ParameterError, QuadvmcError, SimulationError, check_positive
-from quadvmc.scenarios import PushScenario, bench_push_scenarios, build_controller, start_pose
+from quadvmc.experiments.scenarios import (
+    PushScenario,
+    bench_push_scenarios,
+    build_controller,
+    start_pose,
+)
 from quadvmc.sim.env import MujocoSim
 
 __all__ = [

@@ -41,14 +41,14 @@ from gymnasium import spaces
 from quadvmc.config import ExperimentConfig
 from quadvmc.errors import ParameterError, SimulationError, check_positive
 from quadvmc.estimation import Observation
-from quadvmc.gait import TrotGait
-from quadvmc.interface import Controller
-from quadvmc.scenarios import (
+from quadvmc.experiments.scenarios import (
     PushScenario,
     bench_push_scenarios,
     build_controller,
     start_pose,
 )
+from quadvmc.gait import TrotGait
+from quadvmc.interface import Controller
 from quadvmc.sim.env import MujocoSim
 
 __all__ = ["OBS_DIM", "PushScenario", "RewardWeights", "TrotEnv", "bench_push_scenarios"]

@@ -1,8 +1,5 @@
-"""Runs and experiments: one closed-loop run, and the paper's section 5 experiments.
-
-:func:`run` simulates one :class:`~quadvmc.config.ExperimentConfig` and writes
-its directory (config.toml, log.csv, metrics.json, figures). A run that falls
-or diverges still writes everything it has, and its metrics say when and why.
+"""The paper's section 5 experiments (:func:`reproduce`): every controller of
+:data:`VARIANTS` on the trot and the pushes, in worker processes, with the report.
 """
 
 from __future__ import annotations
@@ -12,380 +9,37 @@ import dataclasses
 import json
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from quadvmc.config import ExperimentConfig, PushParams
-from quadvmc.controllers import make_controller
-from quadvmc.errors import ParameterError, RunInterrupted, SimulationError
-from quadvmc.gait import TrotGait
-from quadvmc.interface import Controller
-from quadvmc.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
-from quadvmc.metrics import compute_metrics
+from quadvmc.errors import ParameterError, RunInterrupted
+from quadvmc.experiments.engines import PARENT_POLL_S, stop_pool, worker_init
+from quadvmc.experiments.runner import Progress, jsonable, run
 from quadvmc.quadruped import Quadruped
 from quadvmc.rundir import FINAL_STATES, RunDir, SignalStop, open_run_dir, read_status
-from quadvmc.sim.env import MujocoSim, SensorNoise
+from quadvmc.sim.env import SensorNoise
 
 __all__ = [
-    "RunResult",
+    "BASELINE",
+    "FRICTION_SPREAD",
+    "LATERAL_DIRECTION_DEG",
+    "NOISE_SEEDS",
+    "PHASES",
+    "PHASE_RUN_AFTER",
+    "REALISTIC_NOISE",
+    "RECOVERY_TIME",
+    "REPRODUCE_FIGURES",
+    "VARIANTS",
     "experiment_configs",
-    "prepare_out_dir",
-    "push_direction",
+    "perturbed_friction",
+    "report_notes",
     "reproduce",
-    "run",
     "variant_config",
-    "worker_init",
 ]
 
-Progress = Callable[[str], None]
-
-RUN_FIGURES = ("attitude.png", "com.png")
-"""The figures of a run directory (written by :func:`quadvmc.plotting.save_run_figures`)."""
-
-
-@dataclass
-class RunResult:
-    """What a run produced.
-
-    Attributes:
-        metrics: The metrics (also in metrics.json).
-        log: The logged rows (N, len(COLUMNS)).
-        series: Full-rate series used for the metrics.
-        out_dir: Where it was written, or None.
-        wall_s: Wall time [s].
-    """
-
-    metrics: dict[str, Any]
-    log: np.ndarray
-    series: dict[str, np.ndarray]
-    out_dir: Path | None
-    wall_s: float
-
-
-def push_direction(config: ExperimentConfig) -> float:
-    """The push direction [deg]: the configured one, else drawn from the seed."""
-    if config.push is None:
-        raise ParameterError("push", None, "no push configured")
-    if config.push.direction_deg is not None:
-        return float(config.push.direction_deg)
-    rng = np.random.default_rng([config.seed, 7919])
-    return float(rng.uniform(0.0, 360.0))
-
-
-def prepare_out_dir(out_dir: str | Path, force: bool) -> Path:
-    """Create a run directory (see :mod:`quadvmc.rundir`) and release it.
-
-    An empty or new directory is used; an earlier quadvmc run needs ``force``
-    (only the files quadvmc wrote are removed); any other non-empty directory is
-    refused.
-    """
-    with open_run_dir(out_dir, force=force) as rd:
-        return rd.path
-
-
-def run(
-    config: ExperimentConfig,
-    out_dir: str | Path | None = None,
-    *,
-    force: bool = False,
-    figures: bool = True,
-    progress: Progress | None = None,
-) -> RunResult:
-    """Simulate one run and (optionally) write its directory.
-
-    The directory is locked while the run goes (a second run into it is
-    refused), ``log.csv`` grows as the run goes (flushed every simulated second),
-    and ``status.json`` says how far it got (:mod:`quadvmc.rundir`). SIGINT and
-    SIGTERM stop the run cleanly at the next control tick: the log and metrics up
-    to then (``"interrupted": true``) are written (no figures, so that it stops
-    fast), status ``interrupted``, then :class:`RunInterrupted` is raised.
-
-    Args:
-        config: The experiment configuration (controller name inside).
-        out_dir: Run directory; None keeps everything in memory.
-        force: Replace an earlier quadvmc run in ``out_dir`` (only its files).
-        figures: Write attitude.png and com.png.
-        progress: Called with short progress messages.
-
-    Raises:
-        ParameterError: The directory cannot be used (see :func:`open_run_dir`).
-        RunInterrupted: SIGINT or SIGTERM arrived; the results up to then are written.
-    """
-    rd = open_run_dir(out_dir, force=force) if out_dir is not None else None
-    try:
-        with SignalStop() as stop:
-            if rd is not None:
-                rd.set_status("running", 0.0)
-            result = _run_body(config, rd, figures, progress, stop)
-    except BaseException as exc:
-        if rd is not None and not isinstance(exc, RunInterrupted):
-            with contextlib.suppress(OSError):
-                rd.set_status("failed", message=f"{type(exc).__name__}: {exc}")
-        raise
-    finally:
-        if rd is not None:
-            rd.close()
-    if stop.signum is not None:
-        t_end = float(result.series["t"][-1]) if len(result.series["t"]) else 0.0
-        raise RunInterrupted(stop.signum, t_end, str(rd.path) if rd is not None else None)
-    return result
-
-
-def _run_body(
-    config: ExperimentConfig,
-    rd: RunDir | None,
-    figures: bool,
-    progress: Progress | None,
-    stop: SignalStop,
-) -> RunResult:
-    """The simulation loop of :func:`run` (``rd``: the open run directory or None)."""
-    path = rd.path if rd is not None else None
-    if rd is not None:
-        rd.write_text("config.toml", config.to_toml())
-    t_wall = time.perf_counter()
-    robot, gait, sim_p = config.robot, config.gait, config.sim
-    sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=config.seed)
-    ctrl = make_controller(None, robot, gait, config.controller)
-    plan = TrotGait(gait, robot)
-    quad = Quadruped(robot)
-    q0 = quad.ik(quad.nominal_feet(gait.stance_height))
-    z0 = plan.nominal_com_height
-    sim.reset(q0, z0)
-    ctrl.reset(np.array([0.0, 0.0, z0]))
-    columns = log_columns(ctrl.log_channels)
-
-    n_sub = int(round(sim_p.control_period / sim.timestep))
-    n_ticks = int(round(sim_p.duration / sim_p.control_period))
-    log_every = int(round(sim_p.log_period / sim_p.control_period))
-    ncol = len(columns)
-    # [reliability] rows grow as the run goes (nothing allocated from the duration);
-    # the log streams to disk
-    log_rows = RowBuffer(ncol)
-    series_rows = RowBuffer(8)
-    writer = CsvLogWriter(rd.file("log.csv"), columns) if rd is not None else None
-    interrupted = False
-    next_flush = 1.0  # [s] simulated: log flushed and status updated every second
-
-    push_info: dict[str, Any] | None = None
-    f_push = np.zeros(3)
-    t_push0 = t_push1 = math.inf
-    if config.push is not None:
-        p: PushParams = config.push
-        ang = push_direction(config)
-        f_push = p.force * np.array([math.cos(math.radians(ang)), math.sin(math.radians(ang)), 0.0])
-        t_push0, t_push1 = p.start, p.start + p.duration
-        push_info = {
-            "force_N": p.force,
-            "duration_s": p.duration,
-            "impulse_Ns": p.impulse,
-            "direction_deg": ang,
-            "start_s": p.start,
-        }
-
-    fall_tilt = math.radians(sim_p.fall_tilt_deg)
-    fell, fall_time, fall_reason = False, None, None
-    pushing = False
-    next_report = 1.0
-    try:
-        for k in range(n_ticks + 1):
-            t = sim.time
-            if t >= next_flush:  # [reliability] the log on disk at most 1 s behind
-                if writer is not None and rd is not None:
-                    writer.flush()
-                    rd.set_status("running", t)
-                next_flush += 1.0
-            want_push = t_push0 <= t < t_push1
-            if want_push != pushing:
-                sim.set_external_force(f_push if want_push else np.zeros(3))
-                pushing = want_push
-            obs = sim.observe()
-            truth = obs.truth
-            assert truth is not None
-            roll, pitch, yaw = truth.rpy
-            x_plan = plan.body_position(t)
-            series_rows.append((t, truth.p[0], truth.p[1], truth.p[2], roll, pitch, x_plan, yaw))
-            cmd = ctrl.step(obs)
-            if k % log_every == 0:
-                row = _row(sim, ctrl, plan, roll, pitch, yaw, x_plan, z0)
-                log_rows.append(row)
-                if writer is not None:
-                    writer.write(row)
-            if truth.p[2] < sim_p.fall_height:
-                fell, fall_time = True, t
-                fall_reason = f"trunk height {truth.p[2]:.4f} m below {sim_p.fall_height:.4f} m"
-                break
-            if abs(roll) > fall_tilt or abs(pitch) > fall_tilt:
-                fell, fall_time = True, t
-                fall_reason = (
-                    f"tilt roll {math.degrees(roll):.1f} deg, pitch "
-                    f"{math.degrees(pitch):.1f} deg beyond {sim_p.fall_tilt_deg} deg"
-                )
-                break
-            if stop.signum is not None:  # [reliability] SIGINT / SIGTERM: stop cleanly
-                interrupted = True
-                break
-            if k == n_ticks:
-                break
-            sim.apply(cmd)
-            sim.step(n_sub)
-            if progress is not None and t >= next_report:
-                progress(f"t = {t:.0f} / {sim_p.duration:.0f} s")
-                next_report += 1.0
-    except SimulationError as exc:
-        # the time of the failing step: MuJoCo's automatic reset has zeroed sim.time
-        t_fail = exc.time if exc.time is not None else sim.time
-        fell, fall_time, fall_reason = True, t_fail, f"divergence: {exc}"
-    finally:
-        # Whatever happened, keep what was recorded.
-        log = log_rows.array()
-        ser = series_rows.array()
-        n_ser = len(ser)
-        s = {
-            "t": ser[:, 0],
-            "x": ser[:, 1],
-            "y": ser[:, 2],
-            "z": ser[:, 3],
-            "roll": ser[:, 4],
-            "pitch": ser[:, 5],
-            "x_plan": ser[:, 6],
-            "yaw": ser[:, 7],
-            "y_plan": np.zeros(n_ser),
-            "z_plan": np.full(n_ser, z0),
-        }
-        if writer is not None:
-            writer.close()
-    if push_info is not None:
-        # [reliability] how much of the push the run reached: none when it ends first
-        t_reached = float(s["t"][-1]) + sim_p.control_period if n_ser else 0.0
-        applied_s = min(max(min(t_push1, t_reached) - t_push0, 0.0), t_push1 - t_push0)
-        push_info["applied"] = applied_s > 0.0
-        whole = applied_s >= (t_push1 - t_push0) - 1e-12
-        push_info["applied_impulse_Ns"] = (
-            push_info["impulse_Ns"] if whole else push_info["force_N"] * applied_s
-        )
-        if not push_info["applied"] and progress is not None:
-            progress(f"warning: the push at {t_push0:g} s was not applied (the run ended first)")
-    metrics = compute_metrics(
-        s,
-        metrics_start=sim_p.metrics_start,
-        cycle_time=gait.cycle_time,
-        steady_start=gait.stand_time + gait.ramp_time + gait.cycle_time,
-        push=push_info,
-        fell=fell,
-        fall_time=fall_time,
-        fall_reason=fall_reason,
-    )
-    metrics.update(
-        _log_statistics(log, columns, robot.torque_limits, metrics.get("steady_start_s"))
-    )
-    metrics["controller"] = config.controller.name
-    metrics["controller_statistics"] = ctrl.statistics()
-    metrics["seed"] = config.seed
-    wall = time.perf_counter() - t_wall
-    metrics["wall_s"] = wall
-    metrics["real_time_factor"] = (float(s["t"][-1]) / wall) if wall > 0 and n_ser else None
-    metrics["interrupted"] = interrupted
-    if path is not None and rd is not None:
-        rd.write_text("metrics.json", json.dumps(_jsonable(metrics), indent=2) + "\n")
-        if figures and len(log) > 1 and not interrupted:  # a stopped run stops quickly
-            try:
-                from quadvmc.plotting import save_run_figures
-
-                cols = {name: log[:, i] for i, name in enumerate(columns)}
-                for name in RUN_FIGURES:
-                    rd.file(name)
-                save_run_figures(cols, path, config.controller.name)
-            except ImportError:  # pragma: no cover - matplotlib is a dependency
-                pass
-        t_end = float(s["t"][-1]) if n_ser else 0.0
-        state = "interrupted" if interrupted else "fell" if fell else "complete"
-        rd.set_status(state, t_end, message=fall_reason)
-    return RunResult(metrics, log, s, path, wall)
-
-
-BODY_FORCE_CHANNELS = ("body_fx", "body_fy", "body_fz")
-"""Controller channels of the body force a controller asks for [N] in {w}."""
-
-
-def _log_statistics(
-    log: np.ndarray,
-    columns: tuple[str, ...],
-    torque_limits: tuple[float, float, float],
-    t_from: float | None,
-) -> dict[str, Any]:
-    """Torque saturation and body-force size from the logged rows (steady trot on)."""
-    C = {name: i for i, name in enumerate(columns)}
-    rows = log[log[:, C["time"]] >= t_from] if t_from is not None and len(log) else log
-    if len(rows) == 0:
-        return {}
-    tau = np.column_stack([rows[:, i] for name, i in C.items() if name.startswith("tau_")])
-    limits = np.tile(np.asarray(torque_limits, dtype=float), 4)
-    out: dict[str, Any] = {
-        "torque_saturation_fraction": float(np.mean(np.abs(tau) >= 0.999 * limits)),
-        "joint_torque_rms_Nm": float(np.sqrt(np.mean(tau**2))),
-    }
-    force = [C.get(CONTROLLER_PREFIX + c) for c in BODY_FORCE_CHANNELS]
-    if all(i is not None for i in force):
-        f = rows[:, force]  # type: ignore[index]
-        out["body_force_rms_N"] = np.sqrt(np.mean(f**2, axis=0)).tolist()
-    return out
-
-
-def _row(
-    sim: MujocoSim,
-    ctrl: Controller,
-    plan: TrotGait,
-    roll: float,
-    pitch: float,
-    yaw: float,
-    x_plan: float,
-    z_plan: float,
-) -> list[float]:
-    d = sim.data
-    a, v = sim._root_q, sim._root_v
-    q, qd, tau = sim.joint_state()
-    t = float(d.time)
-    return [
-        t,
-        *d.qpos[a : a + 7].tolist(),
-        roll,
-        pitch,
-        yaw,
-        *d.qvel[v : v + 6].tolist(),
-        x_plan,
-        0.0,
-        z_plan,
-        plan.body_velocity(t),
-        *sim.external_force.tolist(),
-        *q.tolist(),
-        *qd.tolist(),
-        *tau.tolist(),
-        *sim.contacts().astype(float).tolist(),
-        *plan.in_stance(t).astype(float).tolist(),
-        *ctrl.log_values(),
-    ]
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
-
-# ---------------------------------------------------------------- section 5
 PHASES = 8
 """Number of evenly spaced gait phases at which the push is repeated."""
 
@@ -498,40 +152,6 @@ def _run_task(args: tuple[ExperimentConfig, str, bool]) -> dict[str, Any]:
     return run(config, out_dir, force=True, figures=figures).metrics
 
 
-# ------------------------------------------------------- reproduce's workers
-PARENT_POLL_S = 0.1
-"""How often [s] a worker checks that the process that started it is alive."""
-
-STOP_GRACE_S = 2.0
-"""How long [s] stopped workers get to write their partial results before SIGKILL."""
-
-
-def _watch_parent(parent_pid: int, poll: float = PARENT_POLL_S) -> None:
-    """In a worker: when the parent dies, stop the run (SIGTERM to itself), then exit."""
-    import os
-    import signal
-
-    while os.getppid() == parent_pid:
-        time.sleep(poll)
-    os.kill(os.getpid(), signal.SIGTERM)
-    time.sleep(STOP_GRACE_S)
-    os._exit(143)  # the run did not stop in time
-
-
-def worker_init(parent_pid: int) -> None:
-    """Initializer of worker processes (``reproduce``'s, the benchmarks').
-
-    Ctrl-C goes to the whole process group: the workers ignore SIGINT and leave
-    the decision to the parent, which stops them with SIGTERM. A thread watches
-    the parent, so that a worker whose parent was killed (SIGKILL) stops too.
-    """
-    import signal
-    import threading
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
-
-
 def _worker_task(args: tuple[ExperimentConfig, str, bool]) -> dict[str, Any]:
     """One run in a worker; a worker whose run was stopped by a signal exits."""
     import os
@@ -540,22 +160,6 @@ def _worker_task(args: tuple[ExperimentConfig, str, bool]) -> dict[str, Any]:
         return _run_task(args)
     except RunInterrupted as exc:
         os._exit(exc.exit_code)  # the run wrote its partial results; take no more work
-
-
-def _stop_pool(pool: Any, grace: float = STOP_GRACE_S) -> None:
-    """Cancel pending runs and stop the workers (SIGTERM, then SIGKILL after ``grace``)."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
-        with contextlib.suppress(Exception):
-            p.terminate()
-    deadline = time.monotonic() + grace
-    for p in procs:
-        p.join(max(0.0, deadline - time.monotonic()))
-    for p in procs:
-        if p.is_alive():
-            p.kill()
-            p.join(1.0)
 
 
 def _finished_run(d: Path, config: ExperimentConfig) -> dict[str, Any] | None:
@@ -721,7 +325,7 @@ def _reproduce_in(
             if stop.signum is not None:
                 raise RunInterrupted(stop.signum, None, str(root))
         except BaseException:
-            _stop_pool(pool)
+            stop_pool(pool)
             raise
         pool.shutdown(wait=True)
     if stop.signum is not None:
@@ -768,7 +372,7 @@ def _reproduce_in(
         rd.file(name)
     _figures_and_report(root, summary)
     summary["timing"]["wall_s"] = time.perf_counter() - t0
-    (root / "results.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+    (root / "results.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
     rd.set_status("complete")
     return summary
 
