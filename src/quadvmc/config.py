@@ -19,6 +19,7 @@ from quadvmc.estimation import EstimatorParams
 from quadvmc.gait import GaitParams, TrotGait
 from quadvmc.params import RobotParams, paper_robot
 from quadvmc.sim.env import SensorNoise
+from quadvmc.sim.ground import FrictionPatch, TerrainParams
 from quadvmc.sim.mjcf import MjcfOptions
 
 
@@ -185,7 +186,10 @@ class ExperimentConfig:
         return cls.from_dict(data)
 
 
-_NESTED: dict[type, dict[str, type]] = {ExperimentConfig: {"push": PushParams}}
+_NESTED: dict[type, dict[str, type]] = {
+    ExperimentConfig: {"push": PushParams},
+    MjcfOptions: {"terrain": TerrainParams, "friction_patch": FrictionPatch},
+}
 """Nested tables whose default is None, so their type cannot be read off the default
 (every other nested table is built as the type of its default value)."""
 

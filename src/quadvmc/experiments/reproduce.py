@@ -18,9 +18,15 @@ from quadvmc.config import ExperimentConfig, PushParams
 from quadvmc.errors import ParameterError, RunInterrupted
 from quadvmc.experiments.engines import PARENT_POLL_S, stop_pool, worker_init
 from quadvmc.experiments.runner import Progress, jsonable, run
+from quadvmc.experiments.scenarios import (
+    REALISTIC_NOISE,
+    Composite,
+    PushCase,
+    Scenario,
+    TrotCase,
+)
 from quadvmc.quadruped import Quadruped
 from quadvmc.rundir import FINAL_STATES, RunDir, SignalStop, open_run_dir, read_status
-from quadvmc.sim.env import SensorNoise
 
 __all__ = [
     "BASELINE",
@@ -34,6 +40,7 @@ __all__ = [
     "REPRODUCE_FIGURES",
     "VARIANTS",
     "experiment_configs",
+    "experiment_scenarios",
     "perturbed_friction",
     "report_notes",
     "reproduce",
@@ -78,16 +85,6 @@ def variant_config(base: ExperimentConfig, label: str) -> ExperimentConfig:
     return base.replace(controller=dataclasses.replace(cc, settings={**cc.settings, name: params}))
 
 
-REALISTIC_NOISE = SensorNoise(
-    gyro=0.002,  # [rad/s]  MEMS gyro white noise at 1 kHz
-    acc=0.02,  # [m/s^2]
-    orientation=0.001,  # [rad] attitude filter output
-    joint_pos=1e-4,  # [rad]  a 16-bit encoder
-    joint_vel=0.005,  # [rad/s] differentiated encoder
-)
-"""Sensor noise of the repeated trot: the order of a good MEMS IMU and joint encoders."""
-
-
 def experiment_configs(
     base: ExperimentConfig,
     recovery_time: float = RECOVERY_TIME,
@@ -105,35 +102,49 @@ def experiment_configs(
     :data:`NOISE_SEEDS` (the same trot, slightly perturbed: does the comparison
     hold beyond one deterministic run?).
     """
-    push = base.push if base.push is not None else PushParams()
     out: dict[str, dict[str, ExperimentConfig]] = {}
+    scenarios = experiment_scenarios(base, recovery_time, phase_run_after)
     for ctrl in VARIANTS:
-        c = variant_config(base, ctrl)
-        out.setdefault("trot", {})[ctrl] = c.replace(push=None)
-        long = dataclasses.replace(
-            base.sim, duration=max(base.sim.duration, push.start + recovery_time)
+        c = variant_config(base, ctrl).replace(push=None)
+        for exp, (scenario, seed) in scenarios.items():
+            cfg = c if seed is None else c.replace(seed=seed)
+            out.setdefault(exp, {})[ctrl] = scenario.configure(cfg)
+    return out
+
+
+def experiment_scenarios(
+    base: ExperimentConfig,
+    recovery_time: float = RECOVERY_TIME,
+    phase_run_after: float = PHASE_RUN_AFTER,
+) -> dict[str, tuple[Scenario, int | None]]:
+    """The experiments of :func:`experiment_configs` as scenarios of the registry:
+    {experiment: (scenario, seed or None to keep the base's)}."""
+    push = base.push if base.push is not None else PushParams()
+    force, start, duration = push.force, push.start, push.duration
+    keep = base.sim.duration
+
+    def paper_push(direction: float | None) -> PushCase:
+        return PushCase(
+            force, duration, direction, start=start, run_for=recovery_time, min_duration=keep
         )
-        out.setdefault("push", {})[ctrl] = c.replace(push=push, sim=long)
-        lateral = PushParams(push.force, push.start, push.duration, LATERAL_DIRECTION_DEG)
-        out.setdefault("push_lateral", {})[ctrl] = c.replace(push=lateral, sim=long)
-        for k in range(PHASES):
-            start = push.start + k * base.gait.cycle_time / PHASES
-            pk = PushParams(push.force, start, push.duration, LATERAL_DIRECTION_DEG)
-            sim = dataclasses.replace(base.sim, duration=start + push.duration + phase_run_after)
-            out.setdefault(f"push_phase_{k}", {})[ctrl] = c.replace(push=pk, sim=sim)
-        for seed in NOISE_SEEDS:
-            mjcf = dataclasses.replace(base.sim.mjcf, friction=perturbed_friction(base, seed))
-            sim = dataclasses.replace(base.sim, noise=REALISTIC_NOISE, mjcf=mjcf)
-            out.setdefault(f"trot_noise_{seed}", {})[ctrl] = c.replace(
-                push=None, sim=sim, seed=seed
-            )
-            # the paper's push with the same noise and friction, its direction
-            # drawn from the seed
-            long_noisy = dataclasses.replace(sim, duration=long.duration)
-            seeded = PushParams(push.force, push.start, push.duration, None)
-            out.setdefault(f"push_noise_{seed}", {})[ctrl] = c.replace(
-                push=seeded, sim=long_noisy, seed=seed
-            )
+
+    out: dict[str, tuple[Scenario, int | None]] = {
+        "trot": (TrotCase(), None),
+        "push": (paper_push(push.direction_deg), None),
+        "push_lateral": (paper_push(LATERAL_DIRECTION_DEG), None),
+    }
+    for k in range(PHASES):
+        start_k = start + k * base.gait.cycle_time / PHASES
+        case = PushCase(
+            force, duration, LATERAL_DIRECTION_DEG, start=start_k, after=phase_run_after
+        )
+        out[f"push_phase_{k}"] = (case, None)
+    for seed in NOISE_SEEDS:
+        u = _friction_draw(seed)
+        noisy = TrotCase(noise_scale=1.0, friction_scale=1.0 + FRICTION_SPREAD * u)
+        out[f"trot_noise_{seed}"] = (noisy, seed)
+        # the paper's push with the same noise and friction, its direction drawn from the seed
+        out[f"push_noise_{seed}"] = (Composite((noisy, paper_push(None))), seed)
     return out
 
 
@@ -141,10 +152,14 @@ FRICTION_SPREAD = 0.10
 """Relative spread of the floor friction in the repeated trot (uniform, +/-)."""
 
 
+def _friction_draw(seed: int) -> float:
+    """The seeded draw in [-1, 1] of the repeated trot's friction change."""
+    return float(np.random.default_rng([seed, 104729]).uniform(-1.0, 1.0))
+
+
 def perturbed_friction(base: ExperimentConfig, seed: int) -> float:
     """Floor friction of the repeated trot with ``seed``: uniform within +/-10 %."""
-    u = float(np.random.default_rng([seed, 104729]).uniform(-1.0, 1.0))
-    return base.sim.mjcf.friction * (1.0 + FRICTION_SPREAD * u)
+    return base.sim.mjcf.friction * (1.0 + FRICTION_SPREAD * _friction_draw(seed))
 
 
 def _run_task(args: tuple[ExperimentConfig, str, bool]) -> dict[str, Any]:

@@ -9,7 +9,7 @@ import contextlib
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +25,7 @@ from quadvmc.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
 from quadvmc.metrics import compute_metrics
 from quadvmc.quadruped import Quadruped
 from quadvmc.rundir import RunDir, SignalStop, open_run_dir
+from quadvmc.sim.disturbance import Disturbance, Push
 from quadvmc.sim.env import MujocoSim
 
 __all__ = [
@@ -32,6 +33,7 @@ __all__ = [
     "RUN_FIGURES",
     "Progress",
     "RunResult",
+    "config_push",
     "jsonable",
     "prepare_out_dir",
     "push_direction",
@@ -63,6 +65,14 @@ class RunResult:
     wall_s: float
 
 
+def config_push(config: ExperimentConfig) -> Push | None:
+    """The configuration's push as a disturbance (None without one)."""
+    if config.push is None:
+        return None
+    p: PushParams = config.push
+    return Push(p.force, push_direction(config), p.start, p.duration)
+
+
 def push_direction(config: ExperimentConfig) -> float:
     """The push direction [deg]: the configured one, else drawn from the seed."""
     if config.push is None:
@@ -91,8 +101,13 @@ def run(
     force: bool = False,
     figures: bool = True,
     progress: Progress | None = None,
+    disturbances: Sequence[Disturbance] = (),
 ) -> RunResult:
     """Simulate one run and (optionally) write its directory.
+
+    The configuration's push (``config.push``) and the ``disturbances`` given act on
+    the simulation through the :class:`~quadvmc.sim.disturbance.Disturbance` hooks;
+    the loop knows nothing else about them.
 
     The directory is locked while the run goes (a second run into it is
     refused), ``log.csv`` grows as the run goes (flushed every simulated second),
@@ -107,6 +122,8 @@ def run(
         force: Replace an earlier quadvmc run in ``out_dir`` (only its files).
         figures: Write attitude.png and com.png.
         progress: Called with short progress messages.
+        disturbances: Disturbances besides the configuration's push (a payload,
+            sensor latency, weakened actuators; see :mod:`quadvmc.sim.disturbance`).
 
     Raises:
         ParameterError: The directory cannot be used (see :func:`open_run_dir`).
@@ -117,7 +134,7 @@ def run(
         with SignalStop() as stop:
             if rd is not None:
                 rd.set_status("running", 0.0)
-            result = _run_body(config, rd, figures, progress, stop)
+            result = _run_body(config, rd, figures, progress, stop, tuple(disturbances))
     except BaseException as exc:
         if rd is not None and not isinstance(exc, RunInterrupted):
             with contextlib.suppress(OSError):
@@ -138,6 +155,7 @@ def _run_body(
     figures: bool,
     progress: Progress | None,
     stop: SignalStop,
+    extra: tuple[Disturbance, ...] = (),
 ) -> RunResult:
     """The simulation loop of :func:`run` (``rd``: the open run directory or None)."""
     path = rd.path if rd is not None else None
@@ -152,6 +170,10 @@ def _run_body(
     q0 = quad.ik(quad.nominal_feet(gait.stance_height))
     z0 = plan.nominal_com_height
     sim.reset(q0, z0)
+    push = config_push(config)
+    disturbances = ((push,) if push is not None else ()) + extra
+    for dist in disturbances:
+        dist.reset(sim)
     ctrl.reset(np.array([0.0, 0.0, z0]))
     columns = log_columns(ctrl.log_channels)
 
@@ -167,25 +189,8 @@ def _run_body(
     interrupted = False
     next_flush = 1.0  # [s] simulated: log flushed and status updated every second
 
-    push_info: dict[str, Any] | None = None
-    f_push = np.zeros(3)
-    t_push0 = t_push1 = math.inf
-    if config.push is not None:
-        p: PushParams = config.push
-        ang = push_direction(config)
-        f_push = p.force * np.array([math.cos(math.radians(ang)), math.sin(math.radians(ang)), 0.0])
-        t_push0, t_push1 = p.start, p.start + p.duration
-        push_info = {
-            "force_N": p.force,
-            "duration_s": p.duration,
-            "impulse_Ns": p.impulse,
-            "direction_deg": ang,
-            "start_s": p.start,
-        }
-
     fall_tilt = math.radians(sim_p.fall_tilt_deg)
     fell, fall_time, fall_reason = False, None, None
-    pushing = False
     next_report = 1.0
     try:
         for k in range(n_ticks + 1):
@@ -195,11 +200,11 @@ def _run_body(
                     writer.flush()
                     rd.set_status("running", t)
                 next_flush += 1.0
-            want_push = t_push0 <= t < t_push1
-            if want_push != pushing:
-                sim.set_external_force(f_push if want_push else np.zeros(3))
-                pushing = want_push
+            for dist in disturbances:
+                dist.apply(sim, t)
             obs = sim.observe()
+            for dist in disturbances:
+                obs = dist.observe(obs)
             truth = obs.truth
             assert truth is not None
             roll, pitch, yaw = truth.rpy
@@ -211,9 +216,10 @@ def _run_body(
                 log_rows.append(row)
                 if writer is not None:
                     writer.write(row)
-            if truth.p[2] < sim_p.fall_height:
+            height = truth.p[2] - sim.ground_height(truth.p[0], truth.p[1])
+            if height < sim_p.fall_height:
                 fell, fall_time = True, t
-                fall_reason = f"trunk height {truth.p[2]:.4f} m below {sim_p.fall_height:.4f} m"
+                fall_reason = f"trunk height {height:.4f} m below {sim_p.fall_height:.4f} m"
                 break
             if abs(roll) > fall_tilt or abs(pitch) > fall_tilt:
                 fell, fall_time = True, t
@@ -255,17 +261,11 @@ def _run_body(
         }
         if writer is not None:
             writer.close()
-    if push_info is not None:
-        # [reliability] how much of the push the run reached: none when it ends first
-        t_reached = float(s["t"][-1]) + sim_p.control_period if n_ser else 0.0
-        applied_s = min(max(min(t_push1, t_reached) - t_push0, 0.0), t_push1 - t_push0)
-        push_info["applied"] = applied_s > 0.0
-        whole = applied_s >= (t_push1 - t_push0) - 1e-12
-        push_info["applied_impulse_Ns"] = (
-            push_info["impulse_Ns"] if whole else push_info["force_N"] * applied_s
-        )
-        if not push_info["applied"] and progress is not None:
-            progress(f"warning: the push at {t_push0:g} s was not applied (the run ended first)")
+    # [reliability] how much of the push the run reached: none when it ends first
+    t_reached = float(s["t"][-1]) + sim_p.control_period if n_ser else 0.0
+    push_info = push.summary(t_reached) if push is not None else None
+    if push is not None and push_info is not None and not push_info["applied"] and progress:
+        progress(f"warning: the push at {push.t0:g} s was not applied (the run ended first)")
     metrics = compute_metrics(
         s,
         metrics_start=sim_p.metrics_start,
@@ -277,8 +277,10 @@ def _run_body(
         fall_reason=fall_reason,
     )
     metrics.update(
-        _log_statistics(log, columns, robot.torque_limits, metrics.get("steady_start_s"))
+        _log_statistics(log, columns, sim.torque_limits(), metrics.get("steady_start_s"))
     )
+    if extra:
+        metrics["disturbances"] = [dist.summary(t_reached) for dist in extra]
     metrics["controller"] = config.controller.name
     metrics["controller_statistics"] = ctrl.statistics()
     metrics["seed"] = config.seed
@@ -311,16 +313,17 @@ BODY_FORCE_CHANNELS = ("body_fx", "body_fy", "body_fz")
 def _log_statistics(
     log: np.ndarray,
     columns: tuple[str, ...],
-    torque_limits: tuple[float, float, float],
+    torque_limits: np.ndarray,
     t_from: float | None,
 ) -> dict[str, Any]:
-    """Torque saturation and body-force size from the logged rows (steady trot on)."""
+    """Torque saturation and body-force size from the logged rows (steady trot on);
+    ``torque_limits`` (12,) [N m] are the actuators' (legs in LEG_NAMES order)."""
     C = {name: i for i, name in enumerate(columns)}
     rows = log[log[:, C["time"]] >= t_from] if t_from is not None and len(log) else log
     if len(rows) == 0:
         return {}
     tau = np.column_stack([rows[:, i] for name, i in C.items() if name.startswith("tau_")])
-    limits = np.tile(np.asarray(torque_limits, dtype=float), 4)
+    limits = np.asarray(torque_limits, dtype=float).reshape(-1)
     out: dict[str, Any] = {
         "torque_saturation_fraction": float(np.mean(np.abs(tau) >= 0.999 * limits)),
         "joint_torque_rms_Nm": float(np.sqrt(np.mean(tau**2))),

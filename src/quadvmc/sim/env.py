@@ -114,6 +114,7 @@ class MujocoSim:
         self._s_touch = touch
         self._foot_geoms = {int(g): i for i, g in enumerate(ix.foot_geom_id)}
         self._floor = ix.floor_geom_id
+        self._terrain = self.options.terrain
         self._kp = self.options.servo_kp
         self._kd = self.options.servo_kd
         # per-joint servo gains, written into the actuators' bias (see build_mjcf)
@@ -278,17 +279,30 @@ class MujocoSim:
         return BodyState(qp[:3], qv[:3], quat_to_matrix(qp[3:]), qv[3:])
 
     def contacts(self) -> np.ndarray:
-        """(4,) bool: which feet touch the floor now."""
+        """(4,) bool: which feet touch the ground now (the floor, a height field or a
+        friction patch: the feet collide with nothing else)."""
         out = np.zeros(4, dtype=bool)
         d = self.data
         for k in range(d.ncon):
             c = d.contact[k]
             g1, g2 = int(c.geom1), int(c.geom2)
-            if g1 == self._floor and g2 in self._foot_geoms:
+            if g2 in self._foot_geoms and g1 not in self._foot_geoms:
                 out[self._foot_geoms[g2]] = True
-            elif g2 == self._floor and g1 in self._foot_geoms:
+            elif g1 in self._foot_geoms and g2 not in self._foot_geoms:
                 out[self._foot_geoms[g1]] = True
         return out
+
+    def ground_height(self, x: float, y: float) -> float:
+        """Height [m] of the ground at (x, y) [m] in {w}: 0 on the flat floor."""
+        if self._terrain is None:
+            return 0.0
+        from quadvmc.sim.ground import terrain_height
+
+        return float(terrain_height(self._terrain, x, y))
+
+    def torque_limits(self) -> np.ndarray:
+        """The actuators' torque limits (12,) [N m] in force now, legs in LEG_NAMES order."""
+        return np.abs(self.model.actuator_forcerange[self._aid, 1])
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """True joint angles, velocities and actuator torques, (12,) each."""

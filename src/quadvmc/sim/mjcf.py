@@ -37,6 +37,13 @@ import numpy as np
 
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
 from quadvmc.params import JOINT_NAMES, LEG_NAMES, LinkInertia, RobotParams, leg_signs
+from quadvmc.sim.ground import (
+    FRICTION_PATCH_GEOM,
+    PATCH_THICKNESS,
+    FrictionPatch,
+    TerrainParams,
+    height_grid,
+)
 
 if TYPE_CHECKING:
     import mujoco
@@ -127,6 +134,9 @@ class MjcfOptions:
             for collision).
         visual_geoms: Whether to add mass-free, non-colliding capsules and a box to
             draw the links and the trunk.
+        terrain: A height-field terrain in place of the floor plane (see
+            :mod:`quadvmc.sim.ground`), or None (flat floor).
+        friction_patch: A floor region with its own friction, or None.
     """
 
     timestep: float = 0.001
@@ -148,8 +158,20 @@ class MjcfOptions:
     trunk_height: float | None = None
     floor_size: float = 50.0
     visual_geoms: bool = True
+    terrain: TerrainParams | None = None
+    friction_patch: FrictionPatch | None = None
 
     def __post_init__(self) -> None:
+        # tables (from a config file or to_dict) become their dataclasses
+        for name, cls in (("terrain", TerrainParams), ("friction_patch", FrictionPatch)):
+            value = getattr(self, name)
+            if isinstance(value, dict):
+                try:
+                    object.__setattr__(self, name, cls(**value))
+                except TypeError as exc:
+                    raise ParameterError(name, value, f"bad fields: {exc}") from None
+            elif value is not None and not isinstance(value, cls):
+                raise ParameterError(name, value, f"expected a {cls.__name__} or None")
         check_positive("timestep", self.timestep)
         check_nonnegative("friction", self.friction)
         check_nonnegative("torsional_friction", self.torsional_friction)
@@ -398,6 +420,61 @@ def _leg(trunk: ET.Element, robot: RobotParams, leg: str, options: MjcfOptions) 
     )
 
 
+HFIELD_BASE = 0.1
+"""Thickness [m] of the height field's solid base below its lowest point."""
+
+
+def _terrain(asset: ET.Element, world: ET.Element, terrain: TerrainParams) -> None:
+    """The height field of a terrain (asset ``terrain``) as the geom ``floor``.
+
+    MuJoCo's height field spans x in [-size_x, size_x], y in [-size_y, size_y] about
+    the geom, the first row at +y, columns along +x, elevations in [0, 1] scaled by
+    size_z above the geom's z; the grid heights of :func:`height_grid` are mapped so.
+    """
+    xs, ys, z = height_grid(terrain)
+    z_min, z_max = float(z.min()), float(z.max())
+    span = max(z_max - z_min, 1e-6)  # a flat field still needs a positive size_z
+    elevation = (z[::-1] - z_min) / span  # MuJoCo: the first row at +y
+    ET.SubElement(
+        asset,
+        "hfield",
+        name="terrain",
+        nrow=str(len(ys)),
+        ncol=str(len(xs)),
+        size=_fmt(((xs[-1] - xs[0]) / 2.0, (ys[-1] - ys[0]) / 2.0, span, HFIELD_BASE)),
+        elevation=" ".join(f"{v:.6g}" for v in elevation.reshape(-1)),
+    )
+    ET.SubElement(
+        world,
+        "geom",
+        name=FLOOR_GEOM,
+        type="hfield",
+        hfield="terrain",
+        pos=_fmt(((xs[0] + xs[-1]) / 2.0, (ys[0] + ys[-1]) / 2.0, z_min)),
+        material="grid",
+        contype=str(_FLOOR_CONTYPE),
+        conaffinity=str(_FLOOR_CONAFFINITY),
+    )
+
+
+def _friction_patch(world: ET.Element, patch: FrictionPatch, opt: MjcfOptions) -> None:
+    """A thin box on the floor with the patch's friction (``priority`` over the feet)."""
+    half_z = PATCH_THICKNESS / 2.0
+    ET.SubElement(
+        world,
+        "geom",
+        name=FRICTION_PATCH_GEOM,
+        type="box",
+        pos=_fmt((patch.start_x + patch.length / 2.0, 0.0, half_z)),
+        size=_fmt((patch.length / 2.0, patch.width / 2.0, half_z)),
+        friction=_fmt((patch.friction, opt.torsional_friction, opt.rolling_friction)),
+        priority="1",
+        rgba="0.8 0.9 1.0 1",
+        contype=str(_FLOOR_CONTYPE),
+        conaffinity=str(_FLOOR_CONAFFINITY),
+    )
+
+
 def default_trunk_height(robot: RobotParams) -> float:
     """Height [m] of the {s} origin with straight legs and the feet on the floor."""
     return robot.h + robot.l1 + robot.l2 + robot.l3 + robot.foot_radius
@@ -488,7 +565,9 @@ def build_mjcf(robot: RobotParams, options: MjcfOptions | None = None) -> str:
 
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", name="sun", pos="0 0 5", dir="0 0 -1", directional="true")
-    if opt.floor:
+    if opt.floor and opt.terrain is not None:
+        _terrain(asset, world, opt.terrain)
+    elif opt.floor:
         ET.SubElement(
             world,
             "geom",
@@ -499,6 +578,9 @@ def build_mjcf(robot: RobotParams, options: MjcfOptions | None = None) -> str:
             contype=str(_FLOOR_CONTYPE),
             conaffinity=str(_FLOOR_CONAFFINITY),
         )
+
+    if opt.friction_patch is not None:
+        _friction_patch(world, opt.friction_patch, opt)
 
     if opt.fixed_base:
         trunk_pos = (0.0, 0.0, 0.0)
