@@ -152,6 +152,75 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_controllers(text: str | None) -> tuple[str, ...]:
+    from quadvmc.controllers import controller_spec
+
+    if text is None:
+        return ()
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise ParameterError("--controllers", text, "expected names separated by commas")
+    for n in names:
+        try:
+            controller_spec(n)
+        except ParameterError as exc:
+            raise ParameterError("--controllers", n, exc.reason) from None
+    return names
+
+
+def _bench(args: argparse.Namespace) -> int:
+    import dataclasses
+    import time
+
+    from tqdm import tqdm
+
+    from quadvmc.bench_report import write_summary
+    from quadvmc.experiments.bench import builtin_suite, run_bench
+
+    suite = builtin_suite(args.suite)
+    controllers = _parse_controllers(args.controllers)
+    if controllers:
+        suite = dataclasses.replace(suite, controllers=controllers)
+    out = Path(args.out) if args.out else Path("bench") / suite.name
+    print(
+        f"bench {suite.name}: controllers {', '.join(suite.controller_list())}, "
+        f"engine {args.engine} -> {out}",
+        flush=True,
+    )
+    bar = tqdm(total=0, unit="ep", dynamic_ncols=True, smoothing=0.1, mininterval=1.0)
+
+    def on_round(n: int) -> None:
+        bar.total = (bar.total or 0) + n
+        bar.refresh()
+
+    def progress(done: int, total: int, survived: int) -> None:
+        bar.update(done - bar.n)
+        bar.set_postfix_str(f"survived {survived}/{done}")
+
+    t0 = time.perf_counter()
+    try:
+        rows = run_bench(
+            suite,
+            out,
+            engine=args.engine,
+            workers=args.workers,
+            address=args.address,
+            resume=args.resume,
+            force=args.force,
+            on_round=on_round,
+            progress=progress,
+        )
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    summary = write_summary(out, suite, rows, wall_s=wall)
+    survived = sum(bool(r["survived"]) for r in rows.values())
+    print(f"{len(rows)} episodes ({survived} survived) in {wall:.1f} s")
+    print(f"table:   {out / 'episodes.parquet'}")
+    print(f"summary: {summary}")
+    return 0
+
+
 def _video_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
     p.add_argument("--width", type=int, default=640, help="video width [px] (default 640)")
@@ -219,6 +288,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _video_arguments(pr)
     pr.set_defaults(func=_reproduce)
+    pb = sub.add_parser("bench", help="the disturbance bench: scenario suites x controllers")
+    pb.add_argument(
+        "suite", nargs="?", default="quick", help="quick (default), full, or a suite TOML file"
+    )
+    pb.add_argument("--controllers", help="a,b,... registered controllers (default: all)")
+    pb.add_argument("--out", help="bench directory (default bench/<suite>)")
+    pb.add_argument("--workers", type=int, help="processes, >= 1 (default: CPU count)")
+    pb.add_argument("--engine", default="local", help="local (default) or ray")
+    pb.add_argument("--address", help="Ray cluster address (--engine ray; default: local Ray)")
+    bgroup = pb.add_mutually_exclusive_group()
+    bgroup.add_argument(
+        "--force", action="store_true", help="replace an earlier bench there (only its files)"
+    )
+    bgroup.add_argument(
+        "--resume", action="store_true", help="run only the episodes missing from the table"
+    )
+    pb.set_defaults(func=_bench)
     return p
 
 
@@ -272,8 +358,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"quadvmc: {exc}", file=sys.stderr)
         if exc.out_dir:
             hint = (
-                "quadvmc reproduce --resume finishes it"
-                if args.command == "reproduce"
+                f"quadvmc {args.command} --resume finishes it"
+                if args.command in ("reproduce", "bench")
                 else "rerun with --force to start it again"
             )
             print(f"quadvmc: status.json there says interrupted; {hint}", file=sys.stderr)

@@ -160,3 +160,35 @@ def compute_metrics(
         out["recovery_vertical_band_mm"] = iv
         out["lateral_offset_mm"] = ip.get("final_offset")
     return out
+
+
+WILSON_Z_95 = 1.959963984540054
+"""The standard normal quantile of a two-sided 95 % interval."""
+
+
+def wilson_interval(successes: int, trials: int, z: float = WILSON_Z_95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (95 % by default).
+
+    ``(p + z^2/2n -+ z sqrt(p (1 - p)/n + z^2/4n^2)) / (1 + z^2/n)`` with p = k/n;
+    unlike the normal approximation it stays inside [0, 1] and is sensible at 0 of n
+    and n of n. Example: 8 of 10 gives (0.4902, 0.9433).
+
+    Args:
+        successes: k, 0 <= k <= n.
+        trials: n >= 1.
+        z: Standard normal quantile of the confidence level.
+
+    Returns:
+        (low, high), fractions in [0, 1].
+    """
+    from quadvmc.errors import ParameterError
+
+    if trials < 1 or not 0 <= successes <= trials:
+        raise ParameterError("successes", (successes, trials), "expected 0 <= k <= n, n >= 1")
+    n, p = float(trials), successes / trials
+    z2 = z * z
+    centre = (p + z2 / (2.0 * n)) / (1.0 + z2 / n)
+    half = z * math.sqrt(p * (1.0 - p) / n + z2 / (4.0 * n * n)) / (1.0 + z2 / n)
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return low, high

@@ -467,3 +467,88 @@ def save_run_figures(log: Log, out_dir: str | Path, label: str) -> dict[str, Pat
     fig.suptitle(f"Run {label}: body CoM displacement")
     com = _save(fig, out / "com.png")
     return {"attitude": attitude, "com": com}
+
+
+# --------------------------------------------------------------------------------------
+# Bench figures
+
+
+def plot_survival_heatmap(
+    survival: np.ndarray,
+    directions_deg: Sequence[float],
+    phases: Sequence[float],
+    title: str = "",
+    ax: Axes | None = None,
+) -> Axes:
+    """Survival fraction over push direction (rows) x gait phase (columns).
+
+    Args:
+        survival: (n_directions, n_phases) fractions in [0, 1] (NaN: no episode).
+        directions_deg: Push directions [deg].
+        phases: Gait phases [-].
+        title: Axes title.
+        ax: Axes to draw on (default: a new figure's).
+    """
+    s = np.asarray(survival, dtype=float)
+    if s.shape != (len(directions_deg), len(phases)):
+        raise ShapeError("survival", f"({len(directions_deg)}, {len(phases)})", s.shape)
+    if ax is None:
+        ax = _new_figure((4.0, 4.0)).subplots()
+    im = ax.imshow(s, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto", origin="lower")
+    ax.set_xticks(range(len(phases)), [f"{p:.2f}" for p in phases])
+    ax.set_yticks(range(len(directions_deg)), [f"{d:.0f}" for d in directions_deg])
+    ax.set_xlabel("gait phase at the push [-]")
+    ax.set_ylabel("push direction [deg]")
+    ax.set_title(title)
+    ax.figure.colorbar(im, ax=ax, label="survival")
+    return ax
+
+
+def plot_envelope_polar(
+    envelopes: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    ax: Axes | None = None,
+) -> Axes:
+    """Largest survivable impulse [N s] per push direction, one closed line per controller.
+
+    Args:
+        envelopes: ``controller -> (directions [deg], impulses [N s])``.
+        ax: A polar axes (default: a new figure's).
+    """
+    if ax is None:
+        ax = _new_figure((5.5, 5.5)).add_subplot(projection="polar")
+    colors = _colors(list(envelopes))
+    for key, (dirs, imp) in envelopes.items():
+        order = np.argsort(np.asarray(dirs, dtype=float))
+        th = np.radians(np.asarray(dirs, dtype=float)[order])
+        r = np.asarray(imp, dtype=float)[order]
+        ax.plot(np.append(th, th[:1]), np.append(r, r[:1]), "o-", color=colors[key],
+                label=controller_label(key))  # fmt: skip
+    ax.set_title("largest survived impulse [N s] by push direction")
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.15), fontsize="small")
+    return ax
+
+
+def save_bench_heatmaps(
+    cells: Mapping[str, np.ndarray],
+    directions_deg: Sequence[float],
+    phases: Sequence[float],
+    path: str | Path,
+    title: str,
+) -> Path:
+    """One survival heat map per controller (``cells``: controller -> survival), as a PNG."""
+    n = max(1, len(cells))
+    fig = _new_figure((3.6 * n, 3.8))
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    for ax, (key, s) in zip(axes, cells.items(), strict=False):
+        plot_survival_heatmap(s, directions_deg, phases, controller_label(key), ax=ax)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def save_bench_envelope(
+    envelopes: Mapping[str, tuple[Sequence[float], Sequence[float]]], path: str | Path
+) -> Path:
+    """The polar envelope plot (:func:`plot_envelope_polar`) as a PNG."""
+    fig = _new_figure((6.0, 6.0))
+    plot_envelope_polar(envelopes, ax=fig.add_subplot(projection="polar"))
+    return _save(fig, path)

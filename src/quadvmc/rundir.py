@@ -283,7 +283,7 @@ def open_run_dir(
         out_dir: The directory; a symlink is followed (the target is used).
         force: Replace an earlier quadvmc run there (only the files it wrote).
         resume: Keep an earlier quadvmc run there (``reproduce --resume``).
-        kind: "run" or "reproduce" (saved in the manifest).
+        kind: "run", "reproduce" or "bench" (saved in the manifest).
         hint: How to name the overwrite option in messages.
 
     Raises:
@@ -328,7 +328,8 @@ def open_run_dir(
             )
         if manifest is not None and not resume:
             if not force:
-                extra = "--resume to finish it, or " if manifest.get("kind") == "reproduce" else ""
+                resumable = manifest.get("kind") in ("reproduce", "bench")
+                extra = "--resume to finish it, or " if resumable else ""
                 raise ParameterError(
                     "out",
                     given,

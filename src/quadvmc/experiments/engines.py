@@ -8,9 +8,19 @@ from __future__ import annotations
 
 import contextlib
 import time
+from collections.abc import Callable, Sequence
 from typing import Any
 
-__all__ = ["PARENT_POLL_S", "STOP_GRACE_S", "stop_pool", "worker_init"]
+__all__ = [
+    "ENGINES",
+    "PARENT_POLL_S",
+    "STOP_GRACE_S",
+    "LocalEngine",
+    "RayEngine",
+    "engine_type",
+    "stop_pool",
+    "worker_init",
+]
 
 PARENT_POLL_S = 0.1
 """How often [s] a worker checks that the process that started it is alive."""
@@ -59,3 +69,186 @@ def stop_pool(pool: Any, grace: float = STOP_GRACE_S) -> None:
         if p.is_alive():
             p.kill()
             p.join(1.0)
+
+
+# ------------------------------------------------------------------ bench engines
+Rows = list[dict[str, Any]]
+
+
+def _batches(items: Sequence[Any], size: int) -> list[list[Any]]:
+    return [list(items[i : i + size]) for i in range(0, len(items), size)]
+
+
+class LocalEngine:
+    """A process pool over the machine's cores ("spawn"; :func:`worker_init`).
+
+    Each batch of episodes is one task; its rows are handed back as it finishes.
+    SIGINT/SIGTERM in the parent (``stop.signum`` set) cancels the pending tasks and
+    stops the workers (SIGTERM, SIGKILL after :data:`STOP_GRACE_S`); a worker whose
+    parent dies stops by itself (:func:`worker_init`). One worker runs in-process.
+
+    Args:
+        workers: Processes (default: the CPU count).
+        address: Unused (the Ray engine's).
+        batch_size: Episodes per task (default 1).
+    """
+
+    def __init__(
+        self, workers: int | None = None, address: str | None = None, batch_size: int | None = None
+    ) -> None:
+        import os
+
+        if address is not None:
+            from quadvmc.errors import ParameterError
+
+            raise ParameterError("--address", address, "only the ray engine joins a cluster")
+        self.workers = workers if workers is not None else max(1, os.cpu_count() or 1)
+        self.batch_size = batch_size or 1
+        self._pool: Any = None
+
+    def _ensure_pool(self) -> Any:
+        import multiprocessing
+        import os
+        from concurrent.futures import ProcessPoolExecutor
+
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=worker_init,
+                initargs=(os.getpid(),),
+            )
+        return self._pool
+
+    def run(self, episodes: Sequence[Any], done: Callable[[Rows], None], stop: Any) -> None:
+        """Run ``episodes``, calling ``done(rows)`` per finished batch, until finished or
+        ``stop.signum`` is set."""
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        from quadvmc.experiments.bench import run_episodes
+
+        batches = _batches(episodes, self.batch_size)
+        if self.workers == 1:
+            for b in batches:
+                if stop.signum is not None:
+                    return
+                done(run_episodes(b))
+            return
+        pool = self._ensure_pool()
+        try:
+            pending = {pool.submit(run_episodes, b) for b in batches}
+            while pending and stop.signum is None:
+                finished, pending = wait(
+                    pending, timeout=PARENT_POLL_S, return_when=FIRST_COMPLETED
+                )
+                for fut in finished:
+                    done(fut.result())
+        except BaseException:
+            self.close(cancel=True)
+            raise
+        if stop.signum is not None:
+            self.close(cancel=True)
+
+    def close(self, cancel: bool = False) -> None:
+        """Stop the workers (``cancel``: without waiting for pending work)."""
+        if self._pool is not None:
+            if cancel:
+                stop_pool(self._pool)
+            else:
+                self._pool.shutdown(wait=True)
+            self._pool = None
+
+
+RAY_MAX_RETRIES = 3
+"""How often Ray reruns a task whose worker died."""
+
+
+class RayEngine:
+    """Ray (``pip install quadvmc[ray]``): a local instance, or a cluster at ``address``.
+
+    Episodes go in batches (default 4) per task, to amortise Ray's task overhead
+    (~1 ms, ``docs/bench.md``); a task whose worker process dies is retried up to
+    :data:`RAY_MAX_RETRIES` times, so every episode arrives once. The rows are the
+    local engine's (the same function runs the same episodes).
+
+    Args:
+        workers: Concurrent tasks (default: the cluster's CPUs).
+        address: A cluster address (``ray://host:10001`` or ``auto``), None for a local
+            instance.
+        batch_size: Episodes per task.
+    """
+
+    def __init__(
+        self, workers: int | None = None, address: str | None = None, batch_size: int | None = None
+    ) -> None:
+        try:
+            import ray
+        except ImportError:
+            from quadvmc.errors import ParameterError
+
+            raise ParameterError(
+                "--engine", "ray", "Ray is not installed: pip install 'quadvmc[ray]'"
+            ) from None
+        self._ray = ray
+        self.address = address
+        self.batch_size = batch_size or 4
+        self.workers = workers
+        self._started = False
+        self._refs: list[Any] = []
+
+    def _init(self) -> None:
+        import os
+
+        ray = self._ray
+        if not ray.is_initialized():
+            src = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+            path = os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+            kwargs: dict[str, Any] = {
+                "include_dashboard": False,
+                "log_to_driver": False,
+                "runtime_env": {"env_vars": {"PYTHONPATH": path}},
+            }
+            if self.address is None:
+                kwargs["num_cpus"] = self.workers
+            ray.init(address=self.address, **kwargs)
+            self._started = True
+
+    def run(self, episodes: Sequence[Any], done: Callable[[Rows], None], stop: Any) -> None:
+        """As :meth:`LocalEngine.run`, on Ray."""
+        from quadvmc.experiments.bench import run_episodes
+
+        self._init()
+        ray = self._ray
+        task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES, retry_exceptions=False)(
+            run_episodes
+        )
+        pending = [task.remote(b) for b in _batches(episodes, self.batch_size)]
+        self._refs = pending
+        while pending and stop.signum is None:
+            finished, pending = ray.wait(pending, num_returns=1, timeout=PARENT_POLL_S)
+            for ref in finished:
+                done(ray.get(ref))
+        if stop.signum is not None:
+            for ref in pending:
+                with contextlib.suppress(Exception):
+                    ray.cancel(ref, force=True)
+
+    def close(self, cancel: bool = False) -> None:
+        """Shut the local Ray instance down (a cluster is left running)."""
+        if self._started:
+            self._ray.shutdown()
+            self._started = False
+
+
+ENGINES: dict[str, type] = {"local": LocalEngine, "ray": RayEngine}
+"""Bench engines by name (``--engine``)."""
+
+
+def engine_type(name: str) -> type:
+    """The engine class of a name; ParameterError naming the known ones otherwise."""
+    try:
+        return ENGINES[name]
+    except (KeyError, TypeError):
+        from quadvmc.errors import ParameterError
+
+        raise ParameterError("--engine", name, f"expected one of {tuple(ENGINES)}") from None
