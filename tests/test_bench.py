@@ -134,11 +134,43 @@ def test_resume_after_kill_9_gives_the_uninterrupted_table(tiny: tuple) -> None:
     deadline = time.monotonic() + 5.0  # no worker outlives its parent
     while time.monotonic() < deadline and any(_alive(p) for p in children):
         time.sleep(0.05)
-    assert not [p for p in children if _alive(p)]
+    assert not [_cmdline(p) for p in children if _alive(p)]
     resumed = run_bench(suite, out, workers=1, resume=True)
     assert without_wall(resumed) == without_wall(ref)
     # only the missing ones ran again: the kept rows keep their wall times
     assert all(resumed[k]["wall_s"] == r["wall_s"] for k, r in kept.items())
+
+
+def test_ctrl_c_stops_the_bench_and_its_workers_within_seconds(tiny: tuple) -> None:
+    """SIGINT (Ctrl-C) to the bench's process group: exit 130 within a few seconds, no
+    worker left, the finished episodes kept and the status saying interrupted."""
+    suite, root, ref = tiny
+    out = root / "stopped"
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    cmd = [sys.executable, "-m", "quadvmc.cli", "bench", str(root / "tiny.toml"), "--out",
+           str(out), "--workers", "2"]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+    )
+    parts = out / PARTS_DIR
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and len(list(parts.glob("part-*.parquet"))) < 2:
+        time.sleep(0.05)
+    children = _children(proc.pid)
+    t0 = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
+    _, err = proc.communicate(timeout=20.0)
+    assert proc.returncode == 130, err
+    deadline = t0 + 5.0  # everything gone within a few seconds of Ctrl-C
+    while time.monotonic() < deadline and any(_alive(p) for p in children):
+        time.sleep(0.05)
+    assert time.monotonic() - t0 < 5.0
+    assert not [_cmdline(p) for p in children if _alive(p)]
+    kept = read_table(out)
+    assert 2 <= len(kept) < len(ref)
+    assert without_wall(kept).items() <= without_wall(ref).items()
+    assert '"interrupted"' in (out / "status.json").read_text()
+    assert b"--resume" in err
 
 
 def _children(pid: int) -> list[int]:
@@ -147,6 +179,13 @@ def _children(pid: int) -> list[int]:
     except OSError:
         return []
     return [int(x) for x in text.split()]
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
 
 
 def _alive(pid: int) -> bool:

@@ -121,13 +121,30 @@ def test_a_payload_makes_the_trunk_heavier_as_measured_by_the_contact_forces() -
     g = 9.81
     hold(sim, 0.5, q0)
     before = float(np.sum(sim.observe().foot_force))
+    x_before = _centre_of_pressure(sim)
     payload.apply(sim, sim.time)
     hold(sim, 1.0, q0)
     after = float(np.sum(sim.observe().foot_force))
     assert before == pytest.approx(robot.total_mass * g, rel=0.03)
     assert after == pytest.approx((robot.total_mass + 20.0) * g, rel=0.03)
+    # its CoM 0.1 m forward moves the centre of pressure forward by m / (M + m) * 0.1 m
+    shift = 20.0 / (robot.total_mass + 20.0) * 0.1
+    assert _centre_of_pressure(sim) - x_before == pytest.approx(shift, rel=0.1)
     payload.reset(sim)  # a reused simulation gets the trunk as built
     assert sim.model.body_mass[sim.index.trunk_body_id] == pytest.approx(robot.trunk.mass)
+
+
+def _centre_of_pressure(sim: MujocoSim) -> float:
+    """x [m] of the centre of pressure of the feet's contact forces."""
+    import mujoco
+
+    d, num, den = sim.data, 0.0, 0.0
+    f = np.zeros(6)
+    for k in range(d.ncon):
+        mujoco.mj_contactForce(sim.model, d, k, f)
+        num += f[0] * float(d.contact[k].pos[0])
+        den += f[0]
+    return num / den
 
 
 def test_composite_inertia_of_two_point_masses() -> None:

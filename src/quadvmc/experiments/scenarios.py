@@ -331,7 +331,7 @@ class SensorsCase(TrotCase):
         "noise_scale": (1.0, 5.0),
         "latency_s": (0.0, 0.01),
     }
-    duration: float | None = 8.0
+    duration: float | None = 7.0
     noise_scale: float = 1.0
     latency_s: float = 0.005
 
@@ -471,10 +471,12 @@ class PayloadCase(Scenario):
 @dataclass(frozen=True)
 class _GroundCase(Scenario):
     """A trot onto a ground feature that begins ``start_x`` metres ahead [m]; the
-    episode lasts ``duration`` [s]."""
+    episode lasts ``duration`` [s]. With the bench's gait (0.5 s stand, 3 s ramp,
+    0.5 m/s) the front feet reach x = 1.6 m at about 4.1 s and the hind feet at
+    about 6.3 s."""
 
-    start_x: float = 2.0
-    duration: float = 8.0
+    start_x: float = 1.6
+    duration: float = 7.0
 
     def _check(self) -> None:
         check_nonnegative("start_x", self.start_x)
@@ -590,7 +592,7 @@ class WeakActuatorsCase(Scenario):
 
     kind: ClassVar[str] = "weak_actuators"
     torque_scale: float = 0.7
-    duration: float = 8.0
+    duration: float = 7.0
 
     def __post_init__(self) -> None:
         s = check_finite("torque_scale", self.torque_scale)

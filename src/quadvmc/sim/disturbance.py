@@ -163,10 +163,11 @@ class Payload:
     From ``t_drop`` on the trunk's mass, CoM and inertia are those of trunk and payload
     together (:func:`composite_inertia`, written to ``model.body_mass``,
     ``body_ipos``, ``body_inertia`` and ``body_iquat``, which MuJoCo's dynamics read
-    at every step). The payload arrives moving with the trunk (a load set down, not
-    thrown: no impact), as a solid box of ``size`` at ``offset_in_body``. The
-    constants MuJoCo derives at compile time (``dof_invweight0``, used only to scale
-    constraint regularisation) keep their values.
+    at every step; ``body_sameframe`` is cleared so that the moved CoM is used). The
+    payload arrives moving with the trunk (a load set down, not thrown: no impact), as
+    a solid box of ``size`` at ``offset_in_body``. The constants MuJoCo derives at
+    compile time (``dof_invweight0``, used only to scale constraint regularisation)
+    keep their values.
 
     Args:
         mass: Payload mass [kg].
@@ -190,6 +191,7 @@ class Payload:
         self.size = np.asarray(size, dtype=float)
         self._dropped = False
         self._original: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._sameframe = 1
 
     def reset(self, sim: MujocoSim) -> None:
         b, m = sim.index.trunk_body_id, sim.model
@@ -200,10 +202,12 @@ class Payload:
                 m.body_inertia[b].copy(),
                 m.body_iquat[b].copy(),
             )
+            self._sameframe = int(m.body_sameframe[b])
         else:  # a reused simulation: the trunk as built
             mass, ipos, inertia, iquat = self._original
             m.body_mass[b], m.body_ipos[b] = mass, ipos
             m.body_inertia[b], m.body_iquat[b] = inertia, iquat
+            m.body_sameframe[b] = self._sameframe
         self._dropped = False
 
     def apply(self, sim: MujocoSim, t: float) -> None:
@@ -219,6 +223,9 @@ class Payload:
         k, m = sim.index.trunk_body_id, sim.model
         m.body_mass[k], m.body_ipos[k] = m_new, c_new
         m.body_inertia[k], m.body_iquat[k] = moments, q_new
+        # the compiler marks a body whose inertial frame is its own frame "sameframe"
+        # and then ignores body_ipos / body_iquat: the moved CoM needs the general path
+        m.body_sameframe[k] = 0
         self._dropped = True
 
     def observe(self, obs: Observation) -> Observation:
