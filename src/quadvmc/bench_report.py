@@ -221,7 +221,7 @@ def _envelope_section(
         "## Impulse envelope",
         "",
         "Largest survived push per direction (bisection over the force; `>=` where the "
-        "largest force tried was survived), as impulse [N s].",
+        "largest force tried was survived, `<` where none was), as impulse [N s].",
         "",
     ]
     by_entry: dict[str, list[dict[str, Any]]] = defaultdict(list)
@@ -239,9 +239,12 @@ def _envelope_section(
                 found = cell.get((d, c))
                 if found is None or found["impulse_low_Ns"] is None:
                     vals.append("-")
+                elif found["high"] is None:  # the largest force tried was survived
+                    vals.append(f">= {found['impulse_low_Ns']:.0f}")
+                elif found["low"] == found["search_low"]:  # nothing tried was survived
+                    vals.append(f"< {found['impulse_high_Ns']:.0f}")
                 else:
-                    bound = "" if found["high"] is not None else ">= "
-                    vals.append(f"{bound}{found['impulse_low_Ns']:.0f}")
+                    vals.append(f"{found['impulse_low_Ns']:.0f}")
             lines.append(f"| {d:.0f} | " + " | ".join(vals) + " |")
         lines.append("")
         polar = {

@@ -540,7 +540,7 @@ def save_bench_heatmaps(
     fig = _new_figure((3.6 * n, 3.8))
     axes = fig.subplots(1, n, squeeze=False)[0]
     for ax, (key, s) in zip(axes, cells.items(), strict=False):
-        plot_survival_heatmap(s, directions_deg, phases, controller_label(key), ax=ax)
+        plot_survival_heatmap(s, directions_deg, phases, key, ax=ax)
     fig.suptitle(title)
     return _save(fig, path)
 

@@ -780,8 +780,8 @@ def envelope_results(suite: Suite, rows: Mapping[str, Mapping[str, Any]]) -> lis
     """Per envelope entry, grid point and controller: the bisection's bounds.
 
     Returns rows with ``entry``, ``controller``, the grid point's fields, ``low``
-    (largest survived value), ``high`` (smallest fallen, None if none fell),
-    ``field`` and, for a push's force, the impulses [N s].
+    (largest survived value, ``search_low`` if none was), ``high`` (smallest fallen,
+    None if none fell), ``field`` and, for a push's force, the impulses [N s].
     """
     base = _json(_plain(dict(suite.base)))
     out = []
@@ -801,7 +801,11 @@ def envelope_results(suite: Suite, rows: Mapping[str, Mapping[str, Any]]) -> lis
                         "field": st.field,
                         "low": lo,
                         "high": hi,
+                        "search_low": st.low,
                         "impulse_low_Ns": lo * duration if st.field == "force" else None,
+                        "impulse_high_Ns": (
+                            hi * duration if st.field == "force" and hi is not None else None
+                        ),
                     }
                 )
     return out
