@@ -174,11 +174,14 @@ def test_ctrl_c_stops_the_bench_and_its_workers_within_seconds(tiny: tuple) -> N
 
 
 def _children(pid: int) -> list[int]:
-    try:
-        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
-    except OSError:
-        return []
-    return [int(x) for x in text.split()]
+    """The child processes of ``pid`` (of every thread of it)."""
+    out: list[int] = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(x) for x in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    return out
 
 
 def _cmdline(pid: int) -> str:
@@ -270,6 +273,34 @@ def test_bench_cli_refuses_bad_input_naming_it(
     code = cli.main(["bench", *argv, "--out", str(tmp_path / "b")])
     assert code == cli.EXIT_ERROR
     assert message in capsys.readouterr().err
+
+
+def test_a_killed_local_worker_loses_nothing(tiny: tuple) -> None:
+    """SIGKILL to one pool worker mid-suite: the unfinished tasks run again on a new
+    pool, and the table is the uninterrupted one."""
+    suite, root, ref = tiny
+    killed: list[int] = []
+    before = set(_children(os.getpid()))
+
+    def kill_one_worker() -> None:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and not killed:
+            if (root / "pool" / PARTS_DIR).is_dir() and list(
+                (root / "pool" / PARTS_DIR).glob("part-*.parquet")
+            ):
+                for pid in set(_children(os.getpid())) - before:
+                    if "spawn_main" in _cmdline(pid):  # a pool worker
+                        os.kill(pid, signal.SIGKILL)
+                        killed.append(pid)
+                        break
+            time.sleep(0.02)
+
+    t = threading.Thread(target=kill_one_worker, daemon=True)
+    t.start()
+    rows = run_bench(suite, root / "pool", workers=2)
+    t.join(1.0)
+    assert killed, "no pool worker was killed"
+    assert without_wall(rows) == without_wall(ref)
 
 
 def test_ray_engine_gives_the_local_table_even_when_a_worker_dies(tiny: tuple) -> None:

@@ -79,10 +79,16 @@ def _batches(items: Sequence[Any], size: int) -> list[list[Any]]:
     return [list(items[i : i + size]) for i in range(0, len(items), size)]
 
 
+LOCAL_MAX_RETRIES = 3
+"""How often the local engine replaces a pool whose worker died (then it gives up)."""
+
+
 class LocalEngine:
     """A process pool over the machine's cores ("spawn"; :func:`worker_init`).
 
-    Each batch of episodes is one task; its rows are handed back as it finishes.
+    Each batch of episodes is one task; its rows are handed back as it finishes. A
+    worker that dies (killed, out of memory) breaks the pool: the tasks not finished
+    run again on a new pool, up to :data:`LOCAL_MAX_RETRIES` times.
     SIGINT/SIGTERM in the parent (``stop.signum`` set) cancels the pending tasks and
     stops the workers (SIGTERM, SIGKILL after :data:`STOP_GRACE_S`); a worker whose
     parent dies stops by itself (:func:`worker_init`). One worker runs in-process.
@@ -124,7 +130,9 @@ class LocalEngine:
         """Run ``episodes``, calling ``done(rows)`` per finished batch, until finished or
         ``stop.signum`` is set."""
         from concurrent.futures import FIRST_COMPLETED, wait
+        from concurrent.futures.process import BrokenProcessPool
 
+        from quadvmc.errors import SimulationError
         from quadvmc.experiments.bench import run_episodes
 
         batches = _batches(episodes, self.batch_size)
@@ -134,15 +142,36 @@ class LocalEngine:
                     return
                 done(run_episodes(b))
             return
-        pool = self._ensure_pool()
+        todo = list(batches)
+        breaks = 0
         try:
-            pending = {pool.submit(run_episodes, b) for b in batches}
-            while pending and stop.signum is None:
-                finished, pending = wait(
-                    pending, timeout=PARENT_POLL_S, return_when=FIRST_COMPLETED
-                )
-                for fut in finished:
-                    done(fut.result())
+            while todo and stop.signum is None:
+                pool = self._ensure_pool()
+                futs = {pool.submit(run_episodes, b): i for i, b in enumerate(todo)}
+                pending, lost = set(futs), []
+                while pending and stop.signum is None:
+                    finished, pending = wait(
+                        pending, timeout=PARENT_POLL_S, return_when=FIRST_COMPLETED
+                    )
+                    for fut in finished:
+                        try:
+                            rows = fut.result()
+                        except BrokenProcessPool:
+                            lost.append(todo[futs[fut]])
+                        else:
+                            done(rows)
+                if not lost or stop.signum is not None:
+                    break
+                # a worker died (killed, out of memory): every unfinished task failed
+                # with the pool; a new pool runs them again
+                breaks += 1
+                if breaks > LOCAL_MAX_RETRIES:
+                    raise SimulationError(
+                        f"the worker pool broke {breaks} times (a worker process died); "
+                        "the finished episodes are in the table: --resume continues"
+                    )
+                self.close(cancel=True)
+                todo = lost + [todo[futs[f]] for f in pending]
         except BaseException:
             self.close(cancel=True)
             raise
