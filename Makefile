@@ -35,6 +35,7 @@ bench: $(VENV)/.dev-installed
 	$(BIN)/python benchmarks/kinematics.py
 	$(BIN)/python benchmarks/closed_loop.py
 	$(BIN)/python benchmarks/render.py
+	$(BIN)/python benchmarks/bench_engine.py
 
 clean:
-	rm -rf $(VENV) $(OUT) runs
+	rm -rf $(VENV) $(OUT) runs bench

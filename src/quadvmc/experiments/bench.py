@@ -31,7 +31,7 @@ import os
 import time
 import tomllib
 import zlib
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -45,20 +45,30 @@ from quadvmc.metrics import BAND_MIN_LATERAL_VELOCITY, recovery_time
 from quadvmc.rundir import RunDir, SignalStop, open_run_dir
 
 __all__ = [
+    "BENCH_BASE",
     "COLUMNS",
+    "PARTS_DIR",
+    "STUDIES",
     "SUITES",
-    "Episode",
+    "SUITE_NAME",
+    "TABLE_NAME",
     "EnvelopeStudy",
+    "Episode",
     "GridStudy",
+    "Study",
     "Suite",
     "SuiteEntry",
     "builtin_suite",
+    "envelope_results",
     "episode_id",
     "load_suite",
+    "make_episode",
     "read_table",
     "run_bench",
+    "run_episode",
     "run_episodes",
     "suite_episodes",
+    "suite_from_dict",
 ]
 
 COLUMNS: tuple[tuple[str, str, str], ...] = (
@@ -809,9 +819,3 @@ def envelope_results(suite: Suite, rows: Mapping[str, Mapping[str, Any]]) -> lis
                     }
                 )
     return out
-
-
-def iter_params(rows: Iterable[Mapping[str, Any]]) -> Iterable[tuple[Mapping[str, Any], dict]]:
-    """Rows with their parameters decoded."""
-    for r in rows:
-        yield r, json.loads(r["params"])
