@@ -584,18 +584,17 @@ def run_episodes(batch: Sequence[Episode]) -> list[dict[str, Any]]:
     In a worker whose episode is stopped by SIGTERM (the engine stopping it), the
     process exits at once (the rows of the batch are not wanted any more).
     """
+    import multiprocessing
+
     rows = []
     for ep in batch:
         try:
             rows.append(run_episode(ep))
         except RunInterrupted as exc:
-            if os.getpid() != _MAIN_PID:
+            if multiprocessing.parent_process() is not None:  # a pool worker
                 os._exit(exc.exit_code)
             raise
     return rows
-
-
-_MAIN_PID = os.getpid()
 
 
 # ------------------------------------------------------------------ the table
