@@ -717,6 +717,7 @@ def run_bench(
     if force and resume:
         raise ParameterError("resume", True, "--force and --resume exclude each other")
     suite_episodes(suite)  # every parameter checked before a directory is made
+    eng = engine_cls(workers=workers, address=address, batch_size=batch_size)
     rd = open_run_dir(out_dir, force=force, resume=resume, kind="bench")
     try:
         with SignalStop() as stop:
@@ -730,7 +731,6 @@ def run_bench(
             rd.set_status("running")
             rows = read_table(rd.path) if resume else {}
             store = _Store(rd, keep=resume)
-            eng = engine_cls(workers=workers, address=address, batch_size=batch_size)
             count = {"done": 0, "total": 0, "survived": 0}
             try:
                 while True:
