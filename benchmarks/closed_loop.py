@@ -11,9 +11,9 @@ For each controller the benchmark runs the loop of ``quadvmc simulate``
    alone: the *bare step* of the ratios), ``divergence check``, ``actuation`` (the
    command written to MuJoCo), ``sensing`` (``observe``: sensors, noise, ground
    truth), ``estimator`` (the controller's state estimate), ``controller`` (the rest
-   of its tick), ``disturbance`` (the push), ``logging`` (the per-tick series, the
-   log rows, the CSV writer) and ``loop`` (the loop's own bookkeeping: time, fall
-   and stop checks, and the clocks' own cost);
+   of its tick), ``disturbance`` (the disturbances' ``apply``: the push), ``logging``
+   (the per-tick series, the log rows, the CSV writer) and ``loop`` (the loop's own
+   bookkeeping: time, fall and stop checks, and the clocks' own cost);
 2. **as is**: ``run`` itself, in memory, untouched: its wall time per step.
 
 Step accounting (docs/speed.md): the controller ticks every ``n_sub`` physics steps
@@ -106,7 +106,7 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     import mujoco
 
     from quadvmc.controllers import make_controller
-    from quadvmc.experiments import push_direction
+    from quadvmc.experiments.runner import config_push
     from quadvmc.gait import TrotGait
     from quadvmc.logs import CsvLogWriter, RowBuffer, log_columns
     from quadvmc.quadruped import Quadruped
@@ -121,17 +121,15 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     q0 = quad.ik(quad.nominal_feet(gait.stance_height))
     z0 = plan.nominal_com_height
     sim.reset(q0, z0)
+    push = config_push(cfg)
+    disturbances = (push,) if push is not None else ()
+    for dist in disturbances:
+        dist.reset(sim)
     ctrl.reset(np.array([0.0, 0.0, z0]))
     columns = log_columns(ctrl.log_channels)
     n_sub = int(round(sim_p.control_period / sim.timestep))
     n_ticks = int(round(sim_p.duration / sim_p.control_period))
     log_every = int(round(sim_p.log_period / sim_p.control_period))
-    f_push = np.zeros(3)
-    t_push0 = t_push1 = math.inf
-    if cfg.push is not None:
-        ang = math.radians(push_direction(cfg))
-        f_push = cfg.push.force * np.array([math.cos(ang), math.sin(ang), 0.0])
-        t_push0, t_push1 = cfg.push.start, cfg.push.start + cfg.push.duration
 
     est = [0.0]
     state = getattr(ctrl, "state", None)
@@ -154,7 +152,6 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     model, data = sim.model, sim.data
     clock = time.perf_counter
     fall_tilt = math.radians(sim_p.fall_tilt_deg)
-    pushing = False
     next_flush = 1.0
     with tempfile.TemporaryDirectory() as tmp:
         writer = CsvLogWriter(Path(tmp) / "log.csv", columns)
@@ -166,12 +163,12 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
                 writer.flush()
                 next_flush += 1.0
             c0 = clock()
-            want = t_push0 <= t < t_push1
-            if want != pushing:
-                sim.set_external_force(f_push if want else np.zeros(3))
-                pushing = want
+            for dist in disturbances:
+                dist.apply(sim, t)
             c1 = clock()
             obs = sim.observe()
+            for dist in disturbances:
+                obs = dist.observe(obs)
             c2 = clock()
             truth = obs.truth
             rpy = truth.rpy
@@ -187,7 +184,8 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
                 log_rows.append(r)
                 writer.write(r)
             c5 = clock()
-            stop = p[2] < sim_p.fall_height or abs(rpy[0]) > fall_tilt or abs(rpy[1]) > fall_tilt
+            height = p[2] - sim.ground_height(p[0], p[1])
+            stop = height < sim_p.fall_height or abs(rpy[0]) > fall_tilt or abs(rpy[1]) > fall_tilt
             if stop:
                 k_end = k
                 break

@@ -135,7 +135,7 @@ class StateSource:
 
 @kernel
 def foot_force_torques(
-    jac: Sequence[float], fx: float, fy: float, fz: float
+    jac: Sequence[float] | np.ndarray, fx: float, fy: float, fz: float
 ) -> tuple[float, float, float]:
     """tau = -J_v^T f (statics, eq. 23; the stance share of eq. 41): the joint torques
     [N m] with which a leg makes the ground push the body with f at its foot.
@@ -143,7 +143,7 @@ def foot_force_torques(
     The leg pushes the ground with -f, so that the ground pushes the body with +f.
 
     Args:
-        jac: The translational foot Jacobian in {s}, 9 numbers row-major
+        jac: The translational foot Jacobian in {s}, 9 numbers row-major (a tuple or array)
             (``LegKinematics.pj_scalar(...)[3:]``).
         fx, fy, fz: The force [N] on the body, in {s}.
     """
