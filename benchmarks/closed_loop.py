@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 RATIO_TARGETS = {"none": 2.0, "paper-vmc": 2.0, "balance": 3.0}
-TICK_TARGETS_US = {"paper-vmc": 10.0}
+TICK_TARGETS_US = {"paper-vmc": 10.0, "balance": 60.0}  # issue 8; balance: issue 6, QP in
 SIMULATE_20S_TARGET_S = 1.0
 PARTS = (
     "physics",
