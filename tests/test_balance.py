@@ -298,7 +298,7 @@ def _balance_commands(ticks: int) -> list[JointCommand]:
 def test_balance_kernels_compiled_and_interpreted_agree(monkeypatch: pytest.MonkeyPatch) -> None:
     """The controller's kernels run as numba compiles them and as plain Python (the
     reference path, QUADVMC_NO_JIT=1): the same commands through stand, lift-off,
-    swings and touchdowns (1.75 s; the walk starts at 1.5 s)."""
+    swings and touchdowns (1.75 s; the walk starts at 1 s)."""
     import quadvmc.controllers.balance as bal
     import quadvmc.controllers.force_qp as fqp
 
