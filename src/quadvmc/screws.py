@@ -250,6 +250,40 @@ def adjoint_into(R: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
 
 
 @kernel
+def compose_pose(
+    r00: float,
+    r01: float,
+    r02: float,
+    r10: float,
+    r11: float,
+    r12: float,
+    r20: float,
+    r21: float,
+    r22: float,
+    px: float,
+    py: float,
+    pz: float,
+    e: tuple[float, ...],
+) -> tuple[float, ...]:
+    """The product T E of T = (R, p) (R row-major) and E = (e_R, e_p) as 12 floats
+    (:func:`exp6_scalars`' layout): (R e_R, R e_p + p)."""
+    return (
+        r00 * e[0] + r01 * e[3] + r02 * e[6],
+        r00 * e[1] + r01 * e[4] + r02 * e[7],
+        r00 * e[2] + r01 * e[5] + r02 * e[8],
+        r10 * e[0] + r11 * e[3] + r12 * e[6],
+        r10 * e[1] + r11 * e[4] + r12 * e[7],
+        r10 * e[2] + r11 * e[5] + r12 * e[8],
+        r20 * e[0] + r21 * e[3] + r22 * e[6],
+        r20 * e[1] + r21 * e[4] + r22 * e[7],
+        r20 * e[2] + r21 * e[5] + r22 * e[8],
+        r00 * e[9] + r01 * e[10] + r02 * e[11] + px,
+        r10 * e[9] + r11 * e[10] + r12 * e[11] + py,
+        r20 * e[9] + r21 * e[10] + r22 * e[11] + pz,
+    )
+
+
+@kernel
 def poe_fk_into(S: np.ndarray, M: np.ndarray, theta: np.ndarray, T: np.ndarray) -> None:
     """Forward kinematics by the product of exponentials, into T (4, 4).
 
@@ -265,22 +299,8 @@ def poe_fk_into(S: np.ndarray, M: np.ndarray, theta: np.ndarray, T: np.ndarray) 
     px = py = pz = 0.0
     for i in range(S.shape[1]):
         e = exp6_scalars(S[0, i], S[1, i], S[2, i], S[3, i], S[4, i], S[5, i], theta[i])
-        # (R, p) <- (R e_R, R e_p + p)
-        px, py, pz = (
-            r00 * e[9] + r01 * e[10] + r02 * e[11] + px,
-            r10 * e[9] + r11 * e[10] + r12 * e[11] + py,
-            r20 * e[9] + r21 * e[10] + r22 * e[11] + pz,
-        )
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-            r00 * e[0] + r01 * e[3] + r02 * e[6],
-            r00 * e[1] + r01 * e[4] + r02 * e[7],
-            r00 * e[2] + r01 * e[5] + r02 * e[8],
-            r10 * e[0] + r11 * e[3] + r12 * e[6],
-            r10 * e[1] + r11 * e[4] + r12 * e[7],
-            r10 * e[2] + r11 * e[5] + r12 * e[8],
-            r20 * e[0] + r21 * e[3] + r22 * e[6],
-            r20 * e[1] + r21 * e[4] + r22 * e[7],
-            r20 * e[2] + r21 * e[5] + r22 * e[8],
+        r00, r01, r02, r10, r11, r12, r20, r21, r22, px, py, pz = compose_pose(
+            r00, r01, r02, r10, r11, r12, r20, r21, r22, px, py, pz, e
         )
     for j in range(3):
         T[0, j] = r00 * M[0, j] + r01 * M[1, j] + r02 * M[2, j]
@@ -311,21 +331,8 @@ def poe_jacobian_space_into(S: np.ndarray, theta: np.ndarray, J: np.ndarray) -> 
         J[4, i] = pz * wx - px * wz + r10 * S[3, i] + r11 * S[4, i] + r12 * S[5, i]
         J[5, i] = px * wy - py * wx + r20 * S[3, i] + r21 * S[4, i] + r22 * S[5, i]
         e = exp6_scalars(S[0, i], S[1, i], S[2, i], S[3, i], S[4, i], S[5, i], theta[i])
-        px, py, pz = (
-            r00 * e[9] + r01 * e[10] + r02 * e[11] + px,
-            r10 * e[9] + r11 * e[10] + r12 * e[11] + py,
-            r20 * e[9] + r21 * e[10] + r22 * e[11] + pz,
-        )
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-            r00 * e[0] + r01 * e[3] + r02 * e[6],
-            r00 * e[1] + r01 * e[4] + r02 * e[7],
-            r00 * e[2] + r01 * e[5] + r02 * e[8],
-            r10 * e[0] + r11 * e[3] + r12 * e[6],
-            r10 * e[1] + r11 * e[4] + r12 * e[7],
-            r10 * e[2] + r11 * e[5] + r12 * e[8],
-            r20 * e[0] + r21 * e[3] + r22 * e[6],
-            r20 * e[1] + r21 * e[4] + r22 * e[7],
-            r20 * e[2] + r21 * e[5] + r22 * e[8],
+        r00, r01, r02, r10, r11, r12, r20, r21, r22, px, py, pz = compose_pose(
+            r00, r01, r02, r10, r11, r12, r20, r21, r22, px, py, pz, e
         )
 
 
