@@ -24,11 +24,12 @@ import os
 import signal
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType, TracebackType
 from typing import Any
 
-from quadvmc.errors import ParameterError
+from quadvmc.errors import ParameterError, RunInterrupted
 
 try:  # POSIX; elsewhere runs are not locked
     import fcntl
@@ -182,6 +183,24 @@ class RunDir:
         if self._fd is not None:
             os.close(self._fd)  # closing the descriptor releases the flock
             self._fd = None
+
+    @contextlib.contextmanager
+    def job(self) -> Iterator[RunDir]:
+        """Around a whole job (``reproduce``, ``bench``) in this directory: a stop by a
+        signal leaves status ``interrupted`` (``--resume`` finishes it), any other
+        error ``failed`` with its message; the lock is released either way."""
+        try:
+            yield self
+        except RunInterrupted:
+            with contextlib.suppress(OSError):
+                self.set_status("interrupted", message="stopped by a signal; --resume finishes it")
+            raise
+        except BaseException as exc:
+            with contextlib.suppress(OSError):
+                self.set_status("failed", message=f"{type(exc).__name__}: {exc}")
+            raise
+        finally:
+            self.close()
 
     def __enter__(self) -> RunDir:
         return self

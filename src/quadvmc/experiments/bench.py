@@ -21,7 +21,6 @@ the episode). Columns: :data:`COLUMNS`.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import hashlib
 import itertools
@@ -719,7 +718,7 @@ def run_bench(
     suite_episodes(suite)  # every parameter checked before a directory is made
     eng = engine_cls(workers=workers, address=address, batch_size=batch_size)
     rd = open_run_dir(out_dir, force=force, resume=resume, kind="bench")
-    try:
+    with rd.job():
         with SignalStop() as stop:
             saved = rd.path / SUITE_NAME
             if resume and saved.exists() and saved.read_text() != suite.to_toml():
@@ -753,16 +752,6 @@ def run_bench(
             store.compact(final)
             rd.set_status("complete")
             return final
-    except RunInterrupted:
-        with contextlib.suppress(OSError):
-            rd.set_status("interrupted", message="stopped by a signal; --resume finishes it")
-        raise
-    except BaseException as exc:
-        with contextlib.suppress(OSError):
-            rd.set_status("failed", message=f"{type(exc).__name__}: {exc}")
-        raise
-    finally:
-        rd.close()
 
 
 def _collect(

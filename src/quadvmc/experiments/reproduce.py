@@ -4,7 +4,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
@@ -238,7 +237,7 @@ def reproduce(
     t0 = time.perf_counter()
     base = base if base is not None else ExperimentConfig()
     rd = open_run_dir(out_dir, force=force, resume=resume, kind="reproduce")
-    try:
+    with rd.job():
         with SignalStop() as stop:
             saved = rd.path / "config.toml"
             if resume and saved.exists() and saved.read_text() != base.to_toml():
@@ -252,16 +251,6 @@ def reproduce(
             summary = _reproduce_in(
                 rd, base, resume, workers, progress, recovery_time, phase_run_after, stop, t0
             )
-    except RunInterrupted:
-        with contextlib.suppress(OSError):
-            rd.set_status("interrupted", message="stopped by a signal; --resume finishes it")
-        raise
-    except BaseException as exc:
-        with contextlib.suppress(OSError):
-            rd.set_status("failed", message=f"{type(exc).__name__}: {exc}")
-        raise
-    finally:
-        rd.close()
     return summary
 
 
