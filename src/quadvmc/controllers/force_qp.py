@@ -260,7 +260,7 @@ class ForceDistributionQP:
 
     The variables are the forces of the stance feet only (3 n for n feet): swing
     feet are left out rather than bounded to zero, which would make the friction
-    rows degenerate. One ProxQP dense solver per n (1-4) is built on first use and
+    rows degenerate. One DAQP workspace per n (1-4) is set up on first use and
     then updated and warm-started every tick.
     """
 
