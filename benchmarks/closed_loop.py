@@ -105,31 +105,14 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     """Run the loop of ``run`` with a clock between its parts (module docstring)."""
     import mujoco
 
-    from quadvmc.controllers import make_controller
-    from quadvmc.experiments.runner import config_push
-    from quadvmc.gait import TrotGait
-    from quadvmc.logs import CsvLogWriter, RowBuffer, log_columns
-    from quadvmc.quadruped import Quadruped
-    from quadvmc.sim.env import MujocoSim
+    from quadvmc.experiments.runner import set_up_episode
+    from quadvmc.logs import CsvLogWriter, RowBuffer
 
     cfg = _config(controller, duration)
-    robot, gait, sim_p = cfg.robot, cfg.gait, cfg.sim
-    sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=cfg.seed)
-    ctrl = make_controller(None, robot, gait, cfg.controller)
-    plan = TrotGait(gait, robot)
-    quad = Quadruped(robot)
-    q0 = quad.ik(quad.nominal_feet(gait.stance_height))
-    z0 = plan.nominal_com_height
-    sim.reset(q0, z0)
-    push = config_push(cfg)
-    disturbances = (push,) if push is not None else ()
-    for dist in disturbances:
-        dist.reset(sim)
-    ctrl.reset(np.array([0.0, 0.0, z0]))
-    columns = log_columns(ctrl.log_channels)
-    n_sub = int(round(sim_p.control_period / sim.timestep))
-    n_ticks = int(round(sim_p.duration / sim_p.control_period))
-    log_every = int(round(sim_p.log_period / sim_p.control_period))
+    sim_p = cfg.sim
+    ep = set_up_episode(cfg)  # as run() builds it
+    sim, ctrl, plan, z0, disturbances = ep.sim, ep.ctrl, ep.plan, ep.z0, ep.disturbances
+    columns, n_sub, n_ticks, log_every = ep.columns, ep.n_sub, ep.n_ticks, ep.log_every
 
     est = [0.0]
     state = getattr(ctrl, "state", None)

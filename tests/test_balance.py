@@ -275,17 +275,15 @@ QP_KERNELS = ("fill_wrench_matrix", "qp_terms", "accept_forces")
 
 def _balance_commands(ticks: int) -> list[JointCommand]:
     """Commands of ``balance`` over a trot's first steps (estimator, sensor noise)."""
-    from quadvmc.sim.env import MujocoSim, SensorNoise
+    from quadvmc.experiments.runner import set_up_episode
+    from quadvmc.sim.env import SensorNoise
 
-    cfg = ExperimentConfig()
-    cc = cfg.controller.with_name("balance")
-    ctrl = make_controller(None, cfg.robot, cfg.gait, cc)
     noise = SensorNoise(gyro=0.01, acc=0.05, orientation=0.001, joint_pos=1e-4, joint_vel=0.01)
-    sim = MujocoSim(cfg.robot, cfg.sim.mjcf, noise, seed=3)
-    quad = Quadruped(cfg.robot)
-    z0 = cfg.gait.nominal_com_height(cfg.robot)
-    sim.reset(quad.ik(quad.nominal_feet(0.62)), z0)
-    ctrl.reset(np.array([0.0, 0.0, z0]))
+    cfg = ExperimentConfig(
+        seed=3, controller=ControllerConfig(name="balance"), sim=SimParams(noise=noise)
+    )
+    ep = set_up_episode(cfg)  # as run() starts it
+    sim, ctrl = ep.sim, ep.ctrl
     out = []
     for _ in range(ticks):
         cmd = ctrl.step(sim.observe())

@@ -32,12 +32,15 @@ __all__ = [
     "BODY_FORCE_CHANNELS",
     "RUN_FIGURES",
     "Progress",
+    "Episode",
     "RunResult",
     "config_push",
     "jsonable",
     "prepare_out_dir",
     "push_direction",
     "run",
+    "set_up_episode",
+    "start_pose",
 ]
 
 Progress = Callable[[str], None]
@@ -63,6 +66,62 @@ class RunResult:
     series: dict[str, np.ndarray]
     out_dir: Path | None
     wall_s: float
+
+
+def start_pose(config: ExperimentConfig) -> tuple[np.ndarray, float]:
+    """Joint angles (4, 3) [rad] and trunk height [m] of a run's start: standing on
+    the nominal feet at the planned CoM height, at rest."""
+    quad = Quadruped(config.robot)
+    q0 = quad.ik(quad.nominal_feet(config.gait.stance_height))
+    return q0, TrotGait(config.gait, config.robot).nominal_com_height
+
+
+@dataclass
+class Episode:
+    """What :func:`run` builds before its loop (:func:`set_up_episode`): the
+    simulator and controller reset to the start pose, the plan, the disturbances
+    (reset; ``push`` the configuration's, first among them), the log's columns and
+    the loop's counts."""
+
+    sim: MujocoSim
+    ctrl: Controller
+    plan: TrotGait
+    z0: float
+    disturbances: tuple[Disturbance, ...]
+    push: Push | None
+    columns: tuple[str, ...]
+    n_sub: int
+    n_ticks: int
+    log_every: int
+
+
+def set_up_episode(config: ExperimentConfig, extra: tuple[Disturbance, ...] = ()) -> Episode:
+    """Build and reset everything one episode of ``config`` needs (the push of the
+    configuration first, then ``extra``); shared by :func:`run` and the speed
+    benchmark, which times the same loop."""
+    robot, gait, sim_p = config.robot, config.gait, config.sim
+    sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=config.seed)
+    ctrl = make_controller(None, robot, gait, config.controller)
+    plan = TrotGait(gait, robot)
+    q0, z0 = start_pose(config)
+    sim.reset(q0, z0)
+    push = config_push(config)
+    disturbances = ((push,) if push is not None else ()) + extra
+    for dist in disturbances:
+        dist.reset(sim)
+    ctrl.reset(np.array([0.0, 0.0, z0]))
+    return Episode(
+        sim,
+        ctrl,
+        plan,
+        z0,
+        disturbances,
+        push,
+        log_columns(ctrl.log_channels),
+        int(round(sim_p.control_period / sim.timestep)),
+        int(round(sim_p.duration / sim_p.control_period)),
+        int(round(sim_p.log_period / sim_p.control_period)),
+    )
 
 
 def config_push(config: ExperimentConfig) -> Push | None:
@@ -162,24 +221,11 @@ def _run_body(
     if rd is not None:
         rd.write_text("config.toml", config.to_toml())
     t_wall = time.perf_counter()
-    robot, gait, sim_p = config.robot, config.gait, config.sim
-    sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=config.seed)
-    ctrl = make_controller(None, robot, gait, config.controller)
-    plan = TrotGait(gait, robot)
-    quad = Quadruped(robot)
-    q0 = quad.ik(quad.nominal_feet(gait.stance_height))
-    z0 = plan.nominal_com_height
-    sim.reset(q0, z0)
-    push = config_push(config)
-    disturbances = ((push,) if push is not None else ()) + extra
-    for dist in disturbances:
-        dist.reset(sim)
-    ctrl.reset(np.array([0.0, 0.0, z0]))
-    columns = log_columns(ctrl.log_channels)
-
-    n_sub = int(round(sim_p.control_period / sim.timestep))
-    n_ticks = int(round(sim_p.duration / sim_p.control_period))
-    log_every = int(round(sim_p.log_period / sim_p.control_period))
+    gait, sim_p = config.gait, config.sim
+    ep = set_up_episode(config, extra)
+    sim, ctrl, plan, z0, disturbances = ep.sim, ep.ctrl, ep.plan, ep.z0, ep.disturbances
+    push = ep.push
+    columns, n_sub, n_ticks, log_every = ep.columns, ep.n_sub, ep.n_ticks, ep.log_every
     ncol = len(columns)
     # [reliability] rows grow as the run goes (nothing allocated from the duration);
     # the log streams to disk

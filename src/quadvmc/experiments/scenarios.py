@@ -33,6 +33,7 @@ import numpy as np
 
 from quadvmc.config import ExperimentConfig, PushParams
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
+from quadvmc.experiments.runner import start_pose
 from quadvmc.interface import Controller
 from quadvmc.sim.disturbance import Disturbance, Payload, SensorLatency, WeakActuators
 from quadvmc.sim.env import SensorNoise
@@ -74,17 +75,6 @@ def build_controller(config: ExperimentConfig, name: str | None = None) -> Contr
 
     chosen = name if name is not None else config.controller.name
     return make_controller(chosen, config.robot, config.gait, config.controller)
-
-
-def start_pose(config: ExperimentConfig) -> tuple[np.ndarray, float]:
-    """Joint angles (4, 3) [rad] and trunk height [m] of a run's start, as in ``run()``:
-    standing on the nominal feet at the planned CoM height, at rest."""
-    from quadvmc.gait import TrotGait
-    from quadvmc.quadruped import Quadruped
-
-    quad = Quadruped(config.robot)
-    q0 = quad.ik(quad.nominal_feet(config.gait.stance_height))
-    return q0, TrotGait(config.gait, config.robot).nominal_com_height
 
 
 @dataclass(frozen=True)
