@@ -247,16 +247,11 @@ def test_each_part_switches_off_and_the_robot_still_stands_and_steps(switch: str
 
 
 def test_balance_sets_soft_stance_and_stiff_swing_gains() -> None:
-    cfg = ExperimentConfig()
-    cc = dataclasses.replace(cfg.controller.with_name("balance"), state_source="ground-truth")
-    ctrl = make_controller(None, cfg.robot, cfg.gait, cc)
-    from quadvmc.sim.env import MujocoSim
+    from quadvmc.experiments.runner import set_up_episode
 
-    sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
-    quad = Quadruped(cfg.robot)
-    z0 = cfg.gait.nominal_com_height(cfg.robot)
-    sim.reset(quad.ik(quad.nominal_feet(0.62)), z0)
-    ctrl.reset(np.array([0.0, 0.0, z0]))
+    cc = ControllerConfig(name="balance", state_source="ground-truth")
+    ep = set_up_episode(ExperimentConfig(controller=cc))
+    sim, ctrl = ep.sim, ep.ctrl
     p = BalanceParams()
     for _ in range(1250):  # into the first half cycle: RF and LH swing
         cmd = ctrl.step(sim.observe())

@@ -231,17 +231,12 @@ def test_the_bias_state_removes_a_constant_accelerometer_offset(robot: RobotPara
 def recorded_trot() -> tuple[list[Observation], list[np.ndarray]]:
     """Observations and still-foot flags of 4 s of the balance trot in MuJoCo."""
     from quadvmc.config import ExperimentConfig
-    from quadvmc.controllers import make_controller
-    from quadvmc.sim.env import MujocoSim
+    from quadvmc.controllers import ControllerConfig
+    from quadvmc.experiments.runner import set_up_episode
 
-    cfg = ExperimentConfig()
-    cc = dataclasses.replace(cfg.controller.with_name("balance"), state_source="ground-truth")
-    ctrl = make_controller(None, cfg.robot, cfg.gait, cc)
-    sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
-    quad = Quadruped(cfg.robot)
-    z0 = cfg.gait.nominal_com_height(cfg.robot)
-    sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)
-    ctrl.reset(np.array([0.0, 0.0, z0]))
+    cc = ControllerConfig(name="balance", state_source="ground-truth")
+    ep = set_up_episode(ExperimentConfig(controller=cc))
+    sim, ctrl = ep.sim, ep.ctrl
     obs_list: list[Observation] = []
     still: list[np.ndarray] = []
     for _ in range(4000):
