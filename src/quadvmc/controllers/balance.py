@@ -557,7 +557,9 @@ def leg_phases(
     (with contact events; else the clock lands it).
 
     Args:
-        t: Time [s]; planned, contact: (4,) bool, the clock's stance and the sensors'.
+        t: Time [s]; planned: (4,) bool, the clock's stance.
+        contact: (4,) 1.0 for a foot the sensors find on the ground, else 0.0
+            (:attr:`ContactDetector.state`).
         fk: (4, 12) from :func:`leg_pj` (the lift-off points).
         phase: (4,) int, STANCE or SWING; planned_prev: (4,) bool, last tick's clock;
             lift_due: (4,) the time the clock ended the stance (NaN: not due);
@@ -585,7 +587,7 @@ def leg_phases(
             # the feet that stay: on the ground and not about to lift off
             others = 0
             for j in range(4):
-                if j != i and phase[j] == STANCE and contact[j] and math.isnan(lift_due[j]):
+                if j != i and phase[j] == STANCE and contact[j] != 0.0 and math.isnan(lift_due[j]):
                     others += 1
             if not use_contact_events or others >= 2 or t - due >= max_delay:
                 delayed += t > due
@@ -600,7 +602,7 @@ def leg_phases(
         elif phase[i] == SWING:
             r = (t - t_event[i]) / swing_time[i]
             if use_contact_events:
-                if contact[i] and r >= early_td:
+                if contact[i] != 0.0 and r >= early_td:
                     phase[i] = STANCE
                     early += r < 1.0
                     late += r > 1.0
@@ -610,7 +612,7 @@ def leg_phases(
                 t_event[i] = t
     for i in range(4):
         stance[i] = phase[i] == STANCE
-        loaded[i] = stance[i] and (contact[i] or not use_contact_events)
+        loaded[i] = stance[i] and (contact[i] != 0.0 or not use_contact_events)
         still[i] = loaded[i] and (t - t_event[i] >= settle or t < settle)
     return delayed, early, late
 
@@ -720,7 +722,7 @@ class BalanceController:
     def step(self, obs: Observation) -> JointCommand:
         p = self.params
         t = obs.t
-        contact = self.contacts.update(obs.foot_force)
+        self.contacts.update(obs.foot_force)
         fk = self._fk
         legs_pj(self._P, obs.q, fk)
         # 1. leg phases: lift-off from the clock; touchdown from contact (or clock)
@@ -728,7 +730,7 @@ class BalanceController:
         delayed, early, late = leg_phases(
             t,
             self.gait.in_stance(t),
-            np.array(contact),
+            self.contacts.state,
             fk,
             self.phase,
             self.planned_prev,
