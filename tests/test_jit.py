@@ -203,11 +203,15 @@ def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -
         ("none", {"weight_feedforward": False, "swing_to_ground": False}),
         ("paper-vmc", {}),
         ("paper-vmc", {"force_feet": "planned", "desired_speed": "planned"}),
+        ("balance", {}),
+        ("balance", {"use_qp": False, "use_compliant_stance": False, "use_foot_placement": False}),
+        ("balance", {"use_contact_events": False, "use_drift_correction": False}),
     ],
 )
 def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, object]) -> None:
-    """The fused tick (position_tick, paper_vmc_tick) gives the commands, bit for bit,
-    that the controller's methods give one by one, over a noisy trot with a push."""
+    """The fused tick (position_tick, paper_vmc_tick, balance_tick) gives the commands,
+    bit for bit, that the controller's methods give one by one, over a noisy trot with
+    a push."""
     import dataclasses
 
     from quadvmc.controllers import make_controller
@@ -236,7 +240,29 @@ def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, o
         a, b = fused.step(obs), parts.step_by_parts(obs)  # type: ignore[attr-defined]
         for x, y in ((a.q_des, b.q_des), (a.qd_des, b.qd_des), (a.tau_ff, b.tau_ff)):
             assert np.array_equal(x, y), k
+        for x, y in ((a.kp, b.kp), (a.kd, b.kd)):
+            assert (x is None and y is None) or np.array_equal(x, y), k
         assert fused.log_values() == parts.log_values()
         sim.apply(a)
         sim.step(1)
     assert fused.statistics() == parts.statistics()
+
+
+def test_matrix_rpy_compiled_equals_interpreted_and_the_python_formula(
+    rng: np.random.Generator,
+) -> None:
+    from quadvmc.interface import matrix_rpy
+
+    for _ in range(200):
+        q = rng.normal(size=4)
+        R = np.empty((3, 3))
+        assert quat_to_matrix_into(q / np.linalg.norm(q), R)
+        a, b = both(matrix_rpy, R)
+        assert a == b
+        r20, r21, r22 = R[2].tolist()
+        ref = (
+            math.atan2(r21, r22),
+            math.asin(max(-1.0, min(1.0, -r20))),
+            math.atan2(R[1, 0], R[0, 0]),
+        )
+        assert a == ref

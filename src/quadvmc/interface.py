@@ -49,12 +49,20 @@ def heading(R: np.ndarray) -> float:
     return math.atan2(float(R[1, 0]), float(R[0, 0]))
 
 
+@kernel
+def matrix_rpy(R: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch, yaw [rad] with R = Rz(yaw) Ry(pitch) Rx(roll), R (3, 3) float64
+    (the kernel of :func:`rpy_from_matrix`)."""
+    roll = math.atan2(float(R[2, 1]), float(R[2, 2]))
+    pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
+    return roll, pitch, heading(R)
+
+
 def rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
     """Roll, pitch, yaw [rad] with R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    _, _, (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
-    roll = math.atan2(r21, r22)
-    pitch = math.asin(max(-1.0, min(1.0, -r20)))
-    return roll, pitch, heading(R)
+    if not (isinstance(R, np.ndarray) and R.dtype == np.float64 and R.shape == (3, 3)):
+        R = np.asarray(R, dtype=float).reshape(3, 3)
+    return matrix_rpy(R)
 
 
 @dataclass

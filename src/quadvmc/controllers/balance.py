@@ -37,13 +37,15 @@ from quadvmc.controllers.common import (
     ContactDetector,
     ContactParams,
     StateSource,
+    contact_update_into,
     foot_force_torques,
 )
 from quadvmc.controllers.force_qp import ForceDistributionQP, ForceQpParams, fallback_forces
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
-from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift
-from quadvmc.interface import JointCommand, Observation, heading
+from quadvmc.estimation import estimator_update, quat_to_matrix_into
+from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift, trot_body, trot_half
+from quadvmc.interface import JointCommand, Observation, heading, matrix_rpy
 from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.params import LEG_NAMES, RobotParams
@@ -617,6 +619,110 @@ def leg_phases(
     return delayed, early, late
 
 
+@kernel
+def balance_tick(
+    g: np.ndarray, table: np.ndarray, masks: np.ndarray, contact: np.ndarray,
+    foot_force: np.ndarray, thresholds: np.ndarray, P: np.ndarray, q: np.ndarray,
+    fk: np.ndarray, phase: np.ndarray, planned_prev: np.ndarray, lift_due: np.ndarray,
+    t_event: np.ndarray, swing_time: np.ndarray, lift: np.ndarray, use_contact_events: bool,
+    timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
+    still: np.ndarray, est_state: np.ndarray, est_params: np.ndarray, est_legs: np.ndarray,
+    R: np.ndarray, quat: np.ndarray, gyro: np.ndarray, acc: np.ndarray, qd: np.ndarray,
+    t: float, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray, inertia: np.ndarray,
+    two_foot_lateral_scale: float, use_drift_correction: bool, use_attitude: bool,
+    r_w: np.ndarray, wrench: np.ndarray,
+) -> tuple[int, int, int, int, int, float, float, float, float, float]:  # fmt: skip
+    """Steps 1-3 of :meth:`BalanceController.step_by_parts` up to the force QP, in one
+    call and in its order: the contact state (:func:`contact_update_into`), the feet
+    (:func:`legs_pj`), the leg phases (:func:`leg_phases`), the estimator
+    (:func:`estimator_update`), the commanded speed and its integral, the desired
+    wrench (:func:`body_wrench`).
+
+    Args:
+        g, table, masks: The gait's kernel parameters and its (2, 4) stance masks.
+        contact, foot_force, thresholds: Contact state (4,) (updated), the foot
+            sensors (4,) [N] and the (on, off) thresholds [N].
+        P, q: The legs' kernel parameters and the measured angles (4, 3) [rad].
+        fk ... still: As :func:`leg_phases` (fk written by :func:`legs_pj`).
+        est_state, est_params, est_legs: The estimator's state (updated) and settings.
+        R: Output (3, 3), R_ws of the IMU quaternion ``quat``.
+        gyro, acc, qd, t: The rest of the observation.
+        prev: (has a previous tick 1/0, its time [s], the forward position x_cmd [m]
+            the commanded speed integrates), updated.
+        G ... wrench: As :func:`body_wrench` (setpoint's v_cmd and x_cmd written here).
+        two_foot_lateral_scale: The lateral terms' share on fewer than three loaded feet.
+
+    Returns:
+        (status: 0, or -1 for a zero or non-finite quaternion with nothing changed;
+        delayed lift-offs, early and late touchdowns of this tick, loaded feet, yaw
+        [rad], forward and lateral speed [m/s], the lateral speed command [m/s], the
+        time since the last tick [s] (0 on the first)).
+    """
+    if not quat_to_matrix_into(quat, R):
+        return -1, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0
+    contact_update_into(contact, foot_force, thresholds[0], thresholds[1])
+    legs_pj(P, q, fk)
+    k, _ = trot_half(g, t)
+    planned = np.ones(4, dtype=np.bool_)
+    if k >= 0:
+        planned[:] = masks[k % 2]
+    delayed, early, late = leg_phases(
+        t, planned, contact, fk, phase, planned_prev, lift_due, t_event, swing_time, lift,
+        use_contact_events, timing, stance, loaded, still,
+    )  # fmt: skip
+    estimator_update(est_state, est_params, est_legs, R, gyro, acc, q, qd, still, t)
+    dt = t - prev[1] if prev[0] != 0.0 else 0.0
+    v_cmd = trot_body(g, table, t)[3]
+    prev[2] += v_cmd * dt
+    setpoint[0], setpoint[1] = v_cmd, prev[2]
+    n_loaded = 0
+    for i in range(4):
+        n_loaded += 1 if loaded[i] else 0
+    roll, pitch, _ = matrix_rpy(R)
+    yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
+        R, est_state[0:3], est_state[3:6], gyro, roll, pitch, fk, G, setpoint, inertia,
+        1.0 if n_loaded >= 3 else two_foot_lateral_scale, use_drift_correction, use_attitude,
+        r_w, wrench,
+    )  # fmt: skip
+    return 0, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt
+
+
+@kernel
+def balance_commands(
+    P: np.ndarray, fk: np.ndarray, R: np.ndarray, p: np.ndarray, stance: np.ndarray,
+    loaded: np.ndarray, f: np.ndarray, anchor: np.ndarray, has_anchor: np.ndarray, t: float,
+    t_event: np.ndarray, swing_time: np.ndarray, lift: np.ndarray, speeds: np.ndarray,
+    placement: np.ndarray, yaw: float, reach_down: tuple[float, float], lift_height: float,
+    shrink: np.ndarray, q_prev: np.ndarray, dt: float,
+    gains: tuple[float, float, float, float], cmd: np.ndarray,
+) -> int:  # fmt: skip
+    """Step 4 of :meth:`BalanceController.step_by_parts`: the foot placement offsets,
+    then :func:`leg_commands` into ``cmd`` (5, 4, 3): q_des, qd_des, tau, kp, kd.
+
+    Args:
+        speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s].
+        placement: (T_st [s], k [s], clip fore-aft [m], clip lateral [m], use the
+            velocity feedback 1/0, foot radius [m], touchdown depth [m]).
+        The rest: as :func:`leg_commands`.
+
+    Returns:
+        The number of targets that were out of reach as asked.
+    """
+    v_cmd, v_fwd, v_lat, v_lat_cmd = speeds[0], speeds[1], speeds[2], speeds[3]
+    T_st, k = placement[0], placement[1]
+    off_x, off_y = v_cmd * T_st / 2.0, v_lat_cmd * T_st / 2.0
+    if placement[4] != 0.0:
+        cx, cyl = placement[2], placement[3]
+        off_x += max(-cx, min(cx, k * (v_fwd - v_cmd)))
+        off_y += max(-cyl, min(cyl, k * (v_lat - v_lat_cmd)))
+    drop = placement[5] - p[2] - placement[6]
+    return leg_commands(
+        P, fk, R, p, stance, loaded, f, anchor, has_anchor, t, t_event, swing_time, lift,
+        (off_x, off_y), yaw, drop, reach_down, lift_height, shrink, q_prev, dt, gains,
+        cmd[0], cmd[1], cmd[2], cmd[3], cmd[4],
+    )  # fmt: skip
+
+
 class BalanceController:
     """The balance controller of the module docstring."""
 
@@ -688,6 +794,28 @@ class BalanceController:
             params.early_touchdown,
             params.odometry_settle_time,
         )
+        # the one-call tick (balance_tick, the QP, balance_commands) covers the
+        # estimator's state; the ground truth runs the steps one by one (step_by_parts)
+        self.fused = cfg.state_source == "estimator"
+        self._gait_k = (self.gait.kernel_params, self.gait.kernel_table)
+        self._masks = np.array(self.gait.stance_masks)
+        self._thresholds = np.array((params.contact.on_force, params.contact.off_force))
+        self._R = np.zeros((3, 3))
+        self._prev = np.zeros(3)  # (has a previous tick, its time, x_cmd)
+        self._speeds = np.zeros(4)
+        kp_sw, kd_sw = params.swing_kp, params.swing_kd
+        self._gains = (
+            (params.stance_kp, params.stance_kd, kp_sw, kd_sw)
+            if params.use_compliant_stance
+            else (kp_sw, kd_sw, kp_sw, kd_sw)
+        )
+        self._placement = np.array(
+            (
+                self.T_st, self.k_place, *params.placement_clip,
+                1.0 if params.use_foot_placement else 0.0, self.foot_radius,
+                params.touchdown_depth,
+            )
+        )  # fmt: skip
         self._reset_legs()
         self.last_wrench = np.zeros(6)
         self.last_fallback = 0.0
@@ -708,6 +836,7 @@ class BalanceController:
         self._lift[:] = 0.0  # lift-off points in {s}
         self._has_anchor[:] = False  # stance anchors in world axes, set at touchdown
         self.q_prev: np.ndarray | None = None
+        self._prev[:] = 0.0
 
     def reset(self, p0: np.ndarray) -> None:
         self.state.reset(p0)
@@ -715,11 +844,68 @@ class BalanceController:
         self.qp.reset()
         self._reset_legs()
         self.x_cmd = float(p0[0])  # the forward position the commanded speed integrates from
+        self._prev[2] = self.x_cmd
         self.last_wrench = np.zeros(6)
         self._early = self._late = self._delayed = self._unreachable = 0
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> JointCommand:
+        if not self.fused:
+            return self.step_by_parts(obs)
+        p = self.params
+        t = float(obs.t)
+        est = self.state.estimator
+        R, fk, loaded_a = self._R, self._fk, self._loaded
+        status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt = balance_tick(
+            *self._gait_k, self._masks, self.contacts.state, obs.foot_force, self._thresholds,
+            self._P, obs.q, fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
+            self.swing_time, self._lift, p.use_contact_events, self._timing, self._stance,
+            loaded_a, self._still, est.state, est.kernel_params, est.kernel_legs, R, obs.quat,
+            obs.gyro, obs.acc, obs.qd, t, self._prev, self._G, self._setpoint, self._inertia,
+            p.gains.two_foot_lateral_scale, p.use_drift_correction, p.use_attitude, self._r_w,
+            self._wrench,
+        )  # fmt: skip
+        if status < 0:  # a bad quaternion: the step by parts raises the error
+            return self.step_by_parts(obs)
+        self._delayed += delayed
+        self._early += early
+        self._late += late
+        self.state.defer(est.state, R, obs.gyro)
+        self.x_cmd = self._prev[2]
+        self.last_wrench = wrench = self._wrench.copy()
+        f = self._forces(loaded_a, wrench, n_loaded)
+        sp = self._speeds
+        sp[0], sp[1], sp[2], sp[3] = self._setpoint[0], v_fwd, v_lat, v_lat_cmd
+        cmd = np.empty((5, 4, 3))
+        self._unreachable += balance_commands(
+            self._P, fk, R, est.state[0:3], self._stance, loaded_a, f, self._anchor,
+            self._has_anchor, t, self.t_event, self.swing_time, self._lift, sp, self._placement,
+            yaw, self._reach_down, self.H, self._shrink,
+            obs.q if self.q_prev is None else self.q_prev, dt, self._gains, cmd,
+        )  # fmt: skip
+        self.q_prev = q_des = cmd[0]
+        self._t_prev = t
+        prev = self._prev
+        prev[0], prev[1] = 1.0, t
+        return JointCommand(q_des, cmd[1], cmd[2], cmd[3], cmd[4])
+
+    def _forces(self, loaded: np.ndarray, wrench: np.ndarray, n_loaded: int) -> np.ndarray:
+        """Step 3: the foot forces (4, 3) [N] of the QP (or of the fallback rule)."""
+        p = self.params
+        if p.use_qp:
+            f = self.qp.solve(
+                self._r_w, loaded, wrench, weights=self._S_many if n_loaded >= 3 else None
+            )
+            self.last_fallback = 1.0 if self.qp.last_status == "fallback" else 0.0
+            return f
+        q_ = p.qp
+        self.last_fallback = 0.0
+        return fallback_forces(wrench[3:], loaded, q_.mu, q_.fz_min, q_.fz_max)
+
+    def step_by_parts(self, obs: Observation) -> JointCommand:
+        """:meth:`step` one method at a time (any state source; the reference of the
+        one-call tick, :func:`balance_tick` and :func:`balance_commands`, which give
+        the same numbers)."""
         p = self.params
         t = obs.t
         self.contacts.update(obs.foot_force)
@@ -781,15 +967,7 @@ class BalanceController:
         self.last_wrench = wrench = self._wrench.copy()
 
         # 3. force distribution
-        if p.use_qp:
-            f = self.qp.solve(
-                self._r_w, loaded_a, wrench, weights=self._S_many if n_loaded >= 3 else None
-            )
-            self.last_fallback = 1.0 if self.qp.last_status == "fallback" else 0.0
-        else:
-            q_ = p.qp
-            f = fallback_forces(wrench[3:], loaded_a, q_.mu, q_.fz_min, q_.fz_max)
-            self.last_fallback = 0.0
+        f = self._forces(loaded_a, wrench, n_loaded)
 
         # 4. set-points, gains and torques per leg
         off_x, off_y = v_cmd * self.T_st / 2.0, v_lat_cmd * self.T_st / 2.0
@@ -835,6 +1013,7 @@ class BalanceController:
         )
         self.q_prev = q_des
         self._t_prev = t
+        self._prev[0], self._prev[1], self._prev[2] = 1.0, t, self.x_cmd
         return JointCommand(q_des, qd_des, tau, kp, kd)
 
     def log_values(self) -> list[float]:

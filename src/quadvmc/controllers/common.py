@@ -105,7 +105,29 @@ class StateSource:
         self.source = state_source
         self.estimator_params = estimator_params
         self.estimator = LegOdometryEstimator(robot, estimator_params)
-        self.last: BodyState | None = None
+        self._last: BodyState | None = None
+        self._deferred: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    @property
+    def last(self) -> BodyState | None:
+        """The state of the last update (None before the first)."""
+        d = self._deferred
+        if d is not None:  # built when asked for (see defer)
+            s, R, omega = d
+            self._last = BodyState(s[0:3].copy(), s[3:6].copy(), R.copy(), omega)
+            self._deferred = None
+        return self._last
+
+    @last.setter
+    def last(self, state: BodyState | None) -> None:
+        self._last, self._deferred = state, None
+
+    def defer(self, est_state: np.ndarray, R: np.ndarray, omega: np.ndarray) -> None:
+        """Record an update made by a one-call tick: the estimator's state array
+        (position, velocity first), R_ws (3, 3) and the angular velocity (3,) [rad/s]
+        in {s}; :attr:`last` is built from them when asked for, before the next
+        update (the arrays must not change until then)."""
+        self._deferred = (est_state, R, omega)
 
     def reset(self, p0: np.ndarray) -> None:
         """Start a new run with the CoM at p0 (3,) [m], at rest."""

@@ -39,7 +39,7 @@ from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
-from quadvmc.interface import BodyState, JointCommand, Observation, heading
+from quadvmc.interface import JointCommand, Observation, heading
 from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics, leg_pj
 from quadvmc.params import RobotParams
@@ -466,7 +466,7 @@ class PaperVmcController:
             return self.step_by_parts(obs)
         q_des = cmd[0]
         self.trot.record(q_des, t)
-        self.state.last = BodyState(misc[19:22], misc[22:25], misc[6:15].reshape(3, 3), obs.gyro)
+        self.state.defer(est.state, misc[6:15].reshape(3, 3), obs.gyro)
         self.last_wrench = misc[0:6]
         self._ticks += 1
         self._force_ticks += n
