@@ -107,6 +107,7 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
 
     from quadvmc.experiments.runner import set_up_episode
     from quadvmc.logs import CsvLogWriter, RowBuffer
+    from quadvmc.sim.env import state_check
 
     cfg = _config(controller, duration)
     sim_p = cfg.sim
@@ -135,6 +136,8 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     model, data = sim.model, sim.data
     clock = time.perf_counter
     fall_tilt = math.radians(sim_p.fall_tilt_deg)
+    flat = sim.flat_ground
+    check_args = sim.check_arguments
     next_flush = 1.0
     with tempfile.TemporaryDirectory() as tmp:
         writer = CsvLogWriter(Path(tmp) / "log.csv", columns)
@@ -146,18 +149,20 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
                 writer.flush()
                 next_flush += 1.0
             c0 = clock()
-            for dist in disturbances:
-                dist.apply(sim, t)
+            if disturbances:
+                for dist in disturbances:
+                    dist.apply(sim, t)
             c1 = clock()
             obs = sim.observe()
-            for dist in disturbances:
-                obs = dist.observe(obs)
+            if disturbances:
+                for dist in disturbances:
+                    obs = dist.observe(obs)
             c2 = clock()
             truth = obs.truth
             rpy = truth.rpy
             x_plan = plan.body_position(t)
-            p = truth.p
-            series.append((t, p[0], p[1], p[2], rpy[0], rpy[1], x_plan, rpy[2]))
+            px, py, pz = truth.p.tolist()
+            series.append((t, px, py, pz, rpy[0], rpy[1], x_plan, rpy[2]))
             c3 = clock()
             e0 = est[0]
             cmd = ctrl.step(obs)
@@ -167,7 +172,7 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
                 log_rows.append(r)
                 writer.write(r)
             c5 = clock()
-            height = p[2] - sim.ground_height(p[0], p[1])
+            height = pz if flat else pz - sim.ground_height(px, py)
             stop = height < sim_p.fall_height or abs(rpy[0]) > fall_tilt or abs(rpy[1]) > fall_tilt
             if stop:
                 k_end = k
@@ -178,9 +183,11 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             phys = chk = 0.0
             for _ in range(n_sub):
                 s0 = clock()
+                t_before = data.time
                 mujoco.mj_step(model, data)
                 s1 = clock()
-                sim.check(t)
+                if state_check(*check_args):
+                    sim.check(t_before)
                 s2 = clock()
                 phys += s1 - s0
                 chk += s2 - s1

@@ -239,6 +239,11 @@ def _run_body(
     fell, fall_time, fall_reason = False, None, None
     next_report = 1.0
     t_first = t_loop_end = None  # [speed] wall clock after the first tick and at the end
+    # [speed] the loop's per-tick lookups, bound once
+    observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
+    body_position, series = plan.body_position, series_rows.append
+    flat = sim.flat_ground
+    fall_height = sim_p.fall_height
     try:
         for k in range(n_ticks + 1):
             t = sim.time
@@ -247,24 +252,28 @@ def _run_body(
                     writer.flush()
                     rd.set_status("running", t)
                 next_flush += 1.0
-            for dist in disturbances:
-                dist.apply(sim, t)
-            obs = sim.observe()
-            for dist in disturbances:
-                obs = dist.observe(obs)
+            if disturbances:
+                for dist in disturbances:
+                    dist.apply(sim, t)
+                obs = observe()
+                for dist in disturbances:
+                    obs = dist.observe(obs)
+            else:
+                obs = observe()
             truth = obs.truth
             assert truth is not None
             roll, pitch, yaw = truth.rpy
-            x_plan = plan.body_position(t)
-            series_rows.append((t, truth.p[0], truth.p[1], truth.p[2], roll, pitch, x_plan, yaw))
-            cmd = ctrl.step(obs)
+            x_plan = body_position(t)
+            px, py, pz = truth.p.tolist()
+            series((t, px, py, pz, roll, pitch, x_plan, yaw))
+            cmd = step_ctrl(obs)
             if k % log_every == 0:
                 row = _row(sim, ctrl, plan, roll, pitch, yaw, x_plan, z0)
                 log_rows.append(row)
                 if writer is not None:
                     writer.write(row)
-            height = truth.p[2] - sim.ground_height(truth.p[0], truth.p[1])
-            if height < sim_p.fall_height:
+            height = pz if flat else pz - sim.ground_height(px, py)
+            if height < fall_height:
                 fell, fall_time = True, t
                 fall_reason = f"trunk height {height:.4f} m below {sim_p.fall_height:.4f} m"
                 break
@@ -280,8 +289,8 @@ def _run_body(
                 break
             if k == n_ticks:
                 break
-            sim.apply(cmd)
-            sim.step(n_sub)
+            apply(cmd)
+            step(n_sub)
             if k == 0:
                 t_first = time.perf_counter()
             if progress is not None and t >= next_report:

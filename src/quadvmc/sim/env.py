@@ -167,6 +167,8 @@ class MujocoSim:
             ]
         ).astype(np.int64)
         self._obs_size = 38 + 7 + 6 + 9
+        self._obs_args = (self._sd, self._obs_index, self._qpos, self._qvel, self._root_q,
+                          self._root_v)  # fmt: skip
         self._kp_all = np.full((4, 3), float(self._kp))
         self._kd_all = np.full((4, 3), float(self._kd))
         self._aid_list = np.ascontiguousarray(self._aid, dtype=np.int64)
@@ -184,6 +186,11 @@ class MujocoSim:
         ]
         self._warning_ids = np.array([k for k, _ in self._warnings], dtype=np.int64)
         self._nv_check = self._root_v + 6
+        # the arguments of state_check, in order (the speed benchmark calls it as step does)
+        self.check_arguments = (
+            self._warning_number, self._warning_ids, self._qpos, self._root_q + 2, self._qvel,
+            self._nv_check,
+        )  # fmt: skip
 
     @property
     def time(self) -> float:
@@ -220,23 +227,34 @@ class MujocoSim:
         A command with ``kp``/``kd`` sets those gains per joint (zero included)
         until a command without them restores the model's defaults.
         """
-        if cmd.kp is not None or cmd.kd is not None:
-            kp = self._kp_all if cmd.kp is None else _joint_array(cmd.kp)
-            kd = self._kd_all if cmd.kd is None else _joint_array(cmd.kd)
-            self._set_gains(kp, kd)
-            self._gains_default = False
-        else:
+        kp, kd = cmd.kp, cmd.kd
+        own_gains = kp is not None or kd is not None
+        if own_gains:
+            kp = self._kp_all if kp is None else _joint_array(kp)
+            kd = self._kd_all if kd is None else _joint_array(kd)
+        else:  # the model's gains (written again after a command with its own)
             kp, kd = self._kp_all, self._kd_all
-            if not self._gains_default:
-                self._set_gains(self._kp, self._kd)
-                self._gains_default = True
-        q_des, qd_des, tau_ff = (
-            _joint_array(cmd.q_des),
-            _joint_array(cmd.qd_des),
-            _joint_array(cmd.tau_ff),
-        )
-        if not servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, self._aid_list, self._ctrl_buf,
-                               self._ctrl):  # fmt: skip
+        set_gains = own_gains or not self._gains_default
+        q_des, qd_des, tau_ff = cmd.q_des, cmd.qd_des, cmd.tau_ff
+        if not (
+            type(q_des) is np.ndarray
+            and type(qd_des) is np.ndarray
+            and type(tau_ff) is np.ndarray
+            and q_des.shape == qd_des.shape == tau_ff.shape == (4, 3)
+            and q_des.dtype == qd_des.dtype == tau_ff.dtype == np.float64
+        ):
+            q_des, qd_des, tau_ff = _joint_array(q_des), _joint_array(qd_des), _joint_array(tau_ff)
+        status = command_into(
+            q_des, qd_des, tau_ff, kp, kd, set_gains, self._aid_list, self._ctrl_buf, self._ctrl,
+            self._biasprm,
+        )  # fmt: skip
+        if status == 1:  # negative or non-finite gains are refused (NaN fails >= 0)
+            raise ParameterError(
+                "command.kp/kd", (kp.reshape(-1).tolist(), kd.reshape(-1).tolist()),
+                "expected >= 0",
+            )  # fmt: skip
+        self._gains_default = not own_gains
+        if status == 2:
             ctrl = servo_ctrl(q_des, qd_des, tau_ff, kp, kd)
             raise SimulationError(
                 f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
@@ -264,11 +282,13 @@ class MujocoSim:
         data (time back to 0) inside the step, so the time of the failing step is
         read before it.
         """
-        mj, m, d = self._mj, self.model, self.data
+        mj_step, m, d = self._mj.mj_step, self.model, self.data
+        wn, wid, qpos, z, qvel, nv = self.check_arguments
         for _ in range(n):
-            t_before = float(d.time)
-            mj.mj_step(m, d)
-            self.check(t_before)
+            t_before = d.time
+            mj_step(m, d)
+            if state_check(wn, wid, qpos, z, qvel, nv):
+                self.check(t_before)  # raises, naming the cause
 
     def check(self, t_step: float | None = None) -> None:
         """Raise :class:`SimulationError` on NaN state or a MuJoCo instability warning.
@@ -299,11 +319,11 @@ class MujocoSim:
         """
         # one gather of the readings and the trunk's state, and R; all views of it
         buf = np.empty(self._obs_size)
-        if not observe_into(self._sd, self._obs_index, self._qpos, self._qvel, self._root_q,
-                            self._root_v, buf):  # fmt: skip
+        if not observe_into(*self._obs_args, buf):
             raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
-        quat, gyro, acc = buf[0:4], buf[4:7], buf[7:10]
-        q, qd, touch = buf[10:22].reshape(4, 3), buf[22:34].reshape(4, 3), buf[34:38]
+        quat, gyro, acc, touch = buf[0:4], buf[4:7], buf[7:10], buf[34:38]
+        legs = buf[10:34].reshape(2, 4, 3)
+        q, qd = legs[0], legs[1]
         truth = BodyState(buf[38:41], buf[45:48], buf[51:60].reshape(3, 3), buf[48:51])
         nz = self.noise
         if self._noisy:
@@ -318,7 +338,7 @@ class MujocoSim:
                 half = r.normal(0.0, nz.orientation, 3) / 2.0
                 dq = np.array((1.0, *half))
                 quat = _quat_mul(quat, dq / np.linalg.norm(dq))
-        return Observation(float(self.data.time), quat, gyro, acc, q, qd, touch, truth)
+        return Observation(self.data.time, quat, gyro, acc, q, qd, touch, truth)
 
     def truth(self) -> BodyState:
         """Ground-truth trunk state from the free joint.
@@ -347,6 +367,11 @@ class MujocoSim:
             elif g1 in self._foot_geoms and g2 not in self._foot_geoms:
                 out[self._foot_geoms[g1]] = True
         return out
+
+    @property
+    def flat_ground(self) -> bool:
+        """Whether the ground is the flat floor at height 0 (no terrain)."""
+        return self._terrain is None
 
     def ground_height(self, x: float, y: float) -> float:
         """Height [m] of the ground at (x, y) [m] in {w}: 0 on the flat floor."""
@@ -404,6 +429,28 @@ def servo_ctrl_into(
     for k in range(12):
         ctrl[actuator[k]] = buf[k]
     return True
+
+
+@kernel
+def command_into(
+    q_des: np.ndarray,
+    qd_des: np.ndarray,
+    tau_ff: np.ndarray,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    set_gains: bool,
+    actuator: np.ndarray,
+    buf: np.ndarray,
+    ctrl: np.ndarray,
+    biasprm: np.ndarray,
+) -> int:
+    """One joint command into MuJoCo (:meth:`MujocoSim.apply`): with ``set_gains`` the
+    servo gains first (:func:`gains_into`), then the set-points
+    (:func:`servo_ctrl_into`). Returns 0; 1 (nothing written) for a negative or
+    non-finite gain; 2 (the gains written, no set-point) for a non-finite set-point."""
+    if set_gains and not gains_into(kp, kd, actuator, biasprm):
+        return 1
+    return 0 if servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, actuator, buf, ctrl) else 2
 
 
 @kernel
