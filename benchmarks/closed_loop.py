@@ -75,37 +75,11 @@ def _config(controller: str, duration: float) -> Any:
     )
 
 
-def _log_row(sim: Any, ctrl: Any, plan: Any, rpy: tuple[float, float, float], x_plan: float,
-             z_plan: float) -> list[float]:  # fmt: skip
-    """The row the run loop logs (experiments' log row, from public accessors)."""
-    d = sim.data
-    a, v = sim.index.root_qpos_adr, sim.index.root_dof_adr
-    q, qd, tau = sim.joint_state()
-    t = float(d.time)
-    return [
-        t,
-        *d.qpos[a : a + 7].tolist(),
-        *rpy,
-        *d.qvel[v : v + 6].tolist(),
-        x_plan,
-        0.0,
-        z_plan,
-        plan.body_velocity(t),
-        *sim.external_force.tolist(),
-        *q.tolist(),
-        *qd.tolist(),
-        *tau.tolist(),
-        *sim.contacts().astype(float).tolist(),
-        *plan.in_stance(t).astype(float).tolist(),
-        *ctrl.log_values(),
-    ]
-
-
 def instrumented(controller: str, duration: float) -> dict[str, Any]:
     """Run the loop of ``run`` with a clock between its parts (module docstring)."""
     import mujoco
 
-    from quadvmc.experiments.runner import set_up_episode
+    from quadvmc.experiments.runner import log_row, set_up_episode
     from quadvmc.logs import CsvLogWriter, RowBuffer
     from quadvmc.sim.env import state_check
 
@@ -168,7 +142,7 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             cmd = ctrl.step(obs)
             c4 = clock()
             if k % log_every == 0:
-                r = _log_row(sim, ctrl, plan, rpy, x_plan, z0)
+                r = log_row(sim, ctrl, plan, rpy, x_plan, z0)
                 log_rows.append(r)
                 writer.write(r)
             c5 = clock()

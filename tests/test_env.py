@@ -67,6 +67,29 @@ def test_standing_holds_all_four_feet_on_the_floor_without_warnings(
     assert abs(truth.rpy[0]) < 1e-3 and abs(truth.rpy[1]) < 1e-3
 
 
+def test_log_state_is_mujocos_state_and_contacts(robot: RobotParams) -> None:
+    """log_state (one kernel) against MuJoCo's arrays and contact structs read in Python."""
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0 + 0.004)
+    for n in (1, 40, 200):
+        sim.step(n)
+        d = sim.data
+        row = sim.log_state()
+        a, v = sim.index.root_qpos_adr, sim.index.root_dof_adr
+        q, qd, tau = sim.joint_state()
+        feet = {int(g): i for i, g in enumerate(sim.index.foot_geom_id)}
+        touching = [0.0] * 4
+        for k in range(d.ncon):
+            g1, g2 = int(d.contact[k].geom1), int(d.contact[k].geom2)
+            for g, other in ((g1, g2), (g2, g1)):
+                if g in feet and other not in feet:
+                    touching[feet[g]] = 1.0
+        expected = [*d.qpos[a : a + 7], *d.qvel[v : v + 6], *q, *qd, *tau, *touching]
+        assert row == expected
+        assert sim.contacts().tolist() == [c == 1.0 for c in touching]
+
+
 def test_no_contacts_when_lifted(robot: RobotParams) -> None:
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)

@@ -894,7 +894,11 @@ class BalanceController:
         p = self.params
         if p.use_qp:
             f = self.qp.solve(
-                self._r_w, loaded, wrench, weights=self._S_many if n_loaded >= 3 else None
+                self._r_w,
+                loaded,
+                wrench,
+                weights=self._S_many if n_loaded >= 3 else None,
+                n_stance=n_loaded,
             )
             self.last_fallback = 1.0 if self.qp.last_status == "fallback" else 0.0
             return f

@@ -306,6 +306,7 @@ class ForceDistributionQP:
         fz_min: float | None = None,
         fz_max: float | None = None,
         weights: np.ndarray | None = None,
+        n_stance: int | None = None,
     ) -> np.ndarray:
         """Foot forces (4, 3) [N] (world axes, ground on foot) that best give ``wrench``.
 
@@ -315,12 +316,16 @@ class ForceDistributionQP:
             wrench: Desired body wrench [m; f] (6,) [N m, N] in world axes.
             fz_min, fz_max: Override the normal force bounds for this solve.
             weights: Override S (6,), moment rows then force rows.
+            n_stance: How many of ``stance`` are True, where the caller knows it
+                (saves counting them).
         """
         p = self.params
         lo = p.fz_min if fz_min is None else fz_min
         hi = p.fz_max if fz_max is None else fz_max
-        mask = np.asarray(stance, dtype=np.bool_)
-        n = int(np.count_nonzero(mask))
+        mask = stance if type(stance) is np.ndarray and stance.dtype == np.bool_ else (
+            np.asarray(stance, dtype=np.bool_)
+        )  # fmt: skip
+        n = int(np.count_nonzero(mask)) if n_stance is None else n_stance
         self.solves += 1
         if n == 0:
             self.f_prev = np.zeros((N_FEET, 3))
@@ -351,7 +356,9 @@ class ForceDistributionQP:
             u_[4::5] = hi / s
             bounds = self._bounds[(n, lo, hi)] = (l_, u_)
         l_, u_ = bounds
-        qp = self._solver(n)
+        qp = self._solvers.get(n)
+        if qp is None:
+            qp = self._solver(n)
         ok = True
         if not self._ready[n]:
             setup = qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))

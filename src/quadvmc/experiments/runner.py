@@ -36,6 +36,7 @@ __all__ = [
     "RunResult",
     "config_push",
     "jsonable",
+    "log_row",
     "prepare_out_dir",
     "push_direction",
     "run",
@@ -268,7 +269,7 @@ def _run_body(
             series((t, px, py, pz, roll, pitch, x_plan, yaw))
             cmd = step_ctrl(obs)
             if k % log_every == 0:
-                row = _row(sim, ctrl, plan, roll, pitch, yaw, x_plan, z0)
+                row = log_row(sim, ctrl, plan, (roll, pitch, yaw), x_plan, z0)
                 log_rows.append(row)
                 if writer is not None:
                     writer.write(row)
@@ -401,36 +402,30 @@ def _log_statistics(
     return out
 
 
-def _row(
+def log_row(
     sim: MujocoSim,
     ctrl: Controller,
     plan: TrotGait,
-    roll: float,
-    pitch: float,
-    yaw: float,
+    rpy: tuple[float, float, float],
     x_plan: float,
     z_plan: float,
 ) -> list[float]:
-    d = sim.data
-    a, v = sim._root_q, sim._root_v
-    q, qd, tau = sim.joint_state()
-    t = float(d.time)
+    """One row of a run's log (:func:`quadvmc.logs.log_columns`): the simulator's state
+    now (:meth:`MujocoSim.log_state`), the truth's roll, pitch, yaw [rad], the plan at
+    x_plan, z_plan [m], the push, and the controller's channels."""
+    s = sim.log_state()
+    t = sim.time
     return [
         t,
-        *d.qpos[a : a + 7].tolist(),
-        roll,
-        pitch,
-        yaw,
-        *d.qvel[v : v + 6].tolist(),
+        *s[0:7],
+        *rpy,
+        *s[7:13],
         x_plan,
         0.0,
         z_plan,
         plan.body_velocity(t),
         *sim.external_force.tolist(),
-        *q.tolist(),
-        *qd.tolist(),
-        *tau.tolist(),
-        *sim.contacts().astype(float).tolist(),
+        *s[13:53],
         *plan.in_stance(t).astype(float).tolist(),
         *ctrl.log_values(),
     ]

@@ -137,6 +137,9 @@ class MujocoSim:
         self._s_qvel = np.array([sa[f"{n}_vel"][0] for n in _joint_list()])
         self._s_touch = np.array([sa[n][0] for n in touch_sensor_names()])
         self._foot_geoms = {int(g): i for i, g in enumerate(ix.foot_geom_id)}
+        self._foot_of_geom = np.full(self.model.ngeom, -1, dtype=np.int64)  # leg or -1
+        for g, i in self._foot_geoms.items():
+            self._foot_of_geom[g] = i
         self._floor = ix.floor_geom_id
         self._terrain = self.options.terrain
         self._kp = self.options.servo_kp
@@ -172,6 +175,13 @@ class MujocoSim:
         self._kp_all = np.full((4, 3), float(self._kp))
         self._kd_all = np.full((4, 3), float(self._kd))
         self._aid_list = np.ascontiguousarray(self._aid, dtype=np.int64)
+        self._log_buf = np.empty(LOG_STATE_SIZE)
+        self._log_args = (
+            self._qpos, self._qvel, self._root_q, self._root_v,
+            np.ascontiguousarray(self._qadr, dtype=np.int64),
+            np.ascontiguousarray(self._dadr, dtype=np.int64), d.actuator_force,
+            self._aid_list, self._foot_of_geom,
+        )  # fmt: skip
         W = mujoco.mjtWarning
         self._warnings = [
             (int(k), k.name)
@@ -357,16 +367,18 @@ class MujocoSim:
     def contacts(self) -> np.ndarray:
         """(4,) bool: which feet touch the ground now (the floor, a height field or a
         friction patch: the feet collide with nothing else)."""
-        out = np.zeros(4, dtype=bool)
-        d = self.data
-        for k in range(d.ncon):
-            c = d.contact[k]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g2 in self._foot_geoms and g1 not in self._foot_geoms:
-                out[self._foot_geoms[g2]] = True
-            elif g1 in self._foot_geoms and g2 not in self._foot_geoms:
-                out[self._foot_geoms[g1]] = True
-        return out
+        out = np.zeros(4)
+        foot_contacts_into(self.data.contact.geom, self._foot_of_geom, out)
+        return out != 0.0
+
+    def log_state(self) -> list[float]:
+        """The simulator's part of a log row (:data:`LOG_STATE_SIZE` floats): the
+        trunk's qpos (7) and qvel (6); the joints' angles, rates and actuator torques
+        (12 each, as :meth:`joint_state`); the feet's contacts (4, 1.0 or 0.0, as
+        :meth:`contacts`)."""
+        out = self._log_buf
+        log_state_into(*self._log_args, self.data.contact.geom, out)
+        return out.tolist()
 
     @property
     def flat_ground(self) -> bool:
@@ -429,6 +441,51 @@ def servo_ctrl_into(
     for k in range(12):
         ctrl[actuator[k]] = buf[k]
     return True
+
+
+LOG_STATE_SIZE = 7 + 6 + 36 + 4
+"""Floats of :meth:`MujocoSim.log_state`."""
+
+
+@kernel
+def foot_contacts_into(geom: np.ndarray, foot_of_geom: np.ndarray, out: np.ndarray) -> None:
+    """Mark in out (4,) with 1.0 the feet in a contact: ``geom`` (ncon, 2) the contacts'
+    geom pairs, ``foot_of_geom`` each geom's leg index (-1: not a foot); a contact
+    counts between a foot and anything that is not a foot."""
+    for k in range(geom.shape[0]):
+        f1, f2 = foot_of_geom[geom[k, 0]], foot_of_geom[geom[k, 1]]
+        if f2 >= 0 and f1 < 0:
+            out[f2] = 1.0
+        elif f1 >= 0 and f2 < 0:
+            out[f1] = 1.0
+
+
+@kernel
+def log_state_into(
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    root_q: int,
+    root_v: int,
+    qadr: np.ndarray,
+    dadr: np.ndarray,
+    actuator_force: np.ndarray,
+    actuator: np.ndarray,
+    foot_of_geom: np.ndarray,
+    geom: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:meth:`MujocoSim.log_state` into out (:data:`LOG_STATE_SIZE`,)."""
+    for i in range(7):
+        out[i] = qpos[root_q + i]
+    for i in range(6):
+        out[7 + i] = qvel[root_v + i]
+    for k in range(12):
+        out[13 + k] = qpos[qadr[k]]
+        out[25 + k] = qvel[dadr[k]]
+        out[37 + k] = actuator_force[actuator[k]]
+    for i in range(4):
+        out[49 + i] = 0.0
+    foot_contacts_into(geom, foot_of_geom, out[49:53])
 
 
 @kernel
