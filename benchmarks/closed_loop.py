@@ -106,7 +106,7 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     marks: list[tuple[float, ...]] = []
     steps_each: list[float] = []
     log_rows = RowBuffer(len(columns))
-    series = RowBuffer(8)
+    series = RowBuffer(7)
     model, data = sim.model, sim.data
     clock = time.perf_counter
     fall_tilt = math.radians(sim_p.fall_tilt_deg)
@@ -134,15 +134,14 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             c2 = clock()
             truth = obs.truth
             rpy = truth.rpy
-            x_plan = plan.body_position(t)
             px, py, pz = truth.p.tolist()
-            series.append((t, px, py, pz, rpy[0], rpy[1], x_plan, rpy[2]))
+            series.append((t, px, py, pz, rpy[0], rpy[1], rpy[2]))
             c3 = clock()
             e0 = est[0]
             cmd = ctrl.step(obs)
             c4 = clock()
             if k % log_every == 0:
-                r = log_row(sim, ctrl, plan, rpy, x_plan, z0)
+                r = log_row(sim, ctrl, plan, rpy, plan.body_position(t), z0)
                 log_rows.append(r)
                 writer.write(r)
             c5 = clock()

@@ -540,3 +540,13 @@ def test_unreachable_gait_is_rejected() -> None:
     with pytest.raises(ParameterError) as err:
         TrotGait({"step_length": 0.25}, ROBOT)  # type: ignore[arg-type]
     assert err.value.field == "gait"
+
+
+def test_body_positions_are_body_position_at_each_time() -> None:
+    plan = TrotGait(GaitParams(), RobotParams())
+    ts = np.linspace(0.0, 9.0, 901)
+    xs = plan.body_positions(ts)
+    assert xs.tolist() == [plan.body_position(t) for t in ts.tolist()]
+    assert plan.body_positions(ts.reshape(17, 53)).shape == (17, 53)
+    with pytest.raises(ParameterError):
+        plan.body_positions([1.0, -0.5])

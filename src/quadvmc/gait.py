@@ -453,6 +453,15 @@ def trot_body(g: np.ndarray, table: np.ndarray, t: float) -> tuple[float, float,
 
 
 @kernel
+def trot_body_positions_into(
+    g: np.ndarray, table: np.ndarray, t: np.ndarray, out: np.ndarray
+) -> None:
+    """:func:`trot_body`'s position at each time of t (N,) [s] into out (N,) [m]."""
+    for i in range(t.shape[0]):
+        out[i] = trot_body(g, table, t[i])[0]
+
+
+@kernel
 def cycloid(u: float, T: float) -> tuple[float, float, float]:
     """The compound cycloid c = u/T - sin(2 pi u/T) / (2 pi) of eq. (42) and (44), for
     a time u in [0, T] [s] of a segment of duration T [s], and its derivatives
@@ -711,6 +720,15 @@ class TrotGait:
     def body_velocity(self, t: float) -> float:
         """Planned CoM velocity along x_w [m/s]."""
         return self._body(t)[1]
+
+    def body_positions(self, t: npt.ArrayLike) -> np.ndarray:
+        """:meth:`body_position` at every time of ``t`` [s] (any shape), same numbers."""
+        ts = np.asarray(t, dtype=float)
+        if not np.all((ts >= 0.0) & (ts < math.inf)):
+            raise ParameterError("t", ts.min(initial=0.0), "expected finite times >= 0 [s]")
+        out = np.empty(ts.size)
+        trot_body_positions_into(self.kernel_params, self.kernel_table, ts.ravel(), out)
+        return out.reshape(ts.shape)
 
     def commanded_speed(self, t: float) -> float:
         """Commanded (average) walking speed [m/s] at t: the body's advance in this

@@ -231,7 +231,7 @@ def _run_body(
     # [reliability] rows grow as the run goes (nothing allocated from the duration);
     # the log streams to disk
     log_rows = RowBuffer(ncol)
-    series_rows = RowBuffer(8)
+    series_rows = RowBuffer(7)  # t, x, y, z, roll, pitch, yaw (the plan from t afterwards)
     writer = CsvLogWriter(rd.file("log.csv"), columns) if rd is not None else None
     interrupted = False
     next_flush = 1.0  # [s] simulated: log flushed and status updated every second
@@ -242,7 +242,7 @@ def _run_body(
     t_first = t_loop_end = None  # [speed] wall clock after the first tick and at the end
     # [speed] the loop's per-tick lookups, bound once
     observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
-    body_position, series = plan.body_position, series_rows.append
+    series = series_rows.append
     flat = sim.flat_ground
     fall_height = sim_p.fall_height
     try:
@@ -264,12 +264,11 @@ def _run_body(
             truth = obs.truth
             assert truth is not None
             roll, pitch, yaw = truth.rpy
-            x_plan = body_position(t)
             px, py, pz = truth.p.tolist()
-            series((t, px, py, pz, roll, pitch, x_plan, yaw))
+            series((t, px, py, pz, roll, pitch, yaw))
             cmd = step_ctrl(obs)
             if k % log_every == 0:
-                row = log_row(sim, ctrl, plan, (roll, pitch, yaw), x_plan, z0)
+                row = log_row(sim, ctrl, plan, (roll, pitch, yaw), plan.body_position(t), z0)
                 log_rows.append(row)
                 if writer is not None:
                     writer.write(row)
@@ -314,8 +313,8 @@ def _run_body(
             "z": ser[:, 3],
             "roll": ser[:, 4],
             "pitch": ser[:, 5],
-            "x_plan": ser[:, 6],
-            "yaw": ser[:, 7],
+            "x_plan": plan.body_positions(ser[:, 0]),
+            "yaw": ser[:, 6],
             "y_plan": np.zeros(n_ser),
             "z_plan": np.full(n_ser, z0),
         }
