@@ -622,15 +622,16 @@ def leg_phases(
 @kernel
 def balance_tick(
     g: np.ndarray, table: np.ndarray, masks: np.ndarray, contact: np.ndarray,
-    foot_force: np.ndarray, thresholds: np.ndarray, P: np.ndarray, q: np.ndarray,
-    fk: np.ndarray, phase: np.ndarray, planned_prev: np.ndarray, lift_due: np.ndarray,
-    t_event: np.ndarray, swing_time: np.ndarray, lift: np.ndarray, use_contact_events: bool,
+    thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
+    planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
+    swing_time: np.ndarray, lift: np.ndarray, use_contact_events: bool,
     timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
     still: np.ndarray, est_state: np.ndarray, est_params: np.ndarray, est_legs: np.ndarray,
-    R: np.ndarray, quat: np.ndarray, gyro: np.ndarray, acc: np.ndarray, qd: np.ndarray,
-    t: float, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray, inertia: np.ndarray,
-    two_foot_lateral_scale: float, use_drift_correction: bool, use_attitude: bool,
-    r_w: np.ndarray, wrench: np.ndarray,
+    R: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
+    inertia: np.ndarray, two_foot_lateral_scale: float, use_drift_correction: bool,
+    use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, foot_force: np.ndarray,
+    q: np.ndarray, quat: np.ndarray, gyro: np.ndarray, acc: np.ndarray, qd: np.ndarray,
+    t: float,
 ) -> tuple[int, int, int, int, int, float, float, float, float, float]:  # fmt: skip
     """Steps 1-3 of :meth:`BalanceController.step_by_parts` up to the force QP, in one
     call and in its order: the contact state (:func:`contact_update_into`), the feet
@@ -638,19 +639,22 @@ def balance_tick(
     (:func:`estimator_update`), the commanded speed and its integral, the desired
     wrench (:func:`body_wrench`).
 
+    The arguments that do not change from tick to tick come first, the observation
+    last (the controller keeps the first ones as one tuple).
+
     Args:
         g, table, masks: The gait's kernel parameters and its (2, 4) stance masks.
-        contact, foot_force, thresholds: Contact state (4,) (updated), the foot
-            sensors (4,) [N] and the (on, off) thresholds [N].
-        P, q: The legs' kernel parameters and the measured angles (4, 3) [rad].
+        contact, thresholds: Contact state (4,) (updated) and the (on, off)
+            thresholds [N] of the foot sensors.
+        P: The legs' kernel parameters.
         fk ... still: As :func:`leg_phases` (fk written by :func:`legs_pj`).
         est_state, est_params, est_legs: The estimator's state (updated) and settings.
         R: Output (3, 3), R_ws of the IMU quaternion ``quat``.
-        gyro, acc, qd, t: The rest of the observation.
         prev: (has a previous tick 1/0, its time [s], the forward position x_cmd [m]
             the commanded speed integrates), updated.
         G ... wrench: As :func:`body_wrench` (setpoint's v_cmd and x_cmd written here).
         two_foot_lateral_scale: The lateral terms' share on fewer than three loaded feet.
+        foot_force, q, quat, gyro, acc, qd, t: The observation.
 
     Returns:
         (status: 0, or -1 for a zero or non-finite quaternion with nothing changed;
@@ -690,14 +694,16 @@ def balance_tick(
 @kernel
 def balance_commands(
     P: np.ndarray, fk: np.ndarray, R: np.ndarray, p: np.ndarray, stance: np.ndarray,
-    loaded: np.ndarray, f: np.ndarray, anchor: np.ndarray, has_anchor: np.ndarray, t: float,
-    t_event: np.ndarray, swing_time: np.ndarray, lift: np.ndarray, speeds: np.ndarray,
-    placement: np.ndarray, yaw: float, reach_down: tuple[float, float], lift_height: float,
-    shrink: np.ndarray, q_prev: np.ndarray, dt: float,
-    gains: tuple[float, float, float, float], cmd: np.ndarray,
+    loaded: np.ndarray, anchor: np.ndarray, has_anchor: np.ndarray, t_event: np.ndarray,
+    swing_time: np.ndarray, lift: np.ndarray, speeds: np.ndarray, placement: np.ndarray,
+    reach_down: tuple[float, float], lift_height: float, shrink: np.ndarray,
+    gains: tuple[float, float, float, float], f: np.ndarray, t: float, yaw: float,
+    q_prev: np.ndarray, dt: float, cmd: np.ndarray,
 ) -> int:  # fmt: skip
     """Step 4 of :meth:`BalanceController.step_by_parts`: the foot placement offsets,
     then :func:`leg_commands` into ``cmd`` (5, 4, 3): q_des, qd_des, tau, kp, kd.
+
+    The arguments that do not change from tick to tick come first.
 
     Args:
         speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s].
@@ -819,6 +825,7 @@ class BalanceController:
         self._reset_legs()
         self.last_wrench = np.zeros(6)
         self.last_fallback = 0.0
+        self._bind_kernel_args()
         self._early = 0
         self._late = 0
         self._delayed = 0
@@ -847,41 +854,50 @@ class BalanceController:
         self._prev[2] = self.x_cmd
         self.last_wrench = np.zeros(6)
         self._early = self._late = self._delayed = self._unreachable = 0
+        self._bind_kernel_args()
+
+    def _bind_kernel_args(self) -> None:
+        """The one-call tick's arguments that stay from tick to tick (arrays changed in
+        place), as tuples; made again when :meth:`reset` replaces arrays."""
+        p, est = self.params, self.state.estimator
+        self._tick_args = (
+            *self._gait_k, self._masks, self.contacts.state, self._thresholds, self._P,
+            self._fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
+            self.swing_time, self._lift, p.use_contact_events, self._timing, self._stance,
+            self._loaded, self._still, est.state, est.kernel_params, est.kernel_legs, self._R,
+            self._prev, self._G, self._setpoint, self._inertia, p.gains.two_foot_lateral_scale,
+            p.use_drift_correction, p.use_attitude, self._r_w, self._wrench,
+        )  # fmt: skip
+        self._commands_args = (
+            self._P, self._fk, self._R, est.state[0:3], self._stance, self._loaded,
+            self._anchor, self._has_anchor, self.t_event, self.swing_time, self._lift,
+            self._speeds, self._placement, self._reach_down, self.H, self._shrink, self._gains,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> JointCommand:
         if not self.fused:
             return self.step_by_parts(obs)
-        p = self.params
         t = float(obs.t)
         est = self.state.estimator
-        R, fk, loaded_a = self._R, self._fk, self._loaded
         status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt = balance_tick(
-            *self._gait_k, self._masks, self.contacts.state, obs.foot_force, self._thresholds,
-            self._P, obs.q, fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
-            self.swing_time, self._lift, p.use_contact_events, self._timing, self._stance,
-            loaded_a, self._still, est.state, est.kernel_params, est.kernel_legs, R, obs.quat,
-            obs.gyro, obs.acc, obs.qd, t, self._prev, self._G, self._setpoint, self._inertia,
-            p.gains.two_foot_lateral_scale, p.use_drift_correction, p.use_attitude, self._r_w,
-            self._wrench,
-        )  # fmt: skip
+            *self._tick_args, obs.foot_force, obs.q, obs.quat, obs.gyro, obs.acc, obs.qd, t
+        )
         if status < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
         self._delayed += delayed
         self._early += early
         self._late += late
-        self.state.defer(est.state, R, obs.gyro)
+        self.state.defer(est.state, self._R, obs.gyro)
         self.x_cmd = self._prev[2]
         self.last_wrench = wrench = self._wrench.copy()
-        f = self._forces(loaded_a, wrench, n_loaded)
+        f = self._forces(self._loaded, wrench, n_loaded)
         sp = self._speeds
         sp[0], sp[1], sp[2], sp[3] = self._setpoint[0], v_fwd, v_lat, v_lat_cmd
         cmd = np.empty((5, 4, 3))
         self._unreachable += balance_commands(
-            self._P, fk, R, est.state[0:3], self._stance, loaded_a, f, self._anchor,
-            self._has_anchor, t, self.t_event, self.swing_time, self._lift, sp, self._placement,
-            yaw, self._reach_down, self.H, self._shrink,
-            obs.q if self.q_prev is None else self.q_prev, dt, self._gains, cmd,
+            *self._commands_args, f, t, yaw, obs.q if self.q_prev is None else self.q_prev, dt,
+            cmd,
         )  # fmt: skip
         self.q_prev = q_des = cmd[0]
         self._t_prev = t

@@ -279,10 +279,29 @@ class ForceDistributionQP:
         self._g = {n: np.zeros(3 * n) for n in range(1, N_FEET + 1)}
         self._rs = {n: np.zeros((n, 3)) for n in range(1, N_FEET + 1)}
         self._C = {n: friction_pyramid(params.mu, n) for n in range(1, N_FEET + 1)}
+        # per n: the work arrays of qp_terms (rs, A, H, g) and the default bounds
+        self._work = {n: (self._rs[n], self._A[n], self._H[n], self._g[n]) for n in self._A}
+        self._default_bounds = {
+            n: self._bounds_for(n, params.fz_min, params.fz_max) for n in self._A
+        }
+        self._damping = params.regularization + params.smoothing
         self.f_prev = np.zeros((N_FEET, 3))
         self.solves = 0
         self.fallbacks = 0
         self.last_status = "none"
+
+    def _bounds_for(self, n: int, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+        """The constraint bounds (lower, upper) (5 n,) for n feet, fz in [lo, hi] [N]
+        (scaled), made once per (n, lo, hi)."""
+        bounds = self._bounds.get((n, lo, hi))
+        if bounds is None:
+            s = FORCE_SCALE
+            l_ = np.full(5 * n, -_INF)
+            u_ = np.zeros(5 * n)
+            l_[4::5] = lo / s
+            u_[4::5] = hi / s
+            bounds = self._bounds[(n, lo, hi)] = (l_, u_)
+        return bounds
 
     def _solver(self, n: int) -> Any:
         qp = self._solvers.get(n)
@@ -320,8 +339,6 @@ class ForceDistributionQP:
                 (saves counting them).
         """
         p = self.params
-        lo = p.fz_min if fz_min is None else fz_min
-        hi = p.fz_max if fz_max is None else fz_max
         mask = stance if type(stance) is np.ndarray and stance.dtype == np.bool_ else (
             np.asarray(stance, dtype=np.bool_)
         )  # fmt: skip
@@ -332,29 +349,29 @@ class ForceDistributionQP:
             self.last_status = "no stance"
             return self.f_prev.copy()
         s = FORCE_SCALE
-        H, g, A = self._H[n], self._g[n], self._A[n]
+        rs, A, H, g = self._work[n]
         qp_terms(
             np.asarray(r, dtype=float),
             mask,
             self._S if weights is None else np.asarray(weights, dtype=float),
             np.asarray(wrench, dtype=float),
             self.f_prev,
-            p.regularization + p.smoothing,
+            self._damping,
             p.smoothing,
             s,
-            self._rs[n],
+            rs,
             A,
             H,
             g,
         )
         C = self._C[n]
-        bounds = self._bounds.get((n, lo, hi))
-        if bounds is None:
-            l_ = np.full(5 * n, -_INF)
-            u_ = np.zeros(5 * n)
-            l_[4::5] = lo / s
-            u_[4::5] = hi / s
-            bounds = self._bounds[(n, lo, hi)] = (l_, u_)
+        if fz_min is None and fz_max is None:
+            lo, hi = p.fz_min, p.fz_max
+            bounds = self._default_bounds[n]
+        else:
+            lo = p.fz_min if fz_min is None else fz_min
+            hi = p.fz_max if fz_max is None else fz_max
+            bounds = self._bounds_for(n, lo, hi)
         l_, u_ = bounds
         qp = self._solvers.get(n)
         if qp is None:

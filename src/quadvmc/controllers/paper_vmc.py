@@ -429,6 +429,14 @@ class PaperVmcController:
             self._tick_params, self.vmc.kernel_gains,
         )  # fmt: skip
         self._prev = np.zeros(2)
+        self._bind_kernel_args()
+
+    def _bind_kernel_args(self) -> None:
+        """The one-call tick's first arguments (the same arrays, changed in place, from
+        tick to tick), as one tuple; made again when :meth:`reset` replaces the
+        estimator."""
+        est = self.state.estimator
+        self._tick_args = (*self._consts, self.contacts.state, est.state, est.kernel_params)
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
@@ -436,6 +444,7 @@ class PaperVmcController:
         self.contacts.reset()
         self.last_wrench = np.zeros(6)
         self._force_ticks = self._ticks = 0
+        self._bind_kernel_args()
 
     def force_feet(self, t: float, obs: Observation, planned: np.ndarray) -> np.ndarray:
         """Feet (4,) bool that carry the virtual wrench (see ``force_feet``), given the
@@ -458,9 +467,8 @@ class PaperVmcController:
         cmd = np.empty((3, 4, 3))
         misc = np.empty(25)
         n = paper_vmc_tick(
-            *self._consts, self.contacts.state, est.state, est.kernel_params,
-            obs.q if q_prev is None else q_prev, prev, obs.quat, obs.gyro, obs.acc, obs.q,
-            obs.qd, obs.foot_force, t, cmd, misc,
+            *self._tick_args, obs.q if q_prev is None else q_prev, prev, obs.quat, obs.gyro,
+            obs.acc, obs.q, obs.qd, obs.foot_force, t, cmd, misc,
         )  # fmt: skip
         if n < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
