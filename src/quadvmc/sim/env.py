@@ -238,24 +238,32 @@ class MujocoSim:
         until a command without them restores the model's defaults.
         """
         kp, kd = cmd.kp, cmd.kd
+        q_des, qd_des, tau_ff = cmd.q_des, cmd.qd_des, cmd.tau_ff
+        if not (
+            q_des.__class__ is np.ndarray
+            and qd_des.__class__ is np.ndarray
+            and tau_ff.__class__ is np.ndarray
+            and q_des.shape == _JOINTS
+            and qd_des.shape == _JOINTS
+            and tau_ff.shape == _JOINTS
+            and q_des.dtype is _F64
+            and qd_des.dtype is _F64
+            and tau_ff.dtype is _F64
+        ):
+            q_des, qd_des, tau_ff = _joint_array(q_des), _joint_array(qd_des), _joint_array(tau_ff)
+        if kp is None and kd is None and self._gains_default:  # the model's gains in force
+            if not servo_ctrl_into(q_des, qd_des, tau_ff, self._kp_all, self._kd_all,
+                                   self._aid_list, self._ctrl_buf, self._ctrl):  # fmt: skip
+                self._bad_command(q_des, qd_des, tau_ff, self._kp_all, self._kd_all)
+            return
         own_gains = kp is not None or kd is not None
         if own_gains:
             kp = self._kp_all if kp is None else _joint_array(kp)
             kd = self._kd_all if kd is None else _joint_array(kd)
-        else:  # the model's gains (written again after a command with its own)
+        else:  # the model's gains again, after a command with its own
             kp, kd = self._kp_all, self._kd_all
-        set_gains = own_gains or not self._gains_default
-        q_des, qd_des, tau_ff = cmd.q_des, cmd.qd_des, cmd.tau_ff
-        if not (
-            type(q_des) is np.ndarray
-            and type(qd_des) is np.ndarray
-            and type(tau_ff) is np.ndarray
-            and q_des.shape == qd_des.shape == tau_ff.shape == (4, 3)
-            and q_des.dtype == qd_des.dtype == tau_ff.dtype == np.float64
-        ):
-            q_des, qd_des, tau_ff = _joint_array(q_des), _joint_array(qd_des), _joint_array(tau_ff)
         status = command_into(
-            q_des, qd_des, tau_ff, kp, kd, set_gains, self._aid_list, self._ctrl_buf, self._ctrl,
+            q_des, qd_des, tau_ff, kp, kd, self._aid_list, self._ctrl_buf, self._ctrl,
             self._biasprm,
         )  # fmt: skip
         if status == 1:  # negative or non-finite gains are refused (NaN fails >= 0)
@@ -265,11 +273,17 @@ class MujocoSim:
             )  # fmt: skip
         self._gains_default = not own_gains
         if status == 2:
-            ctrl = servo_ctrl(q_des, qd_des, tau_ff, kp, kd)
-            raise SimulationError(
-                f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
-                float(self.data.time),
-            )
+            self._bad_command(q_des, qd_des, tau_ff, kp, kd)
+
+    def _bad_command(
+        self, q_des: np.ndarray, qd_des: np.ndarray, tau_ff: np.ndarray, kp: np.ndarray,
+        kd: np.ndarray,
+    ) -> None:  # fmt: skip
+        ctrl = servo_ctrl(q_des, qd_des, tau_ff, kp, kd)
+        raise SimulationError(
+            f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
+            float(self.data.time),
+        )
 
     def _set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float) -> None:
         kp_a, kd_a = _joint_array(kp), _joint_array(kd)
@@ -407,6 +421,10 @@ class MujocoSim:
         )
 
 
+_JOINTS = (4, 3)
+_F64 = np.dtype(np.float64)
+
+
 def _joint_array(x: object) -> np.ndarray:
     """A per-joint value as a float (4, 3) array (no copy when it already is one)."""
     if isinstance(x, np.ndarray) and x.dtype == np.float64 and x.shape == (4, 3):
@@ -495,17 +513,16 @@ def command_into(
     tau_ff: np.ndarray,
     kp: np.ndarray,
     kd: np.ndarray,
-    set_gains: bool,
     actuator: np.ndarray,
     buf: np.ndarray,
     ctrl: np.ndarray,
     biasprm: np.ndarray,
 ) -> int:
-    """One joint command into MuJoCo (:meth:`MujocoSim.apply`): with ``set_gains`` the
-    servo gains first (:func:`gains_into`), then the set-points
-    (:func:`servo_ctrl_into`). Returns 0; 1 (nothing written) for a negative or
-    non-finite gain; 2 (the gains written, no set-point) for a non-finite set-point."""
-    if set_gains and not gains_into(kp, kd, actuator, biasprm):
+    """A joint command with its servo gains into MuJoCo (:meth:`MujocoSim.apply`): the
+    gains first (:func:`gains_into`), then the set-points (:func:`servo_ctrl_into`).
+    Returns 0; 1 (nothing written) for a negative or non-finite gain; 2 (the gains
+    written, no set-point) for a non-finite set-point."""
+    if not gains_into(kp, kd, actuator, biasprm):
         return 1
     return 0 if servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, actuator, buf, ctrl) else 2
 
