@@ -64,6 +64,17 @@ def wait_for_log(path: Path, t_min: float = 1.0, timeout: float = 30.0) -> None:
     raise AssertionError(f"{path}: no row at t >= {t_min} s within {timeout} s")
 
 
+def wait_for_status(out: Path, t_min: float, timeout: float = 30.0) -> None:
+    """Poll until the run's status.json says it reached t >= t_min."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = read_status(out)
+        if status is not None and (status.get("time_s") or 0.0) >= t_min:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"{out}: no status at t >= {t_min} s within {timeout} s")
+
+
 def finish(proc: subprocess.Popen[str], timeout: float = 10.0) -> tuple[int, str, str]:
     out, err = proc.communicate(timeout=timeout)
     return proc.returncode, out, err
@@ -110,6 +121,7 @@ def test_a_killed_run_leaves_its_log_and_says_so(tmp_path: Path) -> None:
     out = tmp_path / "run"
     proc = start(["simulate", "--duration", "300", "--out", str(out)], tmp_path)
     wait_for_log(out / "log.csv", t_min=2.0)
+    wait_for_status(out, t_min=1.0)  # rewritten at most every STATUS_PERIOD_S of wall time
     proc.kill()
     proc.communicate(timeout=10)
     log = read_csv(out / "log.csv")  # whole rows only, readable

@@ -63,13 +63,16 @@ _TMP_SUFFIX = ".tmp"
 _INTERNAL = (MANIFEST_NAME, STATUS_NAME)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`."""
+def _write_atomic(path: Path, text: str, durable: bool = True) -> None:
+    """Write ``text`` to ``path`` through a temporary file and :func:`os.replace`;
+    ``durable``: on the disk (fsync) before the replace, not only in the OS's cache
+    (which a killed process does not lose, a power failure may)."""
     tmp = path.with_name(path.name + _TMP_SUFFIX)
     with open(tmp, "w") as fh:
         fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
+        if durable:
+            fh.flush()
+            os.fsync(fh.fileno())
     os.replace(tmp, path)
 
 
@@ -166,12 +169,13 @@ class RunDir:
 
     # ---------------------------------------------------------------- status
     def set_status(self, state: str, time_s: float | None = None, **extra: Any) -> None:
-        """Rewrite ``status.json`` atomically."""
+        """Rewrite ``status.json`` atomically; the end states also durably (fsync), the
+        progress of a ``running`` run without the fsync (a few milliseconds each)."""
         if state not in STATES:
             raise ParameterError("state", state, f"expected one of {STATES}")
         data = {"state": state, "time_s": time_s, "pid": os.getpid(), "updated": time.time()}
         data.update(extra)
-        _write_atomic(self.path / STATUS_NAME, json.dumps(data) + "\n")
+        _write_atomic(self.path / STATUS_NAME, json.dumps(data) + "\n", state != "running")
 
     def status(self) -> dict[str, Any] | None:
         """The current ``status.json``."""

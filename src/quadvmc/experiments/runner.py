@@ -31,6 +31,7 @@ from quadvmc.sim.env import MujocoSim
 __all__ = [
     "BODY_FORCE_CHANNELS",
     "RUN_FIGURES",
+    "STATUS_PERIOD_S",
     "Progress",
     "Episode",
     "RunResult",
@@ -45,6 +46,10 @@ __all__ = [
 ]
 
 Progress = Callable[[str], None]
+
+STATUS_PERIOD_S = 0.2
+"""Shortest wall time [s] between two rewrites of a running run's status.json (at
+simulated-second boundaries, with the log's flush)."""
 
 RUN_FIGURES = ("attitude.png", "com.png")
 """The figures of a run directory (written by :func:`quadvmc.plotting.save_run_figures`)."""
@@ -171,7 +176,8 @@ def run(
 
     The directory is locked while the run goes (a second run into it is
     refused), ``log.csv`` grows as the run goes (flushed every simulated second),
-    and ``status.json`` says how far it got (:mod:`quadvmc.rundir`). SIGINT and
+    and ``status.json`` says how far it got (:mod:`quadvmc.rundir`; rewritten at those
+    flushes, at most every :data:`STATUS_PERIOD_S` of wall time). SIGINT and
     SIGTERM stop the run cleanly at the next control tick: the log and metrics up
     to then (``"interrupted": true``) are written (no figures, so that it stops
     fast), status ``interrupted``, then :class:`RunInterrupted` is raised.
@@ -240,6 +246,7 @@ def _run_body(
     fell, fall_time, fall_reason = False, None, None
     next_report = 1.0
     t_first = t_loop_end = None  # [speed] wall clock after the first tick and at the end
+    t_status = -math.inf  # wall clock of the last "running" status
     # [speed] the loop's per-tick lookups, bound once
     observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
     series = series_rows.append
@@ -251,7 +258,12 @@ def _run_body(
             if t >= next_flush:  # [reliability] the log on disk at most 1 s behind
                 if writer is not None and rd is not None:
                     writer.flush()
-                    rd.set_status("running", t)
+                    # the progress, at most every STATUS_PERIOD_S of wall time (a
+                    # rewrite costs milliseconds: its rename flushes on ext4)
+                    now = time.perf_counter()
+                    if now - t_status >= STATUS_PERIOD_S:
+                        rd.set_status("running", t)
+                        t_status = now
                 next_flush += 1.0
             if disturbances:
                 for dist in disturbances:
