@@ -245,7 +245,11 @@ def planned_q(ctrl: PositionController | PaperVmcController, t: float) -> np.nda
 def test_position_control_tracks_the_planned_feet(robot: RobotParams) -> None:
     gait = GaitParams()
     cfg = ControllerConfig(
-        settings={"none": PositionParams(weight_feedforward=False, swing_to_ground=False)}
+        settings={
+            "none": PositionParams(
+                weight_feedforward=False, acceleration_feedforward=0.0, swing_to_ground=False
+            )
+        }
     )
     ctrl = make_controller("none", robot, gait, cfg)
     assert isinstance(ctrl, PositionController)
@@ -267,7 +271,8 @@ def test_position_control_feeds_the_weight_forward_on_the_stance_legs(
     robot: RobotParams,
 ) -> None:
     gait = GaitParams()
-    ctrl = make_controller("none", robot, gait)
+    cfg = ControllerConfig(settings={"none": PositionParams(acceleration_feedforward=0.0)})
+    ctrl = make_controller("none", robot, gait, cfg)
     t = gait.stand_time + 0.25
     stance = ctrl.gait.in_stance(t)  # type: ignore[attr-defined]
     cmd = ctrl.step(synthetic_obs(robot, t))
@@ -278,6 +283,37 @@ def test_position_control_feeds_the_weight_forward_on_the_stance_legs(
         # the foot pushes the ground down with the leg's share of the weight
         f_env = np.linalg.solve(J_v.T, cmd.tau_ff[i])
         assert f_env == pytest.approx([0.0, 0.0, -robot.total_mass * 9.81 / 2], abs=1e-9)
+
+
+@pytest.mark.parametrize("weight", [True, False])
+def test_position_control_feeds_the_planned_acceleration_forward(
+    robot: RobotParams, weight: bool
+) -> None:
+    """The stance legs push the body along its planned fore-aft acceleration with the
+    share s of the mass (the default 0.6), beside (or without) the weight."""
+    gait = GaitParams()
+    params = PositionParams(weight_feedforward=weight)
+    cfg = ControllerConfig(settings={"none": params})
+    ctrl = make_controller("none", robot, gait, cfg)
+    t = gait.stand_time + 5.1  # steady trot, accelerating
+    a_x = ctrl.gait.body_acceleration(t)  # type: ignore[attr-defined]
+    assert a_x > 1.0
+    stance = ctrl.gait.in_stance(t)  # type: ignore[attr-defined]
+    cmd = ctrl.step(synthetic_obs(robot, t))
+    assert np.all(cmd.tau_ff[~stance] == 0.0)
+    q = nominal_q(robot)
+    m = robot.total_mass
+    for i in np.nonzero(stance)[0]:
+        _, J_v = LegKinematics(robot, LEG_NAMES[i]).foot_position_and_jacobian(q[i])
+        f_env = np.linalg.solve(J_v.T, cmd.tau_ff[i])
+        f_z = -m * 9.81 / 2 if weight else 0.0
+        assert f_env == pytest.approx([-0.6 * m * a_x / 2, 0.0, f_z], abs=1e-9)
+
+
+def test_position_params_check_the_acceleration_share() -> None:
+    for bad in (-0.1, math.inf, math.nan, True, "0.6"):
+        with pytest.raises(ParameterError):
+            PositionParams(acceleration_feedforward=bad)  # type: ignore[arg-type]
 
 
 def test_swing_to_ground_lowers_the_swing_by_the_measured_sag(robot: RobotParams) -> None:

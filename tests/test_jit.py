@@ -201,6 +201,7 @@ def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -
     [
         ("none", {}),
         ("none", {"weight_feedforward": False, "swing_to_ground": False}),
+        ("none", {"weight_feedforward": False}),
         ("paper-vmc", {}),
         ("paper-vmc", {"force_feet": "planned", "desired_speed": "planned"}),
     ],

@@ -1,19 +1,25 @@
 """``none``: joint position control of the planned trot (the paper's "before
 optimization"). The servos track the planned feet through analytic IK.
 
-Two options, on by default, change what 0.1.0 did (``docs/controllers.md`` says why):
+Three options, on by default, change what 0.1.0 did (``docs/controllers.md`` says why):
 
 * ``weight_feedforward``: each planned stance leg's joints get the torque that
   carries its share of the weight (tau = -J_v^T (0, 0, m g / n)), so the servo no
   longer needs a position error to hold the body up (0.1.0's body stood 7 mm low);
+* ``acceleration_feedforward``: ... and the share of the force that gives the
+  planned body its fore-aft acceleration (eq. 44's profile): tau = -J_v^T
+  (s m a_x / n, 0, ...), s the option's value, so the servos no longer need a
+  lag to push the body along the cycloid (on a grippy floor that lag's catch-up
+  saturated the thigh motors);
 * ``swing_to_ground``: the swing ends where the foot meets the ground, by the
   stance legs' measured compression (:meth:`PlannedTrot._swing_to_ground`).
 
-Both read only the joint encoders; no IMU, no estimator.
+All read only the joint encoders and the plan; no IMU, no estimator.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,7 +37,7 @@ from quadvmc.controllers.common import (
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
-from quadvmc.gait import GaitParams, TrotGait, trot_half, trot_targets
+from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
 from quadvmc.interface import JointCommand, Observation
 from quadvmc.jit import kernel
 from quadvmc.params import RobotParams
@@ -45,17 +51,26 @@ class PositionParams:
         foot_frame: "planned" or "measured-attitude" (see :class:`PlannedTrot`);
             "measured-attitude" needs the body state, so the estimator runs.
         weight_feedforward: Stance legs carry their weight share by feedforward.
+        acceleration_feedforward: Share s >= 0 of the robot's mass m whose planned
+            fore-aft acceleration a_x (:meth:`TrotGait.body_acceleration`) the planned
+            stance legs push by feedforward, s m a_x / n each; 0 turns it off. The
+            default 0.6 is inside the range 0.5 ... 0.8 over which the robustness
+            cases of ``docs/controllers.md`` walk; 1 (the whole mass) was worse.
         swing_to_ground: The swing ends where the foot meets the ground.
     """
 
     foot_frame: str = "planned"
     weight_feedforward: bool = True
+    acceleration_feedforward: float = 0.6
     swing_to_ground: bool = True
 
     def __post_init__(self) -> None:
         for name in ("weight_feedforward", "swing_to_ground"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(name, getattr(self, name), "expected true or false")
+        s = self.acceleration_feedforward
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0.0 <= s < math.inf:
+            raise ParameterError("acceleration_feedforward", s, "expected a number >= 0")
         if self.foot_frame not in FOOT_FRAMES:
             raise ParameterError("foot_frame", self.foot_frame, f"expected one of {FOOT_FRAMES}")
 
@@ -73,7 +88,8 @@ def position_tick(
         g, table, hips: The gait's kernel parameters (:class:`TrotGait`).
         masks: (2, 4) bool planned stance in even / odd half cycles.
         legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
-        params: (weight [N], weight feedforward 1/0, swing to ground 1/0, sag limit [m]).
+        params: (weight [N], weight feedforward 1/0, swing to ground 1/0, sag limit [m],
+            accelerated mass s m [kg] of the acceleration feedforward, 0 for none).
         q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
         prev: (has previous set-points 1/0, their time [s]).
         q: Measured joint angles (4, 3) [rad].
@@ -92,18 +108,22 @@ def position_tick(
     q_des = cmd[0]
     legs_ik_or_hold(legs, p_h, q_prev, q_des)
     set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
-    if params[1] == 0.0:
+    if params[1] == 0.0 and params[4] == 0.0:
         cmd[2, :, :] = 0.0
         return
     n = 0
     for i in range(4):
         n += 1 if stance[i] else 0
-    # the ground pushes each stance foot up with its share of the weight
-    stance_force_torques_into(legs, q, stance, 0.0, 0.0, params[0] / n, cmd[2])
+    # the ground pushes each stance foot up with its share of the weight and forward
+    # with its share of the planned body acceleration's force
+    f_up = params[0] / n if params[1] != 0.0 else 0.0
+    f_x = params[4] * trot_body(g, table, t)[2] / n if params[4] != 0.0 else 0.0
+    stance_force_torques_into(legs, q, stance, f_x, 0.0, f_up, cmd[2])
 
 
 class PositionController:
-    """Tracks the planned trot with the joint servos (default gains, no feedforward)."""
+    """Tracks the planned trot with the joint servos (default gains, the feedforward
+    of :class:`PositionParams`)."""
 
     log_channels: tuple[str, ...] = ()
 
@@ -115,6 +135,7 @@ class PositionController:
         self.gait = TrotGait(gait, robot)
         self.trot = PlannedTrot(robot, self.gait, params.foot_frame, params.swing_to_ground)
         self.weight = robot.total_mass * cfg.estimator.gravity
+        self._acc_mass = float(params.acceleration_feedforward) * robot.total_mass
         self.state = StateSource(robot, cfg.state_source, cfg.estimator)
         self._window = cfg.estimator.stance_window
         self._zero = np.zeros((4, 3))
@@ -126,6 +147,7 @@ class PositionController:
                 1.0 if params.weight_feedforward else 0.0,
                 1.0 if params.swing_to_ground else 0.0,
                 SAG_LIMIT,
+                self._acc_mass,
             ),
             dtype=float,
         )
@@ -159,13 +181,15 @@ class PositionController:
             still = self.trot.trusted_stance(t, self.gait.in_stance(t), self._window)
             rpy = self.state.update(obs, still).rpy
         q_des, qd_des = self.trot.set_points(t, obs.q, rpy)
-        if not self.params.weight_feedforward:
+        if not self.params.weight_feedforward and self._acc_mass == 0.0:
             return JointCommand(q_des, qd_des, self._zero)
         stance = self.gait.in_stance(t)
-        f_up = self.weight / int(stance.sum())
+        n = int(stance.sum())
+        f_up = self.weight / n if self.params.weight_feedforward else 0.0
+        f_x = self._acc_mass * self.gait.body_acceleration(t) / n if self._acc_mass else 0.0
         tau = np.empty((4, 3))
-        # the ground pushes each stance foot up with f_up
-        stance_force_torques_into(self.trot.kernel_legs, obs.q, stance, 0.0, 0.0, f_up, tau)
+        # the ground pushes each stance foot up with f_up and forward with f_x
+        stance_force_torques_into(self.trot.kernel_legs, obs.q, stance, f_x, 0.0, f_up, tau)
         return JointCommand(q_des, qd_des, tau)
 
     def log_values(self) -> list[float]:
