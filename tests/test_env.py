@@ -90,6 +90,21 @@ def test_log_state_is_mujocos_state_and_contacts(robot: RobotParams) -> None:
         assert sim.contacts().tolist() == [c == 1.0 for c in touching]
 
 
+def test_the_truths_precomputed_rpy_is_that_of_its_R(robot: RobotParams) -> None:
+    from quadvmc.interface import rpy_from_matrix
+
+    sim = MujocoSim(robot)
+    q0, z0 = stance(robot)
+    sim.reset(q0, z0 + 0.05)  # dropped from 5 cm: it tips and bounces a little
+    sim.set_external_force(np.array([30.0, 60.0, 0.0]))
+    for _ in range(50):
+        sim.step(5)
+        truth = sim.observe().truth
+        assert truth is not None and truth.rpy_of_R is not None
+        assert truth.rpy == rpy_from_matrix(truth.R)
+    assert abs(truth.rpy[0]) > 1e-4  # it did tilt
+
+
 def test_no_contacts_when_lifted(robot: RobotParams) -> None:
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)

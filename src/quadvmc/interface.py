@@ -13,7 +13,7 @@ logs (``log_channels`` and ``log_values``) and of its run statistics
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -30,17 +30,21 @@ class BodyState:
         v: Linear velocity (3,) in {w} [m/s].
         R: Orientation R_ws (3, 3).
         omega: Angular velocity (3,) in {s} [rad/s].
+        rpy_of_R: :attr:`rpy` of R where its maker has worked it out already (the
+            simulator's truth), else None; R is then not to be changed.
     """
 
     p: np.ndarray
     v: np.ndarray
     R: np.ndarray
     omega: np.ndarray
+    rpy_of_R: tuple[float, float, float] | None = field(default=None, repr=False, compare=False)
 
     @property
     def rpy(self) -> tuple[float, float, float]:
         """Roll, pitch, yaw [rad] (Z-Y-X Euler angles of R)."""
-        return rpy_from_matrix(self.R)
+        r = self.rpy_of_R
+        return rpy_from_matrix(self.R) if r is None else r
 
 
 @kernel

@@ -152,6 +152,12 @@ class PositionController:
             dtype=float,
         )
         self._masks = np.array(self.gait.stance_masks)
+        g = self.gait
+        self._consts = (
+            g.kernel_params, g.kernel_table, g.kernel_hips, self._masks, self.trot.kernel_legs,
+            self._tick_params,
+        )  # fmt: skip
+        self._prev = np.zeros(2)
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
@@ -162,12 +168,11 @@ class PositionController:
             return self.step_by_parts(obs)
         t = float(obs.t)
         q_prev, t_prev = self.trot.previous
-        g = self.gait
+        prev = self._prev
+        prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
         position_tick(
-            g.kernel_params, g.kernel_table, g.kernel_hips, self._masks, self.trot.kernel_legs,
-            self._tick_params, obs.q if q_prev is None else q_prev,
-            np.array((0.0 if q_prev is None else 1.0, t_prev)), obs.q, t, cmd,
+            *self._consts, obs.q if q_prev is None else q_prev, prev, obs.q, t, cmd
         )  # fmt: skip
         self.trot.record(cmd[0], t)
         return JointCommand(cmd[0], cmd[1], cmd[2])

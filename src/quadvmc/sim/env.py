@@ -13,7 +13,7 @@ import numpy as np
 
 from quadvmc.errors import ParameterError, SimulationError, check_nonnegative
 from quadvmc.estimation import quat_to_matrix_into
-from quadvmc.interface import BodyState, JointCommand, Observation
+from quadvmc.interface import BodyState, JointCommand, Observation, matrix_rpy
 from quadvmc.jit import kernel
 from quadvmc.params import RobotParams
 from quadvmc.sim.mjcf import (
@@ -343,12 +343,14 @@ class MujocoSim:
         """
         # one gather of the readings and the trunk's state, and R; all views of it
         buf = np.empty(self._obs_size)
-        if not observe_into(*self._obs_args, buf):
+        ok, roll, pitch, yaw = observe_into(*self._obs_args, buf)
+        if not ok:
             raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
         quat, gyro, acc, touch = buf[0:4], buf[4:7], buf[7:10], buf[34:38]
         legs = buf[10:34].reshape(2, 4, 3)
         q, qd = legs[0], legs[1]
-        truth = BodyState(buf[38:41], buf[45:48], buf[51:60].reshape(3, 3), buf[48:51])
+        R = buf[51:60].reshape(3, 3)
+        truth = BodyState(buf[38:41], buf[45:48], R, buf[48:51], (roll, pitch, yaw))
         nz = self.noise
         if self._noisy:
             r = self.rng
@@ -536,10 +538,11 @@ def observe_into(
     root_q: int,
     root_v: int,
     out: np.ndarray,
-) -> bool:
+) -> tuple[bool, float, float, float]:
     """Gather the readings ``sensordata[index]``, then the trunk's qpos (7) and qvel (6)
     and its rotation matrix R_ws (9, row-major, from the free joint's quaternion) into
-    out, in that order. Returns False for a zero or non-finite quaternion."""
+    out, in that order. Returns (False, 0, 0, 0) for a zero or non-finite quaternion,
+    else True and R's roll, pitch, yaw [rad] (:func:`~quadvmc.interface.matrix_rpy`)."""
     n = index.shape[0]
     for i in range(n):
         out[i] = sensordata[index[i]]
@@ -547,7 +550,11 @@ def observe_into(
         out[n + i] = qpos[root_q + i]
     for i in range(6):
         out[n + 7 + i] = qvel[root_v + i]
-    return quat_to_matrix_into(out[n + 3 : n + 7], out[n + 13 : n + 22].reshape(3, 3))
+    R = out[n + 13 : n + 22].reshape(3, 3)
+    if not quat_to_matrix_into(out[n + 3 : n + 7], R):
+        return False, 0.0, 0.0, 0.0
+    roll, pitch, yaw = matrix_rpy(R)
+    return True, roll, pitch, yaw
 
 
 @kernel
