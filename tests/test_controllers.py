@@ -316,6 +316,42 @@ def test_position_params_check_the_acceleration_share() -> None:
             PositionParams(acceleration_feedforward=bad)  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize("fused", [True, False])
+def test_paper_vmc_adds_nones_acceleration_feedforward_to_the_wrench(
+    robot: RobotParams, fused: bool
+) -> None:
+    """paper-vmc's torques are the wrench's (acceleration_feedforward 0) plus, on the
+    planned stance legs, -J_v^T (0.6 m a_x / n, 0, 0): the position control it adds to
+    is none's."""
+    from quadvmc.controllers.paper_vmc import PaperVmcParams
+
+    gait = GaitParams()
+    t = gait.stand_time + 5.1  # steady trot, accelerating
+    obs = synthetic_obs(robot, t)
+    cmds = []
+    for share in (0.6, 0.0):
+        cfg = ControllerConfig(
+            settings={"paper-vmc": PaperVmcParams(acceleration_feedforward=share)}
+        )
+        ctrl = make_controller("paper-vmc", robot, gait, cfg)
+        ctrl.reset(np.array([0.0, 0.0, gait.nominal_com_height(robot)]))
+        step = ctrl.step if fused else ctrl.step_by_parts  # type: ignore[attr-defined]
+        cmds.append(step(obs))
+    a_x = ctrl.gait.body_acceleration(t)  # type: ignore[attr-defined]
+    assert a_x > 1.0
+    stance = ctrl.gait.in_stance(t)  # type: ignore[attr-defined]
+    extra = cmds[0].tau_ff - cmds[1].tau_ff
+    assert np.all(extra[~stance] == 0.0)
+    q = nominal_q(robot)
+    m = robot.total_mass
+    for i in np.nonzero(stance)[0]:
+        _, J_v = LegKinematics(robot, LEG_NAMES[i]).foot_position_and_jacobian(q[i])
+        f_env = np.linalg.solve(J_v.T, extra[i])
+        assert f_env == pytest.approx([-0.6 * m * a_x / 2, 0.0, 0.0], abs=1e-9)
+    with pytest.raises(ParameterError):
+        PaperVmcParams(acceleration_feedforward=-1.0)
+
+
 def test_swing_to_ground_lowers_the_swing_by_the_measured_sag(robot: RobotParams) -> None:
     """The stance legs read 10 mm shorter than planned (the body sags): the swing
     feet's targets come 10 mm up, so the swing ends where the foot meets the ground."""

@@ -204,6 +204,7 @@ def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -
         ("none", {"weight_feedforward": False}),
         ("paper-vmc", {}),
         ("paper-vmc", {"force_feet": "planned", "desired_speed": "planned"}),
+        ("paper-vmc", {"acceleration_feedforward": 0.0}),
         ("balance", {}),
         ("balance", {"use_qp": False, "use_compliant_stance": False, "use_foot_placement": False}),
         ("balance", {"use_contact_events": False, "use_drift_correction": False}),

@@ -177,6 +177,37 @@ def foot_force_torques(
 
 
 @kernel
+def add_acceleration_feedforward(
+    legs: np.ndarray, q: np.ndarray, feet: np.ndarray, force: float, tau: np.ndarray
+) -> None:
+    """Add to tau (4, 3) [N m] each of the n ``feet``' (4,) bool share of a fore-aft
+    force [N] on the body, in {s}: tau_i += -J_v,i^T (force / n, 0, 0) (eq. 23)."""
+    n = 0
+    for i in range(4):
+        n += 1 if feet[i] else 0
+    if n == 0:
+        return
+    fx = force / n
+    for i in range(4):
+        if feet[i]:
+            jac = leg_pj(legs[i], q[i, 0], q[i, 1], q[i, 2])[3:]
+            t0, t1, t2 = foot_force_torques(jac, fx, 0.0, 0.0)
+            tau[i, 0] += t0
+            tau[i, 1] += t1
+            tau[i, 2] += t2
+
+
+def check_share(name: str, value: object) -> None:
+    """A share of the robot's mass: a real number >= 0 (not a bool), else ParameterError."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float))
+        or not 0.0 <= value < math.inf
+    ):
+        raise ParameterError(name, value, "expected a number >= 0")
+
+
+@kernel
 def swing_to_ground_into(
     p_h: np.ndarray, stance: np.ndarray, legs: np.ndarray, q: np.ndarray, limit: float
 ) -> None:

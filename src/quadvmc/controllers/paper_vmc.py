@@ -12,6 +12,12 @@ share is realised as feedforward joint torques through its Jacobian transpose
 * ``force_feet``: "contact" (default) shares the wrench over the feet that are on
   the ground by the foot sensors (and planned in stance, or late in their swing);
   "planned" over the feet the clock plans in stance, 0.1.0's choice.
+* ``acceleration_feedforward``: the position control it adds to is ``none``'s: the
+  planned stance legs also push the share of the force behind the plan's fore-aft
+  acceleration (:class:`~quadvmc.controllers.position.PositionParams`, the same
+  default 0.6); 0 gives 0.1.0's set-points (no feedforward beside the wrench).
+  ``none``'s weight feedforward is not added: the wrench's height spring carries the
+  body (with both it fell in 3 of 5 seeded trots).
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ from quadvmc.controllers.common import (
     ContactParams,
     PlannedTrot,
     StateSource,
+    add_acceleration_feedforward,
+    check_share,
     contact_update_into,
     foot_force_torques,
     legs_ik_or_hold,
@@ -294,7 +302,8 @@ def paper_vmc_tick(
         g, table, hips: The gait's kernel parameters (:class:`TrotGait`).
         masks: (2, 4) bool planned stance in even / odd half cycles.
         legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
-        params: (TICK_PARAM_SIZE,) settings.
+        params: (TICK_PARAM_SIZE,) settings (the last: the accelerated mass s m [kg] of
+            ``acceleration_feedforward``, 0 for none).
         gains: The virtual spring-damper's gains (:func:`vmc_wrench`).
         contact: (4,) contact state, updated (:func:`contact_update_into`).
         est_state, est_params: The estimator's state (updated) and settings.
@@ -350,6 +359,8 @@ def paper_vmc_tick(
     F[0], F[1], F[2] = cy * m0 - sy * m1, sy * m0 + cy * m1, m2
     F[3], F[4], F[5] = cy * f0 - sy * f1, sy * f0 + cy * f1, f2
     vmc_leg_torques_into(F, R, legs, q, stance, cmd[2])
+    if params[9] != 0.0:  # none's acceleration feedforward on the planned stance legs
+        add_acceleration_feedforward(legs, q, planned, params[9] * body[2], cmd[2])
     n = 0
     for i in range(4):
         misc[15 + i] = 1.0 if stance[i] else 0.0
@@ -370,6 +381,7 @@ class PaperVmcParams:
         force_feet: "contact" or "planned".
         foot_frame: "planned" or "measured-attitude" (see :class:`PlannedTrot`).
         contact: Foot-sensor contact thresholds.
+        acceleration_feedforward: ``none``'s option of that name (module docstring).
     """
 
     gains: VmcGains = field(default_factory=VmcGains)
@@ -377,8 +389,10 @@ class PaperVmcParams:
     force_feet: str = "contact"
     foot_frame: str = "planned"
     contact: ContactParams = field(default_factory=ContactParams)
+    acceleration_feedforward: float = 0.6
 
     def __post_init__(self) -> None:
+        check_share("acceleration_feedforward", self.acceleration_feedforward)
         for name, allowed in (
             ("desired_speed", DESIRED_SPEEDS),
             ("force_feet", FORCE_FEET),
@@ -418,7 +432,8 @@ class PaperVmcController:
             (
                 c.on_force, c.off_force, LATE_SWING, lo, hi, gait.cycle_time, self.z_des,
                 1.0 if params.force_feet == "planned" else 0.0,
-                1.0 if params.desired_speed == "planned" else 0.0, 0.0,
+                1.0 if params.desired_speed == "planned" else 0.0,
+                params.acceleration_feedforward * robot.total_mass,
             ),
             dtype=float,
         )  # fmt: skip
@@ -509,6 +524,11 @@ class PaperVmcController:
         self.last_wrench = F
         tau = np.empty((4, 3))
         vmc_leg_torques_into(F, R, self.trot.kernel_legs, obs.q, stance, tau)
+        s_m = self._tick_params[9]
+        if s_m != 0.0:  # none's acceleration feedforward
+            add_acceleration_feedforward(
+                self.trot.kernel_legs, obs.q, planned, s_m * self.gait.body_acceleration(t), tau
+            )
         self._ticks += 1
         self._force_ticks += int(stance.sum())
         return JointCommand(q_des, qd_des, tau)

@@ -19,7 +19,6 @@ All read only the joint encoders and the plan; no IMU, no estimator.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +29,7 @@ from quadvmc.controllers.common import (
     SAG_LIMIT,
     PlannedTrot,
     StateSource,
+    check_share,
     legs_ik_or_hold,
     set_point_rates_into,
     stance_force_torques_into,
@@ -68,9 +68,7 @@ class PositionParams:
         for name in ("weight_feedforward", "swing_to_ground"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(name, getattr(self, name), "expected true or false")
-        s = self.acceleration_feedforward
-        if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0.0 <= s < math.inf:
-            raise ParameterError("acceleration_feedforward", s, "expected a number >= 0")
+        check_share("acceleration_feedforward", self.acceleration_feedforward)
         if self.foot_frame not in FOOT_FRAMES:
             raise ParameterError("foot_frame", self.foot_frame, f"expected one of {FOOT_FRAMES}")
 
