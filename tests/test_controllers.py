@@ -378,6 +378,10 @@ def test_swing_to_ground_lowers_the_swing_by_the_measured_sag(robot: RobotParams
 
 
 def paper_vmc(robot: RobotParams, gait: GaitParams, **params: object) -> PaperVmcController:
+    """paper-vmc on the ground truth, by default without none's acceleration
+    feedforward, so that its torques are the wrench's alone (that feedforward has its
+    own test)."""
+    params.setdefault("acceleration_feedforward", 0.0)
     cfg = ControllerConfig(
         name="paper-vmc",
         state_source="ground-truth",

@@ -64,13 +64,18 @@ NOISE_SEEDS = (1, 2, 3, 4, 5)
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "none": ("none", {}),
     "paper-vmc": ("paper-vmc", {}),
-    "paper-vmc-planned": ("paper-vmc", {"desired_speed": "planned", "force_feet": "planned"}),
+    "paper-vmc-planned": (
+        "paper-vmc",
+        {"desired_speed": "planned", "force_feet": "planned", "acceleration_feedforward": 0.0},
+    ),
     "balance": ("balance", {}),
 }
 """The controllers ``reproduce`` compares: label -> (registered controller, parameter
 changes). ``paper-vmc`` is the paper's model as we read section 3.3 (the commanded
-walking speed, the feet on the ground); ``paper-vmc-planned`` is 0.1.0's reading
-(the planned instantaneous speed, the feet the clock plans), kept as a variant."""
+walking speed, the feet on the ground, on ``none``'s position control with its
+acceleration feedforward); ``paper-vmc-planned`` is 0.1.0's reading (the planned
+instantaneous speed, the feet the clock plans, no feedforward beside the wrench),
+kept as a variant."""
 
 BASELINE = "none"
 """The variant the others are compared with ("before optimization")."""
