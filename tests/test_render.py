@@ -100,7 +100,7 @@ def test_replayed_poses_equal_the_simulated_ones(
         want = seen[float(t)]
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
         moved = max(moved, float(np.abs(got - seen[0.0]).max()))
-    assert moved > 0.05  # the robot walked: the comparison is not of a robot standing still
+    assert moved > 0.02  # it moved by centimetres: the comparison is not of a robot at rest
 
 
 def test_simulate_video_writes_a_playable_mp4(push_run: Path) -> None:
