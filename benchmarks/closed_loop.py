@@ -118,12 +118,9 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
         k_end = n_ticks
         t_top = clock()
         for k in range(n_ticks):
-            t = sim.time
-            if t >= next_flush:
-                writer.flush()
-                next_flush += 1.0
             c0 = clock()
             if disturbances:
+                t = sim.time
                 for dist in disturbances:
                     dist.apply(sim, t)
             c1 = clock()
@@ -131,7 +128,12 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             if disturbances:
                 for dist in disturbances:
                     obs = dist.observe(obs)
+            else:
+                t = obs.t
             c2 = clock()
+            if t >= next_flush:
+                writer.flush()
+                next_flush += 1.0
             truth = obs.truth
             rpy = truth.rpy
             px, py, pz = truth.p.tolist()

@@ -254,7 +254,16 @@ def _run_body(
     fall_height = sim_p.fall_height
     try:
         for k in range(n_ticks + 1):
-            t = sim.time
+            if disturbances:
+                t = sim.time
+                for dist in disturbances:
+                    dist.apply(sim, t)
+                obs = observe()
+                for dist in disturbances:
+                    obs = dist.observe(obs)
+            else:
+                obs = observe()
+                t = obs.t
             if t >= next_flush:  # [reliability] the log on disk at most 1 s behind
                 if writer is not None and rd is not None:
                     writer.flush()
@@ -265,14 +274,6 @@ def _run_body(
                         rd.set_status("running", t)
                         t_status = now
                 next_flush += 1.0
-            if disturbances:
-                for dist in disturbances:
-                    dist.apply(sim, t)
-                obs = observe()
-                for dist in disturbances:
-                    obs = dist.observe(obs)
-            else:
-                obs = observe()
             truth = obs.truth
             assert truth is not None
             roll, pitch, yaw = truth.rpy

@@ -175,6 +175,7 @@ class MujocoSim:
         self._kp_all = np.full((4, 3), float(self._kp))
         self._kd_all = np.full((4, 3), float(self._kd))
         self._aid_list = np.ascontiguousarray(self._aid, dtype=np.int64)
+        self._servo_args = (self._kp_all, self._kd_all, self._aid_list, self._ctrl_buf, self._ctrl)
         self._log_buf = np.empty(LOG_STATE_SIZE)
         self._log_args = (
             self._qpos, self._qvel, self._root_q, self._root_v,
@@ -252,8 +253,7 @@ class MujocoSim:
         ):
             q_des, qd_des, tau_ff = _joint_array(q_des), _joint_array(qd_des), _joint_array(tau_ff)
         if kp is None and kd is None and self._gains_default:  # the model's gains in force
-            if not servo_ctrl_into(q_des, qd_des, tau_ff, self._kp_all, self._kd_all,
-                                   self._aid_list, self._ctrl_buf, self._ctrl):  # fmt: skip
+            if not servo_ctrl_into(q_des, qd_des, tau_ff, *self._servo_args):
                 self._bad_command(q_des, qd_des, tau_ff, self._kp_all, self._kd_all)
             return
         own_gains = kp is not None or kd is not None
