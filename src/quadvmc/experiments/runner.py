@@ -240,7 +240,7 @@ def _run_body(
     series_rows = RowBuffer(7)  # t, x, y, z, roll, pitch, yaw (the plan from t afterwards)
     writer = CsvLogWriter(rd.file("log.csv"), columns) if rd is not None else None
     interrupted = False
-    next_flush = 1.0  # [s] simulated: log flushed and status updated every second
+    next_flush = 1.0  # [s] simulated: the log flushed (and the status updated) every second
 
     fall_tilt = math.radians(sim_p.fall_tilt_deg)
     fell, fall_time, fall_reason = False, None, None
