@@ -837,21 +837,24 @@ class BalanceController:
         self.planned_prev = np.ones(4, dtype=bool)
         self.lift_due = np.full(4, math.nan)  # NaN: no lift-off due
         self.swing_time = np.full(4, self.T_sw)
-        self.x_cmd = 0.0
-        self._t_prev = 0.0
         self.t_event = np.zeros(4)
         self._lift[:] = 0.0  # lift-off points in {s}
         self._has_anchor[:] = False  # stance anchors in world axes, set at touchdown
         self.q_prev: np.ndarray | None = None
         self._prev[:] = 0.0
 
+    @property
+    def x_cmd(self) -> float:
+        """The forward position [m] the commanded speed has integrated to (the target
+        of the forward position spring)."""
+        return float(self._prev[2])
+
     def reset(self, p0: np.ndarray) -> None:
         self.state.reset(p0)
         self.contacts.reset()
         self.qp.reset()
         self._reset_legs()
-        self.x_cmd = float(p0[0])  # the forward position the commanded speed integrates from
-        self._prev[2] = self.x_cmd
+        self._prev[2] = float(p0[0])  # the forward position the commanded speed integrates from
         self.last_wrench = np.zeros(6)
         self._early = self._late = self._delayed = self._unreachable = 0
         self._bind_kernel_args()
@@ -889,7 +892,6 @@ class BalanceController:
         self._early += early
         self._late += late
         self.state.defer(est.state, self._R, obs.gyro)
-        self.x_cmd = self._prev[2]
         self.last_wrench = wrench = self._wrench.copy()
         f = self._forces(self._loaded, wrench, n_loaded)
         sp = self._speeds
@@ -900,7 +902,6 @@ class BalanceController:
             cmd,
         )  # fmt: skip
         self.q_prev = q_des = cmd[0]
-        self._t_prev = t
         prev = self._prev
         prev[0], prev[1] = 1.0, t
         return JointCommand(q_des, cmd[1], cmd[2], cmd[3], cmd[4])
@@ -958,11 +959,12 @@ class BalanceController:
 
         # 2. desired wrench (heading frame), then world axes
         G = p.gains
-        dt = t - self._t_prev if self.q_prev is not None else 0.0
+        prev = self._prev
+        dt = t - prev[1] if prev[0] != 0.0 else 0.0
         v_cmd = self.gait.commanded_speed(t)
-        self.x_cmd += v_cmd * dt
+        prev[2] += v_cmd * dt
         sp = self._setpoint
-        sp[0], sp[1] = v_cmd, self.x_cmd
+        sp[0], sp[1] = v_cmd, prev[2]
         n_loaded = int(np.count_nonzero(loaded_a))
         roll, pitch, _ = state.rpy
         yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
@@ -1032,8 +1034,7 @@ class BalanceController:
             kd,
         )
         self.q_prev = q_des
-        self._t_prev = t
-        self._prev[0], self._prev[1], self._prev[2] = 1.0, t, self.x_cmd
+        prev[0], prev[1] = 1.0, t
         return JointCommand(q_des, qd_des, tau, kp, kd)
 
     def log_values(self) -> list[float]:
