@@ -373,9 +373,7 @@ class ForceDistributionQP:
             hi = p.fz_max if fz_max is None else fz_max
             bounds = self._bounds_for(n, lo, hi)
         l_, u_ = bounds
-        qp = self._solvers.get(n)
-        if qp is None:
-            qp = self._solver(n)
+        qp = self._solver(n)
         ok = True
         if not self._ready[n]:
             setup = qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))
