@@ -110,7 +110,6 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     model, data = sim.model, sim.data
     clock = time.perf_counter
     fall_tilt = math.radians(sim_p.fall_tilt_deg)
-    flat = sim.flat_ground
     check_args = sim.check_arguments
     next_flush = 1.0
     with tempfile.TemporaryDirectory() as tmp:
@@ -143,11 +142,11 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             cmd = ctrl.step(obs)
             c4 = clock()
             if k % log_every == 0:
-                r = log_row(sim, ctrl, plan, rpy, plan.body_position(t), z0)
+                r = log_row(sim, ctrl, plan, rpy, z0)
                 log_rows.append(r)
                 writer.write(r)
             c5 = clock()
-            height = pz if flat else pz - sim.ground_height(px, py)
+            height = pz - sim.ground_height(px, py)
             stop = height < sim_p.fall_height or abs(rpy[0]) > fall_tilt or abs(rpy[1]) > fall_tilt
             if stop:
                 k_end = k

@@ -250,7 +250,6 @@ def _run_body(
     # [speed] the loop's per-tick lookups, bound once
     observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
     series = series_rows.append
-    flat = sim.flat_ground
     fall_height = sim_p.fall_height
     try:
         for k in range(n_ticks + 1):
@@ -281,11 +280,11 @@ def _run_body(
             series((t, px, py, pz, roll, pitch, yaw))
             cmd = step_ctrl(obs)
             if k % log_every == 0:
-                row = log_row(sim, ctrl, plan, (roll, pitch, yaw), plan.body_position(t), z0)
+                row = log_row(sim, ctrl, plan, (roll, pitch, yaw), z0)
                 log_rows.append(row)
                 if writer is not None:
                     writer.write(row)
-            height = pz if flat else pz - sim.ground_height(px, py)
+            height = pz - sim.ground_height(px, py)
             if height < fall_height:
                 fell, fall_time = True, t
                 fall_reason = f"trunk height {height:.4f} m below {sim_p.fall_height:.4f} m"
@@ -419,14 +418,14 @@ def log_row(
     ctrl: Controller,
     plan: TrotGait,
     rpy: tuple[float, float, float],
-    x_plan: float,
     z_plan: float,
 ) -> list[float]:
     """One row of a run's log (:func:`quadvmc.logs.log_columns`): the simulator's state
-    now (:meth:`MujocoSim.log_state`), the truth's roll, pitch, yaw [rad], the plan at
-    x_plan, z_plan [m], the push, and the controller's channels."""
+    now (:meth:`MujocoSim.log_state`), the truth's roll, pitch, yaw [rad], the plan
+    (its x now, z_plan [m]), the push, and the controller's channels."""
     s = sim.log_state()
     t = sim.time
+    x_plan = plan.body_position(t)
     return [
         t,
         *s[0:7],

@@ -266,11 +266,8 @@ class MujocoSim:
             q_des, qd_des, tau_ff, kp, kd, self._aid_list, self._ctrl_buf, self._ctrl,
             self._biasprm,
         )  # fmt: skip
-        if status == 1:  # negative or non-finite gains are refused (NaN fails >= 0)
-            raise ParameterError(
-                "command.kp/kd", (kp.reshape(-1).tolist(), kd.reshape(-1).tolist()),
-                "expected >= 0",
-            )  # fmt: skip
+        if status == 1:
+            raise _bad_gains(kp, kd)
         self._gains_default = not own_gains
         if status == 2:
             self._bad_command(q_des, qd_des, tau_ff, kp, kd)
@@ -289,10 +286,7 @@ class MujocoSim:
         kp_a, kd_a = _joint_array(kp), _joint_array(kd)
         # negative or non-finite gains are refused (NaN fails >= 0)
         if not gains_into(kp_a, kd_a, self._aid_list, self._biasprm):
-            raise ParameterError(
-                "command.kp/kd", (kp_a.reshape(-1).tolist(), kd_a.reshape(-1).tolist()),
-                "expected >= 0",
-            )  # fmt: skip
+            raise _bad_gains(kp_a, kd_a)
 
     def servo_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """The servo gains (kp, kd) in force now, (4, 3) each."""
@@ -396,11 +390,6 @@ class MujocoSim:
         log_state_into(*self._log_args, self.data.contact.geom, out)
         return out.tolist()
 
-    @property
-    def flat_ground(self) -> bool:
-        """Whether the ground is the flat floor at height 0 (no terrain)."""
-        return self._terrain is None
-
     def ground_height(self, x: float, y: float) -> float:
         """Height [m] of the ground at (x, y) [m] in {w}: 0 on the flat floor."""
         if self._terrain is None:
@@ -421,6 +410,13 @@ class MujocoSim:
             np.array(d.qvel[self._dadr]),
             np.array(d.actuator_force[self._aid]),
         )
+
+
+def _bad_gains(kp: np.ndarray, kd: np.ndarray) -> ParameterError:
+    """The error for servo gains (4, 3) refused: negative or not finite (NaN fails >= 0)."""
+    return ParameterError(
+        "command.kp/kd", (kp.reshape(-1).tolist(), kd.reshape(-1).tolist()), "expected >= 0"
+    )
 
 
 _JOINTS = (4, 3)
