@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from quadvmc.errors import ParameterError, SimulationError
-from quadvmc.interface import JointCommand
+from quadvmc.interface import READINGS_LAYOUT, JointCommand
 from quadvmc.params import RobotParams
 from quadvmc.quadruped import Quadruped
 from quadvmc.sim.env import MujocoSim, SensorNoise
@@ -178,6 +178,24 @@ def test_ideal_sensors_read_the_truth(robot: RobotParams) -> None:
 
 
 NOISE = SensorNoise(gyro=0.02, acc=0.1, orientation=0.01, joint_pos=0.002, joint_vel=0.05)
+
+
+def test_the_observation_s_fields_are_its_readings(robot: RobotParams) -> None:
+    q0, z0 = stance(robot)
+    obs = []
+    for noise in (None, NOISE):
+        sim = MujocoSim(robot, noise=noise, seed=3)
+        sim.reset(q0, z0)
+        sim.step(50)
+        obs.append(sim.observe())
+    for o in obs:
+        r = o.readings.copy()
+        for name, start, stop, _ in READINGS_LAYOUT:
+            np.testing.assert_array_equal(getattr(o, name).reshape(-1), r[start:stop])
+    # the noise is in the readings themselves
+    diff = obs[1].readings - obs[0].readings
+    assert np.all(diff[4:34] != 0.0)
+    assert np.abs(diff[10:22]).max() < 5 * NOISE.joint_pos
 
 
 def test_noisy_sensors_are_seeded_and_have_the_configured_spread(robot: RobotParams) -> None:

@@ -69,7 +69,61 @@ def rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
     return matrix_rpy(R)
 
 
-@dataclass
+READINGS_SIZE = 38
+"""Length of :attr:`Observation.readings`."""
+
+READINGS_LAYOUT: tuple[tuple[str, int, int, tuple[int, ...]], ...] = (
+    ("quat", 0, 4, (4,)),
+    ("gyro", 4, 7, (3,)),
+    ("acc", 7, 10, (3,)),
+    ("q", 10, 22, (4, 3)),
+    ("qd", 22, 34, (4, 3)),
+    ("foot_force", 34, 38, (4,)),
+)
+"""Where each reading lies in :attr:`Observation.readings`: (field, start, stop, shape);
+q and qd row by row (legs in LEG_NAMES order)."""
+
+_AT = {name: (start, stop, shape) for name, start, stop, shape in READINGS_LAYOUT}
+_READING_NAMES = tuple(_AT)
+
+
+@kernel
+def split_readings(
+    readings: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The views (quat, gyro, acc, q (4, 3), qd (4, 3), foot_force) of an observation's
+    readings (:data:`READINGS_LAYOUT`), for compiled ticks that take them in one array."""
+    legs = readings[10:34].reshape(2, 4, 3)  # q, qd: one reshape
+    return readings[0:4], readings[4:7], readings[7:10], legs[0], legs[1], readings[34:38]
+
+
+class _Reading:
+    """A field of :class:`Observation`: given, or a view of its readings made when
+    first read."""
+
+    def __init__(self, start: int, stop: int, shape: tuple[int, ...]) -> None:
+        self.start, self.stop, self.shape = start, stop, shape
+        self.slot = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = "_" + name
+
+    def __get__(self, obs: Observation | None, owner: type | None = None) -> np.ndarray:
+        if obs is None:  # pragma: no cover - the class attribute itself
+            return self  # type: ignore[return-value]
+        v = getattr(obs, self.slot)
+        if v is None:
+            v = obs._readings[self.start : self.stop]  # type: ignore[index]
+            if len(self.shape) > 1:
+                v = v.reshape(self.shape)
+            setattr(obs, self.slot, v)
+        return v
+
+    def __set__(self, obs: Observation, value: np.ndarray) -> None:
+        obs._own_fields()
+        setattr(obs, self.slot, value)
+
+
 class Observation:
     """What the controller sees at one control tick: the robot's own sensors.
 
@@ -82,16 +136,97 @@ class Observation:
         qd: Joint velocities (4, 3) [rad/s].
         foot_force: Normal force (4,) [N] of each foot's contact sensor (0 in the air).
         truth: Optional ground-truth body state (simulation only).
+        readings: The six readings in one float64 array (:data:`READINGS_SIZE`,), laid
+            out as :data:`READINGS_LAYOUT`, for compiled code that takes them in one
+            argument (:func:`split_readings`).
+
+    The simulator makes an observation from one array of readings
+    (:meth:`from_readings`): its fields are views of that array, made when first read
+    (a compiled tick reads ``readings`` only). One made from fields builds
+    ``readings`` from them each time it is asked. Setting a field replaces it, and
+    ``readings`` then follows the fields.
     """
 
-    t: float
-    quat: np.ndarray
-    gyro: np.ndarray
-    acc: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    foot_force: np.ndarray
-    truth: BodyState | None = None
+    __slots__ = ("t", "truth", "_readings", "_quat", "_gyro", "_acc", "_q", "_qd", "_foot_force")
+
+    quat = _Reading(*_AT["quat"])
+    gyro = _Reading(*_AT["gyro"])
+    acc = _Reading(*_AT["acc"])
+    q = _Reading(*_AT["q"])
+    qd = _Reading(*_AT["qd"])
+    foot_force = _Reading(*_AT["foot_force"])
+
+    def __init__(
+        self,
+        t: float,
+        quat: np.ndarray,
+        gyro: np.ndarray,
+        acc: np.ndarray,
+        q: np.ndarray,
+        qd: np.ndarray,
+        foot_force: np.ndarray,
+        truth: BodyState | None = None,
+    ) -> None:
+        self.t = t
+        self.truth = truth
+        self._readings: np.ndarray | None = None
+        # each field: given, or None until made from the readings
+        self._quat: np.ndarray | None = quat
+        self._gyro: np.ndarray | None = gyro
+        self._acc: np.ndarray | None = acc
+        self._q: np.ndarray | None = q
+        self._qd: np.ndarray | None = qd
+        self._foot_force: np.ndarray | None = foot_force
+
+    @classmethod
+    def from_readings(
+        cls, t: float, readings: np.ndarray, truth: BodyState | None = None
+    ) -> Observation:
+        """An observation of ``readings`` (float64 (:data:`READINGS_SIZE`,), laid out as
+        :data:`READINGS_LAYOUT`; kept, not copied, so not to be changed afterwards)."""
+        obs = cls.__new__(cls)
+        obs.t, obs.truth, obs._readings = t, truth, readings
+        obs._quat = obs._gyro = obs._acc = obs._q = obs._qd = obs._foot_force = None
+        return obs
+
+    @property
+    def readings(self) -> np.ndarray:
+        r = self._readings
+        if r is None:  # made from fields, or a field was set: gathered from them
+            r = np.concatenate(
+                [
+                    np.asarray(getattr(self, name), dtype=float).reshape(-1)
+                    for name in _READING_NAMES
+                ]
+            )
+            if r.shape != (READINGS_SIZE,):
+                raise ValueError(
+                    f"observation readings: {r.shape[0]} values, expected {READINGS_SIZE}"
+                )
+        return r
+
+    def _own_fields(self) -> None:
+        """Before a field is set: every field made, and the readings array let go."""
+        if self._readings is not None:
+            for name in _READING_NAMES:
+                getattr(self, name)
+            self._readings = None
+
+    def replace(self, **changes: Any) -> Observation:
+        """A copy with some attributes changed (as :func:`dataclasses.replace`); the
+        arrays are shared, not copied."""
+        new = Observation.__new__(Observation)
+        for name in self.__slots__:
+            setattr(new, name, getattr(self, name))
+        for name, value in changes.items():
+            if name not in ("t", "truth") and name not in _AT:
+                raise TypeError(f"Observation has no field {name!r}")
+            setattr(new, name, value)
+        return new
+
+    def __repr__(self) -> str:
+        fields = ", ".join(f"{name}={getattr(self, name)!r}" for name in ("t", *_READING_NAMES))
+        return f"Observation({fields}, truth={self.truth!r})"
 
 
 @dataclass

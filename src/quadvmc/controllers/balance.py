@@ -45,7 +45,7 @@ from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift, trot_body, trot_half
-from quadvmc.interface import JointCommand, Observation, heading, matrix_rpy
+from quadvmc.interface import JointCommand, Observation, heading, matrix_rpy, split_readings
 from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.params import LEG_NAMES, RobotParams
@@ -629,9 +629,7 @@ def balance_tick(
     still: np.ndarray, est_state: np.ndarray, est_params: np.ndarray, est_legs: np.ndarray,
     R: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
     inertia: np.ndarray, two_foot_lateral_scale: float, use_drift_correction: bool,
-    use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, foot_force: np.ndarray,
-    q: np.ndarray, quat: np.ndarray, gyro: np.ndarray, acc: np.ndarray, qd: np.ndarray,
-    t: float,
+    use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, readings: np.ndarray, t: float,
 ) -> tuple[int, int, int, int, int, float, float, float, float, float]:  # fmt: skip
     """Steps 1-3 of :meth:`BalanceController.step_by_parts` up to the force QP, in one
     call and in its order: the contact state (:func:`contact_update_into`), the feet
@@ -654,7 +652,7 @@ def balance_tick(
             the commanded speed integrates), updated.
         G ... wrench: As :func:`body_wrench` (setpoint's v_cmd and x_cmd written here).
         two_foot_lateral_scale: The lateral terms' share on fewer than three loaded feet.
-        foot_force, q, quat, gyro, acc, qd, t: The observation.
+        readings, t: The observation (:attr:`Observation.readings`) and its time [s].
 
     Returns:
         (status: 0, or -1 for a zero or non-finite quaternion with nothing changed;
@@ -662,6 +660,7 @@ def balance_tick(
         [rad], forward and lateral speed [m/s], the lateral speed command [m/s], the
         time since the last tick [s] (0 on the first)).
     """
+    quat, gyro, acc, q, qd, foot_force = split_readings(readings)
     if not quat_to_matrix_into(quat, R):
         return -1, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0
     contact_update_into(contact, foot_force, thresholds[0], thresholds[1])
@@ -882,16 +881,17 @@ class BalanceController:
         if not self.fused:
             return self.step_by_parts(obs)
         t = float(obs.t)
+        readings = obs.readings
         est = self.state.estimator
         status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt = balance_tick(
-            *self._tick_args, obs.foot_force, obs.q, obs.quat, obs.gyro, obs.acc, obs.qd, t
+            *self._tick_args, readings, t
         )
         if status < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
         self._delayed += delayed
         self._early += early
         self._late += late
-        self.state.defer(est.state, self._R, obs.gyro)
+        self.state.defer(est.state, self._R, readings[4:7])  # the gyro
         self.last_wrench = wrench = self._wrench.copy()
         f = self._forces(self._loaded, wrench, n_loaded)
         sp = self._speeds

@@ -47,7 +47,7 @@ from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
-from quadvmc.interface import JointCommand, Observation, heading
+from quadvmc.interface import JointCommand, Observation, heading, split_readings
 from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics, leg_pj
 from quadvmc.params import RobotParams
@@ -290,8 +290,7 @@ trusted stance window (low, high), cycle time [s], desired height [m], force fee
 def paper_vmc_tick(
     g: np.ndarray, table: np.ndarray, hips: np.ndarray, masks: np.ndarray, legs: np.ndarray,
     params: np.ndarray, gains: np.ndarray, contact: np.ndarray, est_state: np.ndarray,
-    est_params: np.ndarray, q_prev: np.ndarray, prev: np.ndarray, quat: np.ndarray,
-    gyro: np.ndarray, acc: np.ndarray, q: np.ndarray, qd: np.ndarray, foot_force: np.ndarray,
+    est_params: np.ndarray, q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray,
     t: float, cmd: np.ndarray, misc: np.ndarray,
 ) -> int:  # fmt: skip
     """One ``paper-vmc`` tick in one call: the same kernels, in the order of
@@ -309,7 +308,7 @@ def paper_vmc_tick(
         est_state, est_params: The estimator's state (updated) and settings.
         q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
         prev: (has previous set-points 1/0, their time [s]), updated to (1, t).
-        quat, gyro, acc, q, qd, foot_force, t: The observation.
+        readings, t: The observation (:attr:`Observation.readings`) and its time [s].
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
         misc: (25,) out: the wrench F (6,) in {w}, R_ws (9,), the force feet (4,) 1/0,
             the estimated CoM position (3,) [m] and velocity (3,) [m/s].
@@ -318,6 +317,7 @@ def paper_vmc_tick(
         The number of feet carrying the wrench, or -1 (nothing changed) for a zero or
         non-finite IMU quaternion.
     """
+    quat, gyro, acc, q, qd, foot_force = split_readings(readings)
     R = misc[6:15].reshape(3, 3)
     if not quat_to_matrix_into(quat, R):
         return -1
@@ -482,8 +482,8 @@ class PaperVmcController:
         cmd = np.empty((3, 4, 3))
         misc = np.empty(25)
         n = paper_vmc_tick(
-            *self._tick_args, obs.q if q_prev is None else q_prev, prev, obs.quat, obs.gyro,
-            obs.acc, obs.q, obs.qd, obs.foot_force, t, cmd, misc,
+            *self._tick_args, obs.q if q_prev is None else q_prev, prev, obs.readings, t, cmd,
+            misc,
         )  # fmt: skip
         if n < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)

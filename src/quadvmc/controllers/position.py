@@ -38,7 +38,7 @@ from quadvmc.controllers.common import (
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
-from quadvmc.interface import JointCommand, Observation
+from quadvmc.interface import JointCommand, Observation, split_readings
 from quadvmc.jit import kernel
 from quadvmc.params import RobotParams
 
@@ -76,7 +76,7 @@ class PositionParams:
 @kernel
 def position_tick(
     g: np.ndarray, table: np.ndarray, hips: np.ndarray, masks: np.ndarray, legs: np.ndarray,
-    params: np.ndarray, q_prev: np.ndarray, prev: np.ndarray, q: np.ndarray, t: float,
+    params: np.ndarray, q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray, t: float,
     cmd: np.ndarray,
 ) -> None:  # fmt: skip
     """One ``none`` tick (foot frame "planned") in one call: the same kernels, in the
@@ -90,10 +90,12 @@ def position_tick(
             accelerated mass s m [kg] of the acceleration feedforward, 0 for none).
         q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
         prev: (has previous set-points 1/0, their time [s]).
-        q: Measured joint angles (4, 3) [rad].
+        readings: The observation's readings (:attr:`Observation.readings`): the
+            measured joint angles.
         t: Time [s].
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
     """
+    q = split_readings(readings)[3]
     k, _ = trot_half(g, t)
     stance = np.ones(4, dtype=np.bool_)
     if k >= 0:
@@ -170,7 +172,7 @@ class PositionController:
         prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
         position_tick(
-            *self._consts, obs.q if q_prev is None else q_prev, prev, obs.q, t, cmd
+            *self._consts, obs.q if q_prev is None else q_prev, prev, obs.readings, t, cmd
         )  # fmt: skip
         self.trot.record(cmd[0], t)
         return JointCommand(cmd[0], cmd[1], cmd[2])

@@ -15,7 +15,6 @@ options (:mod:`quadvmc.sim.ground`), set before the model is built, not hooks.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections import deque
 from typing import Any, Protocol, runtime_checkable
@@ -272,7 +271,7 @@ class SensorLatency:
             return obs
         self._buf.append(obs)
         old = self._buf[0]  # the oldest kept: `ticks` ticks ago once the buffer is full
-        return dataclasses.replace(old, t=obs.t, truth=obs.truth)
+        return old.replace(t=obs.t, truth=obs.truth)
 
     def summary(self, t_end: float) -> dict[str, Any]:
         return {"latency_s": self.latency}

@@ -13,7 +13,13 @@ import numpy as np
 
 from quadvmc.errors import ParameterError, SimulationError, check_nonnegative
 from quadvmc.estimation import quat_to_matrix_into
-from quadvmc.interface import BodyState, JointCommand, Observation, matrix_rpy
+from quadvmc.interface import (
+    READINGS_SIZE,
+    BodyState,
+    JointCommand,
+    Observation,
+    matrix_rpy,
+)
 from quadvmc.jit import kernel
 from quadvmc.params import RobotParams
 from quadvmc.sim.mjcf import (
@@ -169,7 +175,8 @@ class MujocoSim:
                 self._s_touch,
             ]
         ).astype(np.int64)
-        self._obs_size = 38 + 7 + 6 + 9
+        assert len(self._obs_index) == READINGS_SIZE  # READINGS_LAYOUT's order
+        self._obs_size = READINGS_SIZE + 7 + 6 + 9  # readings, qpos, qvel, R
         self._obs_args = (self._sd, self._obs_index, self._qpos, self._qvel, self._root_q,
                           self._root_v)  # fmt: skip
         self._kp_all = np.full((4, 3), float(self._kp))
@@ -335,30 +342,27 @@ class MujocoSim:
         ``time``: a one-step sensor latency, as on a real robot. The ground truth
         is the state now.
         """
-        # one gather of the readings and the trunk's state, and R; all views of it
+        # one gather of the readings (READINGS_LAYOUT) and the trunk's state, and R; the
+        # observation's fields and the truth are views of it
         buf = np.empty(self._obs_size)
         ok, roll, pitch, yaw = observe_into(*self._obs_args, buf)
         if not ok:
             raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
-        quat, gyro, acc, touch = buf[0:4], buf[4:7], buf[7:10], buf[34:38]
-        legs = buf[10:34].reshape(2, 4, 3)
-        q, qd = legs[0], legs[1]
-        R = buf[51:60].reshape(3, 3)
-        truth = BodyState(buf[38:41], buf[45:48], R, buf[48:51], (roll, pitch, yaw))
-        nz = self.noise
-        if self._noisy:
-            r = self.rng
-            gyro = gyro + r.normal(0.0, nz.gyro, 3)
-            acc = acc + r.normal(0.0, nz.acc, 3)
-            q = q + r.normal(0.0, nz.joint_pos, (4, 3))
-            qd = qd + r.normal(0.0, nz.joint_vel, (4, 3))
+        truth = BodyState(buf[38:41], buf[45:48], buf[51:60].reshape(3, 3), buf[48:51],
+                          (roll, pitch, yaw))  # fmt: skip
+        if self._noisy:  # into the fresh readings themselves (the truth lies after them)
+            nz, r = self.noise, self.rng
+            buf[4:7] += r.normal(0.0, nz.gyro, 3)
+            buf[7:10] += r.normal(0.0, nz.acc, 3)
+            buf[10:22] += r.normal(0.0, nz.joint_pos, (4, 3)).reshape(-1)
+            buf[22:34] += r.normal(0.0, nz.joint_vel, (4, 3)).reshape(-1)
             if nz.foot_force > 0:
-                touch = np.maximum(0.0, touch + r.normal(0.0, nz.foot_force, 4))
+                np.maximum(0.0, buf[34:38] + r.normal(0.0, nz.foot_force, 4), out=buf[34:38])
             if nz.orientation > 0:
                 half = r.normal(0.0, nz.orientation, 3) / 2.0
                 dq = np.array((1.0, *half))
-                quat = _quat_mul(quat, dq / np.linalg.norm(dq))
-        return Observation(self.data.time, quat, gyro, acc, q, qd, touch, truth)
+                buf[0:4] = _quat_mul(buf[0:4], dq / np.linalg.norm(dq))
+        return Observation.from_readings(self.data.time, buf[:READINGS_SIZE], truth)
 
     def truth(self) -> BodyState:
         """Ground-truth trunk state from the free joint.

@@ -1,0 +1,92 @@
+"""The shared interface types: an observation's readings array and its fields."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadvmc.interface import (
+    READINGS_LAYOUT,
+    READINGS_SIZE,
+    Observation,
+    split_readings,
+)
+from quadvmc.jit import python_version
+
+
+def fields(rng: np.random.Generator) -> dict[str, np.ndarray]:
+    return {name: rng.normal(size=shape) for name, _, _, shape in READINGS_LAYOUT}
+
+
+def test_the_layout_tiles_the_readings_in_field_order() -> None:
+    stops = [0] + [stop for _, _, stop, _ in READINGS_LAYOUT]
+    starts = [start for _, start, _, _ in READINGS_LAYOUT]
+    assert starts == stops[:-1] and stops[-1] == READINGS_SIZE
+    for _, start, stop, shape in READINGS_LAYOUT:
+        assert stop - start == int(np.prod(shape))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_split_readings_gives_the_layouts_views(compiled: bool, rng: np.random.Generator) -> None:
+    r = rng.normal(size=READINGS_SIZE)
+    split = split_readings if compiled else python_version(split_readings)
+    parts = split(r)
+    assert [n for n, *_ in READINGS_LAYOUT] == ["quat", "gyro", "acc", "q", "qd", "foot_force"]
+    for part, (_, start, stop, shape) in zip(parts, READINGS_LAYOUT, strict=True):
+        assert part.shape == shape
+        np.testing.assert_array_equal(part.reshape(-1), r[start:stop])
+    r[12] = 99.0  # views, not copies
+    assert parts[3][0, 2] == 99.0
+
+
+def test_an_observation_of_fields_gathers_its_readings(rng: np.random.Generator) -> None:
+    f = fields(rng)
+    obs = Observation(0.5, **f)
+    r = obs.readings
+    assert r.shape == (READINGS_SIZE,) and r.dtype == np.float64
+    for name, start, stop, _ in READINGS_LAYOUT:
+        np.testing.assert_array_equal(r[start:stop], f[name].reshape(-1))
+        assert getattr(obs, name) is f[name]
+    obs.q = np.zeros((4, 3))  # readings follow a field that is set
+    np.testing.assert_array_equal(obs.readings[10:22], 0.0)
+
+
+def test_an_observation_of_readings_has_views_of_them(rng: np.random.Generator) -> None:
+    r = rng.normal(size=READINGS_SIZE)
+    truth = object()
+    obs = Observation.from_readings(1.25, r, truth)  # type: ignore[arg-type]
+    assert obs.readings is r and obs.t == 1.25 and obs.truth is truth
+    for name, start, stop, shape in READINGS_LAYOUT:
+        v = getattr(obs, name)
+        assert v.shape == shape and np.shares_memory(v, r)
+        np.testing.assert_array_equal(v.reshape(-1), r[start:stop])
+    # a field set afterwards: it is the observation's own, the others keep their values,
+    # and the readings are gathered from the fields (the array given is left alone)
+    qd = obs.qd.copy()
+    obs.foot_force = np.full(4, 7.0)
+    assert obs.readings is not r
+    np.testing.assert_array_equal(obs.readings[34:38], 7.0)
+    np.testing.assert_array_equal(obs.qd, qd)
+    np.testing.assert_array_equal(r[34:38], r[34:38])
+    assert not np.any(r[34:38] == 7.0)
+
+
+def test_replace_shares_the_readings_and_changes_what_it_is_told(
+    rng: np.random.Generator,
+) -> None:
+    r = rng.normal(size=READINGS_SIZE)
+    obs = Observation.from_readings(1.0, r)
+    later = obs.replace(t=2.0)
+    assert later.t == 2.0 and obs.t == 1.0 and later.readings is r
+    other = obs.replace(gyro=np.ones(3))
+    np.testing.assert_array_equal(other.readings[4:7], 1.0)
+    np.testing.assert_array_equal(obs.gyro, r[4:7])
+    with pytest.raises(TypeError, match="no field 'speed'"):
+        obs.replace(speed=1.0)
+
+
+def test_readings_of_the_wrong_size_are_refused(rng: np.random.Generator) -> None:
+    f = fields(rng)
+    f["q"] = np.zeros((4, 2))
+    with pytest.raises(ValueError, match="34 values, expected 38"):
+        Observation(0.0, **f).readings  # noqa: B018
