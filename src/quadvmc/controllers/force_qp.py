@@ -15,10 +15,14 @@ A solve that does not end optimal, returns non-finite values or violates the
 constraints falls back to :func:`fallback_forces` and is counted.
 
 DAQP (``daqp``, MIT, a dual active-set solver) was chosen for speed with a reused
-workspace (about 7 us for two feet on the reference machine), its licence, and
+workspace, its licence, and
 because it is deterministic: ProxQP (BSD-2) was tried first and its results
 differed by ~1e-8 N between two solver objects fed the same problems, which the
-chaotic trot turns into different runs for the same seed. quadprog is GPL.
+chaotic trot turns into different runs for the same seed. quadprog is GPL. A set-up
+workspace is updated and solved through DAQP's C interface from compiled code
+(:mod:`quadvmc.controllers.daqp_c`, the same functions ``daqp.Model`` calls, the same
+solutions bit for bit): its Python interface took about 5 us a tick around 1-3 us of
+solving.
 """
 
 from __future__ import annotations
@@ -29,6 +33,15 @@ from typing import Any
 
 import numpy as np
 
+from quadvmc.controllers import daqp_c
+from quadvmc.controllers.daqp_c import (
+    EXITFLAG_INT32,
+    UPDATE_RINV,
+    UPDATE_SENSE,
+    UPDATE_V,
+    solve,
+    update_ldp,
+)
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
 from quadvmc.jit import kernel
 
@@ -239,20 +252,149 @@ def fallback_forces(
     Returns:
         Foot forces (4, 3) [N] in world axes; zero for swing feet.
     """
-    f = np.zeros((N_FEET, 3))
-    idx = np.flatnonzero(stance)
-    if idx.size == 0:
-        return f
-    share = np.asarray(F_des, dtype=float) / idx.size
+    f = np.empty((N_FEET, 3))
+    fallback_forces_into(
+        np.asarray(F_des, dtype=float), np.asarray(stance, dtype=np.bool_), mu, fz_min, fz_max, f
+    )
+    return f
+
+
+@kernel
+def fallback_forces_into(
+    F_des: np.ndarray, stance: np.ndarray, mu: float, fz_min: float, fz_max: float, out: np.ndarray
+) -> None:
+    """:func:`fallback_forces` into ``out`` (4, 3) [N]."""
+    n_st = 0
+    for i in range(out.shape[0]):
+        out[i, 0] = out[i, 1] = out[i, 2] = 0.0
+        n_st += 1 if stance[i] else 0
+    if n_st == 0:
+        return
+    sx, sy, sz = F_des[0] / n_st, F_des[1] / n_st, F_des[2] / n_st
     lo, hi = min(fz_min, fz_max), max(fz_min, fz_max)
-    fz = min(hi, max(lo, float(share[2]))) if math.isfinite(float(share[2])) else lo
-    fxy = np.nan_to_num(share[:2])
-    n = float(np.hypot(*fxy))
+    fz = min(hi, max(lo, sz)) if math.isfinite(sz) else lo
+    fx, fy = _finite(sx), _finite(sy)
+    n = float(np.hypot(fx, fy))  # C's hypot, compiled or not
     lim = mu * fz / math.sqrt(2.0)  # inside the pyramid for any direction
     if n > lim > 0 or lim <= 0:
-        fxy = fxy * (lim / n) if n > 0 and lim > 0 else np.zeros(2)
-    f[idx] = (float(fxy[0]), float(fxy[1]), fz)
-    return f
+        if n > 0 and lim > 0:
+            fx, fy = fx * (lim / n), fy * (lim / n)
+        else:
+            fx = fy = 0.0
+    for i in range(out.shape[0]):
+        if stance[i]:
+            out[i, 0], out[i, 1], out[i, 2] = fx, fy, fz
+
+
+@kernel
+def _finite(v: float) -> float:
+    """``np.nan_to_num`` of one float: NaN to 0, +-inf to +-the largest float."""
+    if math.isnan(v):
+        return 0.0
+    if math.isinf(v):
+        return 1.7976931348623157e308 if v > 0 else -1.7976931348623157e308
+    return v
+
+
+# The per-n data of the QP lie in one float64 array, a block per number of stance feet
+# n (1-4) in the order of QP_PARTS, so that compiled code reaches them in one argument.
+QP_PARTS = ("rs", "A", "H", "g", "C", "lower", "upper", "x")
+"""The arrays of a block: qp_terms' work arrays (rs (n, 3), A (6, 3 n)), H (3 n, 3 n),
+g (3 n,), the constraint rows C (5 n, 3 n), their default bounds (5 n,) each, and the
+solution x (3 n,)."""
+
+STATUS_NAMES = ("none", "no stance", "solved", "fallback")
+""":attr:`ForceDistributionQP.last_status` by its code (the counters' third entry)."""
+_NO_STANCE, _SOLVED, _FALLBACK = 1, 2, 3
+_SLOT0, _SLOT = 3, 4  # ints: solves, fallbacks, status; then per n: work, problem, result, ready
+_NEEDS_SETUP = -1
+
+
+@kernel
+def qp_block(n: int) -> tuple[int, int, int, int, int, int, int, int, int]:
+    """Offsets in the QP's float array of n feet's block: rs, A, H, g, C, lower, upper,
+    x (:data:`QP_PARTS`), and its end."""
+    start = 0
+    for k in range(1, n):
+        start += 24 * k * k + 37 * k
+    rs = start
+    A = rs + 3 * n
+    H = A + 18 * n
+    g = H + 9 * n * n
+    C = g + 3 * n
+    lower = C + 15 * n * n
+    upper = lower + 5 * n
+    x = upper + 5 * n
+    return rs, A, H, g, C, lower, upper, x, x + 3 * n
+
+
+@kernel
+def qp_step(
+    r: np.ndarray,
+    stance: np.ndarray,
+    n: int,
+    S: np.ndarray,
+    wrench: np.ndarray,
+    f_prev: np.ndarray,
+    buf: np.ndarray,
+    ints: np.ndarray,
+    results: np.ndarray,
+    params: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """One solve of :meth:`ForceDistributionQP.solve` with the default bounds, where
+    n feet's workspace is set up (DAQP's C interface, :mod:`quadvmc.controllers.daqp_c`).
+
+    Args:
+        r, stance, S, wrench, f_prev: As :func:`qp_terms` (f_prev updated).
+        n: Number of stance feet.
+        buf: The QP's float array (:func:`qp_block`).
+        ints: Counters (solves, fallbacks, status code), then per n (work, problem,
+            result addresses, ready 1/0).
+        results: (5, 16) int32: each n's DAQP result.
+        params: (alpha + beta, beta, force scale [N], mu, fz_min [N], fz_max [N]).
+        out: (4, 3) out: the forces [N].
+
+    Returns:
+        The status code (:data:`STATUS_NAMES`), or -1 (:data:`_NEEDS_SETUP`) with
+        nothing changed but the work arrays when n feet's workspace is not ready.
+    """
+    if n == 0:
+        for i in range(4):
+            for k in range(3):
+                f_prev[i, k] = out[i, k] = 0.0
+        ints[0] += 1
+        ints[2] = _NO_STANCE
+        return _NO_STANCE
+    o_rs, o_A, o_H, o_g, o_C, o_l, o_u, o_x, end = qp_block(n)
+    m = 3 * n
+    rs = buf[o_rs:o_A].reshape(n, 3)
+    A = buf[o_A:o_H].reshape(6, m)
+    H = buf[o_H:o_g].reshape(m, m)
+    g = buf[o_g:o_C]
+    scale = params[2]
+    qp_terms(r, stance, S, wrench, f_prev, params[0], params[1], scale, rs, A, H, g)
+    slot = _SLOT0 + _SLOT * (n - 1)
+    if ints[slot + 3] == 0:
+        return _NEEDS_SETUP
+    update_ldp(UPDATE_RINV | UPDATE_V | UPDATE_SENSE, ints[slot], ints[slot + 1])
+    solve(ints[slot + 2], ints[slot])
+    ok = results[n, EXITFLAG_INT32] > 0 and accept_forces(
+        buf[o_x:end], buf[o_C:o_l].reshape(5 * n, m), buf[o_l:o_u], buf[o_u:o_x], stance,
+        scale, out,
+    )  # fmt: skip
+    ints[0] += 1
+    if ok:
+        ints[2] = _SOLVED
+    else:
+        fallback_forces_into(wrench[3:], stance, params[3], params[4], params[5], out)
+        ints[1] += 1
+        ints[2] = _FALLBACK
+        ints[slot + 3] = 0  # set up afresh: the failed active set is not reused
+    for i in range(4):
+        for k in range(3):
+            f_prev[i, k] = out[i, k]
+    return ints[2]
 
 
 class ForceDistributionQP:
@@ -261,7 +403,10 @@ class ForceDistributionQP:
     The variables are the forces of the stance feet only (3 n for n feet): swing
     feet are left out rather than bounded to zero, which would make the friction
     rows degenerate. One DAQP workspace per n (1-4) is set up on first use and
-    then updated and warm-started every tick.
+    then updated and warm-started every tick. With DAQP's C binding
+    (:func:`quadvmc.controllers.daqp_c.available`) the solves of a set-up workspace
+    run in the compiled :func:`qp_step`, which a controller's compiled tick can also
+    call (:attr:`kernel_args`); otherwise through ``daqp.Model``.
     """
 
     def __init__(self, params: ForceQpParams) -> None:
@@ -269,26 +414,67 @@ class ForceDistributionQP:
 
         self.params = params
         self._daqp = daqp
+        self._c = daqp_c.available()
         self._S = np.array((*params.moment_weights, *params.force_weights))
         self._solvers: dict[int, Any] = {}
         self._ready: dict[int, bool] = {}
         self._bounds: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}
         self._set_bounds: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._A = {n: np.zeros((6, 3 * n)) for n in range(1, N_FEET + 1)}
-        self._H = {n: np.zeros((3 * n, 3 * n)) for n in range(1, N_FEET + 1)}
-        self._g = {n: np.zeros(3 * n) for n in range(1, N_FEET + 1)}
-        self._rs = {n: np.zeros((n, 3)) for n in range(1, N_FEET + 1)}
-        self._C = {n: friction_pyramid(params.mu, n) for n in range(1, N_FEET + 1)}
-        # per n: the work arrays of qp_terms (rs, A, H, g) and the default bounds
-        self._work = {n: (self._rs[n], self._A[n], self._H[n], self._g[n]) for n in self._A}
+        self.buf = np.zeros(qp_block(N_FEET + 1)[0])
+        self.ints = np.zeros(_SLOT0 + _SLOT * N_FEET, dtype=np.int64)
+        self._results = np.zeros((N_FEET + 1, daqp_c.RESULT_WORDS), dtype=np.int64)
+        self.results = self._results.view(np.int32)
+        self._blocks: dict[int, dict[str, np.ndarray]] = {}
+        for n in range(1, N_FEET + 1):
+            o = qp_block(n)
+            shapes = ((n, 3), (6, 3 * n), (3 * n, 3 * n), (3 * n,), (5 * n, 3 * n),
+                      (5 * n,), (5 * n,), (3 * n,))  # fmt: skip
+            self._blocks[n] = {
+                name: self.buf[o[i] : o[i + 1]].reshape(shape)
+                for i, (name, shape) in enumerate(zip(QP_PARTS, shapes, strict=True))
+            }
+            b = self._blocks[n]
+            b["C"][:] = friction_pyramid(params.mu, n)
+            lo, hi = self._bounds_for(n, params.fz_min, params.fz_max)
+            b["lower"][:], b["upper"][:] = lo, hi
+            self._bounds[(n, params.fz_min, params.fz_max)] = (b["lower"], b["upper"])
+        # per n: the work arrays of qp_terms (rs, A, H, g), C and the default bounds
+        self._work = {
+            n: tuple(b[k] for k in ("rs", "A", "H", "g")) for n, b in self._blocks.items()
+        }
+        self._C = {n: b["C"] for n, b in self._blocks.items()}
         self._default_bounds = {
-            n: self._bounds_for(n, params.fz_min, params.fz_max) for n in self._A
+            n: self._bounds[(n, params.fz_min, params.fz_max)] for n in self._blocks
         }
         self._damping = params.regularization + params.smoothing
         self.f_prev = np.zeros((N_FEET, 3))
-        self.solves = 0
-        self.fallbacks = 0
-        self.last_status = "none"
+        self._params = np.array(
+            (self._damping, params.smoothing, FORCE_SCALE, params.mu, params.fz_min,
+             params.fz_max)
+        )  # fmt: skip
+
+    @property
+    def solves(self) -> int:
+        """Solves so far (fallbacks and feet-less ticks included)."""
+        return int(self.ints[0])
+
+    @property
+    def fallbacks(self) -> int:
+        """Solves that fell back to :func:`fallback_forces`."""
+        return int(self.ints[1])
+
+    @property
+    def last_status(self) -> str:
+        """How the last solve ended: "none" (no solve yet), "no stance", "solved",
+        "fallback"."""
+        return STATUS_NAMES[int(self.ints[2])]
+
+    @property
+    def kernel_args(self) -> tuple[Any, ...]:
+        """(S, f_prev, buf, ints, results, params): :func:`qp_step`'s arguments after
+        n but for the wrench, with the default weights S (the arrays are changed in
+        place, so the tuple stays valid)."""
+        return self._S, self.f_prev, self.buf, self.ints, self.results, self._params
 
     def _bounds_for(self, n: int, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
         """The constraint bounds (lower, upper) (5 n,) for n feet, fz in [lo, hi] [N]
@@ -306,15 +492,20 @@ class ForceDistributionQP:
     def _solver(self, n: int) -> Any:
         qp = self._solvers.get(n)
         if qp is None:
-            qp = self._daqp.Model()
+            if self._c:
+                slot = _SLOT0 + _SLOT * (n - 1)
+                qp = daqp_c.Solver(self._results[n])
+                self.ints[slot : slot + 3] = (*qp.addresses, qp.result_address)
+            else:
+                qp = self._daqp.Model()
             self._solvers[n] = qp
             self._ready[n] = False
         return qp
 
     def reset(self) -> None:
         """Forget the last solution (the counters too)."""
-        self.f_prev = np.zeros((N_FEET, 3))
-        self.solves = self.fallbacks = 0
+        self.f_prev[:] = 0.0
+        self.ints[0:3] = 0
 
     def solve(
         self,
@@ -343,60 +534,81 @@ class ForceDistributionQP:
             np.asarray(stance, dtype=np.bool_)
         )  # fmt: skip
         n = int(np.count_nonzero(mask)) if n_stance is None else n_stance
-        self.solves += 1
-        if n == 0:
-            self.f_prev = np.zeros((N_FEET, 3))
-            self.last_status = "no stance"
-            return self.f_prev.copy()
-        s = FORCE_SCALE
-        rs, A, H, g = self._work[n]
-        qp_terms(
-            np.asarray(r, dtype=float),
-            mask,
-            self._S if weights is None else np.asarray(weights, dtype=float),
-            np.asarray(wrench, dtype=float),
-            self.f_prev,
-            self._damping,
-            p.smoothing,
-            s,
-            rs,
-            A,
-            H,
-            g,
-        )
-        C = self._C[n]
-        if fz_min is None and fz_max is None:
+        r = np.asarray(r, dtype=float)
+        wrench = np.asarray(wrench, dtype=float)
+        S = self._S if weights is None else np.asarray(weights, dtype=float)
+        out = np.empty((N_FEET, 3))
+        if n == 0 or (fz_min is None and fz_max is None):
+            code = qp_step(r, mask, n, S, wrench, self.f_prev, self.buf, self.ints,
+                           self.results, self._params, out)  # fmt: skip
+            if code != _NEEDS_SETUP:
+                return out.copy()
             lo, hi = p.fz_min, p.fz_max
-            bounds = self._default_bounds[n]
         else:
             lo = p.fz_min if fz_min is None else fz_min
             hi = p.fz_max if fz_max is None else fz_max
-            bounds = self._bounds_for(n, lo, hi)
+        return self.solve_set_up(r, mask, n, S, wrench, lo, hi, out)
+
+    def solve_set_up(
+        self,
+        r: np.ndarray,
+        mask: np.ndarray,
+        n: int,
+        S: np.ndarray,
+        wrench: np.ndarray,
+        lo: float,
+        hi: float,
+        out: np.ndarray,
+    ) -> np.ndarray:
+        """The solve :func:`qp_step` leaves to Python: a workspace to set up, or normal
+        force bounds [lo, hi] [N] other than the defaults (n >= 1 feet of ``mask``);
+        the forces (4, 3) [N] in ``out`` and a copy of them."""
+        p, s = self.params, FORCE_SCALE
+        rs, A, H, g = self._work[n]
+        qp_terms(r, mask, S, wrench, self.f_prev, self._damping, p.smoothing, s, rs, A, H, g)
+        C = self._C[n]
+        bounds = self._bounds_for(n, lo, hi)
         l_, u_ = bounds
         qp = self._solver(n)
+        slot = _SLOT0 + _SLOT * (n - 1)
         ok = True
         if not self._ready[n]:
-            setup = qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))
-            ok = int(setup[0]) > 0  # bounds that admit no solution fail here
-            if ok:
-                qp.settings = {"iter_limit": self.params.max_iter}
+            if self._c:
+                ok = qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32),
+                              self._blocks[n]["x"]) > 0  # fmt: skip
+            else:
+                ok = int(qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))[0]) > 0
+            if ok:  # bounds that admit no solution fail here
+                if self._c:
+                    qp.settings.iter_limit = p.max_iter
+                else:
+                    qp.settings = {"iter_limit": p.max_iter}
                 self._ready[n] = True
                 self._set_bounds[n] = bounds
         elif self._set_bounds.get(n) is bounds:
-            qp.update(H=H, f=g)
+            qp.update() if self._c else qp.update(H=H, f=g)
         else:
-            qp.update(H=H, f=g, bupper=u_, blower=l_)
+            if self._c:
+                qp.update(u_, l_)
+            else:
+                qp.update(H=H, f=g, bupper=u_, blower=l_)
             self._set_bounds[n] = bounds
-        out = np.empty((N_FEET, 3))
         if ok:
-            xs, _, flag, _ = qp.solve()
+            if self._c:
+                xs, flag = qp.solve()
+            else:
+                xs, _, flag, _ = qp.solve()
             ok = flag > 0 and accept_forces(xs, C, l_, u_, mask, s, out)
+        self.ints[0] += 1
         if not ok:
-            self.fallbacks += 1
-            self.last_status = "fallback"
-            out = fallback_forces(wrench[3:], mask, p.mu, lo, hi)
+            self.ints[1] += 1
+            self.ints[2] = _FALLBACK
+            fallback_forces_into(wrench[3:], mask, p.mu, lo, hi, out)
             self._ready[n] = False  # set up afresh: the failed active set is not reused
         else:
-            self.last_status = "solved"
-        self.f_prev = out
+            self.ints[2] = _SOLVED
+        # compiled solves only where the workspace is set up with the default bounds
+        default = self._set_bounds.get(n) is self._default_bounds[n]
+        self.ints[slot + 3] = 1 if self._c and self._ready[n] and default else 0
+        self.f_prev[:] = out
         return out.copy()
