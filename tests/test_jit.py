@@ -211,7 +211,7 @@ def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -
     ],
 )
 def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, object]) -> None:
-    """The fused tick (position_tick, paper_vmc_tick, balance_tick) gives the commands,
+    """The fused tick (position_tick, paper_vmc_tick, balance_step) gives the commands,
     bit for bit, that the controller's methods give one by one, over a noisy trot with
     a push."""
     import dataclasses

@@ -40,7 +40,14 @@ from quadvmc.controllers.common import (
     contact_update_into,
     foot_force_torques,
 )
-from quadvmc.controllers.force_qp import ForceDistributionQP, ForceQpParams, fallback_forces
+from quadvmc.controllers.force_qp import (
+    FALLBACK,
+    ForceDistributionQP,
+    ForceQpParams,
+    fallback_forces,
+    fallback_forces_into,
+    qp_step,
+)
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
@@ -728,6 +735,72 @@ def balance_commands(
     )  # fmt: skip
 
 
+@kernel
+def balance_step(
+    g: np.ndarray, table: np.ndarray, masks: np.ndarray, contact: np.ndarray,
+    thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
+    planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
+    swing_time: np.ndarray, lift: np.ndarray, use_contact_events: bool,
+    timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
+    still: np.ndarray, est_state: np.ndarray, est_params: np.ndarray, est_legs: np.ndarray,
+    R: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
+    inertia: np.ndarray, two_foot_lateral_scale: float, use_drift_correction: bool,
+    use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, use_qp: bool, S: np.ndarray,
+    S_many: np.ndarray, f_prev: np.ndarray, qp_buf: np.ndarray, qp_ints: np.ndarray,
+    qp_results: np.ndarray, qp_params: np.ndarray, f: np.ndarray, anchor: np.ndarray,
+    has_anchor: np.ndarray, speeds: np.ndarray, placement: np.ndarray,
+    reach_down: tuple[float, float], lift_height: float, shrink: np.ndarray,
+    gains: tuple[float, float, float, float], readings: np.ndarray, t: float,
+    q_prev: np.ndarray, cmd: np.ndarray,
+) -> tuple[int, int, int, int, int, float, float, float, float, float, int, int]:  # fmt: skip
+    """A whole :meth:`BalanceController.step_by_parts` tick in one call: :func:`balance_tick`,
+    the foot forces (:func:`~quadvmc.controllers.force_qp.qp_step` or, without the QP,
+    the fallback rule) into ``f``, :func:`balance_commands` into ``cmd``.
+
+    Args:
+        g ... wrench: As :func:`balance_tick`.
+        use_qp: The QP (else the fallback rule every tick).
+        S, S_many: The QP's row weights on fewer than three and on three or more feet.
+        f_prev ... qp_params: The QP's (:attr:`ForceDistributionQP.kernel_args`).
+        f: (4, 3) out: the foot forces [N].
+        anchor ... gains: As :func:`balance_commands` (speeds written here).
+        readings, t: The observation.
+        q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
+        cmd: (5, 4, 3) out, as :func:`balance_commands`.
+
+    Returns:
+        (status: 0; -1 for a bad quaternion with nothing changed; 1 where the QP's
+        workspace for this many feet is to be set up first, with :func:`balance_tick`
+        done and the rest left to the caller), then :func:`balance_tick`'s nine values,
+        the QP's status code (0 without the QP), the targets out of reach.
+    """
+    status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt = balance_tick(
+        g, table, masks, contact, thresholds, P, fk, phase, planned_prev, lift_due, t_event,
+        swing_time, lift, use_contact_events, timing, stance, loaded, still, est_state,
+        est_params, est_legs, R, prev, G, setpoint, inertia, two_foot_lateral_scale,
+        use_drift_correction, use_attitude, r_w, wrench, readings, t,
+    )  # fmt: skip
+    if status < 0:
+        return status, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0
+    code = 0
+    if use_qp:
+        code = qp_step(
+            r_w, loaded, n_loaded, S_many if n_loaded >= 3 else S, wrench, f_prev, qp_buf,
+            qp_ints, qp_results, qp_params, f,
+        )  # fmt: skip
+        if code < 0:
+            return 1, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt, code, 0
+    else:
+        fallback_forces_into(wrench[3:], loaded, qp_params[3], qp_params[4], qp_params[5], f)
+    speeds[0], speeds[1], speeds[2], speeds[3] = setpoint[0], v_fwd, v_lat, v_lat_cmd
+    unreachable = balance_commands(
+        P, fk, R, est_state[0:3], stance, loaded, anchor, has_anchor, t_event, swing_time,
+        lift, speeds, placement, reach_down, lift_height, shrink, gains, f, t, yaw, q_prev,
+        dt, cmd,
+    )  # fmt: skip
+    return 0, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt, code, unreachable
+
+
 class BalanceController:
     """The balance controller of the module docstring."""
 
@@ -758,6 +831,7 @@ class BalanceController:
         self.contacts = ContactDetector(params.contact)
         self.qp = ForceDistributionQP(params.qp)
         self._S_many = np.array((*params.qp.moment_weights, *params.many_feet_force_weights))
+        self._f = np.zeros((4, 3))  # the foot forces of a one-call tick [N]
         self.mass = robot.total_mass
         self.g = cfg.estimator.gravity
         self.inertia = (
@@ -875,6 +949,13 @@ class BalanceController:
             self._anchor, self._has_anchor, self.t_event, self.swing_time, self._lift,
             self._speeds, self._placement, self._reach_down, self.H, self._shrink, self._gains,
         )  # fmt: skip
+        qp_S, f_prev, qp_buf, qp_ints, qp_results, qp_params = self.qp.kernel_args
+        self._step_args = (
+            *self._tick_args, p.use_qp, qp_S, self._S_many, f_prev, qp_buf, qp_ints,
+            qp_results, qp_params, self._f, self._anchor,
+            self._has_anchor, self._speeds, self._placement, self._reach_down, self.H,
+            self._shrink, self._gains,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> JointCommand:
@@ -883,24 +964,25 @@ class BalanceController:
         t = float(obs.t)
         readings = obs.readings
         est = self.state.estimator
-        status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt = balance_tick(
-            *self._tick_args, readings, t
-        )
+        cmd = np.empty((5, 4, 3))
+        q_prev = obs.q if self.q_prev is None else self.q_prev
+        (status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt, code,
+         unreachable) = balance_step(*self._step_args, readings, t, q_prev, cmd)  # fmt: skip
         if status < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
         self._delayed += delayed
         self._early += early
         self._late += late
         self.state.defer(est.state, self._R, readings[4:7])  # the gyro
-        self.last_wrench = wrench = self._wrench.copy()
-        f = self._forces(self._loaded, wrench, n_loaded)
-        sp = self._speeds
-        sp[0], sp[1], sp[2], sp[3] = self._setpoint[0], v_fwd, v_lat, v_lat_cmd
-        cmd = np.empty((5, 4, 3))
-        self._unreachable += balance_commands(
-            *self._commands_args, f, t, yaw, obs.q if self.q_prev is None else self.q_prev, dt,
-            cmd,
-        )  # fmt: skip
+        self.last_wrench = self._wrench.copy()
+        if status == 1:  # the QP's workspace for this many feet is set up first
+            f = self._forces(self._loaded, self.last_wrench, n_loaded)
+            sp = self._speeds
+            sp[0], sp[1], sp[2], sp[3] = self._setpoint[0], v_fwd, v_lat, v_lat_cmd
+            unreachable = balance_commands(*self._commands_args, f, t, yaw, q_prev, dt, cmd)
+        else:
+            self.last_fallback = 1.0 if code == FALLBACK else 0.0
+        self._unreachable += unreachable
         self.q_prev = q_des = cmd[0]
         prev = self._prev
         prev[0], prev[1] = 1.0, t

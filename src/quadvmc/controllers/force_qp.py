@@ -305,9 +305,9 @@ solution x (3 n,)."""
 
 STATUS_NAMES = ("none", "no stance", "solved", "fallback")
 """:attr:`ForceDistributionQP.last_status` by its code (the counters' third entry)."""
-_NO_STANCE, _SOLVED, _FALLBACK = 1, 2, 3
+NO_STANCE, SOLVED, FALLBACK = 1, 2, 3
 _SLOT0, _SLOT = 3, 4  # ints: solves, fallbacks, status; then per n: work, problem, result, ready
-_NEEDS_SETUP = -1
+NEEDS_SETUP = -1
 
 
 @kernel
@@ -356,7 +356,7 @@ def qp_step(
         out: (4, 3) out: the forces [N].
 
     Returns:
-        The status code (:data:`STATUS_NAMES`), or -1 (:data:`_NEEDS_SETUP`) with
+        The status code (:data:`STATUS_NAMES`), or -1 (:data:`NEEDS_SETUP`) with
         nothing changed but the work arrays when n feet's workspace is not ready.
     """
     if n == 0:
@@ -364,8 +364,8 @@ def qp_step(
             for k in range(3):
                 f_prev[i, k] = out[i, k] = 0.0
         ints[0] += 1
-        ints[2] = _NO_STANCE
-        return _NO_STANCE
+        ints[2] = NO_STANCE
+        return NO_STANCE
     o_rs, o_A, o_H, o_g, o_C, o_l, o_u, o_x, end = qp_block(n)
     m = 3 * n
     rs = buf[o_rs:o_A].reshape(n, 3)
@@ -376,7 +376,7 @@ def qp_step(
     qp_terms(r, stance, S, wrench, f_prev, params[0], params[1], scale, rs, A, H, g)
     slot = _SLOT0 + _SLOT * (n - 1)
     if ints[slot + 3] == 0:
-        return _NEEDS_SETUP
+        return NEEDS_SETUP
     update_ldp(UPDATE_RINV | UPDATE_V | UPDATE_SENSE, ints[slot], ints[slot + 1])
     solve(ints[slot + 2], ints[slot])
     ok = results[n, EXITFLAG_INT32] > 0 and accept_forces(
@@ -385,11 +385,11 @@ def qp_step(
     )  # fmt: skip
     ints[0] += 1
     if ok:
-        ints[2] = _SOLVED
+        ints[2] = SOLVED
     else:
         fallback_forces_into(wrench[3:], stance, params[3], params[4], params[5], out)
         ints[1] += 1
-        ints[2] = _FALLBACK
+        ints[2] = FALLBACK
         ints[slot + 3] = 0  # set up afresh: the failed active set is not reused
     for i in range(4):
         for k in range(3):
@@ -470,7 +470,9 @@ class ForceDistributionQP:
         return STATUS_NAMES[int(self.ints[2])]
 
     @property
-    def kernel_args(self) -> tuple[Any, ...]:
+    def kernel_args(
+        self,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(S, f_prev, buf, ints, results, params): :func:`qp_step`'s arguments after
         n but for the wrench, with the default weights S (the arrays are changed in
         place, so the tuple stays valid)."""
@@ -541,7 +543,7 @@ class ForceDistributionQP:
         if n == 0 or (fz_min is None and fz_max is None):
             code = qp_step(r, mask, n, S, wrench, self.f_prev, self.buf, self.ints,
                            self.results, self._params, out)  # fmt: skip
-            if code != _NEEDS_SETUP:
+            if code != NEEDS_SETUP:
                 return out.copy()
             lo, hi = p.fz_min, p.fz_max
         else:
@@ -602,11 +604,11 @@ class ForceDistributionQP:
         self.ints[0] += 1
         if not ok:
             self.ints[1] += 1
-            self.ints[2] = _FALLBACK
+            self.ints[2] = FALLBACK
             fallback_forces_into(wrench[3:], mask, p.mu, lo, hi, out)
             self._ready[n] = False  # set up afresh: the failed active set is not reused
         else:
-            self.ints[2] = _SOLVED
+            self.ints[2] = SOLVED
         # compiled solves only where the workspace is set up with the default bounds
         default = self._set_bounds.get(n) is self._default_bounds[n]
         self.ints[slot + 3] = 1 if self._c and self._ready[n] and default else 0
