@@ -115,6 +115,12 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         writer = CsvLogWriter(Path(tmp) / "log.csv", columns)
         k_end = n_ticks
+        # as run(): without disturbances the observation comes with the last physics
+        # step of the tick before (MujocoSim.check_observe), its time counted as sensing
+        # of the tick that uses it
+        s0 = clock()
+        obs_next = sim.observe() if not disturbances else None
+        carried = clock() - s0
         t_top = clock()
         for k in range(n_ticks):
             c0 = clock()
@@ -123,11 +129,12 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
                 for dist in disturbances:
                     dist.apply(sim, t)
             c1 = clock()
-            obs = sim.observe()
             if disturbances:
+                obs = sim.observe()
                 for dist in disturbances:
                     obs = dist.observe(obs)
             else:
+                obs = obs_next
                 t = obs.t
             c2 = clock()
             if t >= next_flush:
@@ -154,37 +161,45 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             c6 = clock()
             sim.apply(cmd)
             c7 = clock()
-            phys = chk = 0.0
-            for _ in range(n_sub):
+            phys = chk = fused = 0.0
+            for i in range(n_sub):
                 s0 = clock()
                 t_before = data.time
                 mujoco.mj_step(model, data)
                 s1 = clock()
-                if state_check(*check_args):
-                    sim.check(t_before)
-                s2 = clock()
+                if disturbances or i < n_sub - 1:
+                    if state_check(*check_args):
+                        sim.check(t_before)
+                    s2 = clock()
+                    chk += s2 - s1
+                else:
+                    obs_next = sim.check_observe(t_before)
+                    s2 = clock()
+                    fused = s2 - s1
                 phys += s1 - s0
-                chk += s2 - s1
                 steps_each.append(s1 - s0)
             c8 = clock()
             # raw marks only in the loop (the parts are worked out after it)
-            marks.append((t_top, c0, c1, c2, c3, c4, c5, c6, c7, c8, est[0] - e0, phys, chk))
+            marks.append(
+                (t_top, c0, c1, c2, c3, c4, c5, c6, c7, c8, est[0] - e0, phys, chk, carried, fused)
+            )
+            carried = fused
             t_top = c8
         writer.close()
-    M = np.array(marks[:k_end]).reshape(-1, 13)
-    top, c0, c1, c2, c3, c4, c5, c6, c7, c8, e, phys, chk = M.T
+    M = np.array(marks[:k_end]).reshape(-1, 15)
+    top, c0, c1, c2, c3, c4, c5, c6, c7, c8, e, phys, chk, carried_, fused_ = M.T
     T = np.column_stack(
         [
             phys,
             chk,
             c7 - c6,  # actuation
-            c2 - c1,  # sensing
+            (c2 - c1) + carried_,  # sensing (with the last step's check, when fused)
             e,  # estimator
             (c4 - c3) - e,  # controller
             c1 - c0,  # disturbance
             (c3 - c2) + (c5 - c4),  # logging
             # everything else between two loop tops (time, flush, fall checks, clocks)
-            (c0 - top) + (c6 - c5) + (c8 - c7 - phys - chk),
+            (c0 - top) + (c6 - c5) + (c8 - c7 - phys - chk - fused_),
         ]
     )
     T = T / n_sub  # per physics step

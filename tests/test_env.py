@@ -313,6 +313,26 @@ def test_a_diverging_state_raises_simulation_error(robot: RobotParams) -> None:
         sim.step()
 
 
+@pytest.mark.parametrize("n", [1, 3])
+def test_step_observe_is_step_then_observe(robot: RobotParams, n: int) -> None:
+    q0, z0 = stance(robot)
+    a, b = MujocoSim(robot, noise=NOISE, seed=4), MujocoSim(robot, noise=NOISE, seed=4)
+    for sim in (a, b):
+        sim.reset(q0, z0)
+    for _ in range(20):
+        a.step(n)
+        oa = a.observe()
+        ob = b.step_observe(n)
+        assert oa.t == ob.t
+        np.testing.assert_array_equal(oa.readings, ob.readings)
+        assert oa.truth is not None and ob.truth is not None
+        np.testing.assert_array_equal(oa.truth.p, ob.truth.p)
+        assert oa.truth.rpy == ob.truth.rpy
+    b.data.qvel[b._root_v] = 1e12
+    with pytest.raises(SimulationError, match="t = "):
+        b.step_observe(n)
+
+
 def test_a_nan_command_raises_simulation_error(robot: RobotParams) -> None:
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)

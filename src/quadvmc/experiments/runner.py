@@ -20,7 +20,7 @@ from quadvmc.config import ExperimentConfig, PushParams
 from quadvmc.controllers import make_controller
 from quadvmc.errors import ParameterError, RunInterrupted, SimulationError
 from quadvmc.gait import TrotGait
-from quadvmc.interface import Controller
+from quadvmc.interface import Controller, Observation
 from quadvmc.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
 from quadvmc.metrics import compute_metrics
 from quadvmc.quadruped import Quadruped
@@ -249,9 +249,13 @@ def _run_body(
     t_status = -math.inf  # wall clock of the last "running" status
     # [speed] the loop's per-tick lookups, bound once
     observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
+    step_observe = sim.step_observe
     series = series_rows.append
     fall_height = sim_p.fall_height
     try:
+        # without disturbances the observation comes with the step before it (one
+        # compiled call for the last step's check and the observation)
+        obs: Observation | None = observe() if not disturbances else None
         for k in range(n_ticks + 1):
             if disturbances:
                 t = sim.time
@@ -261,7 +265,7 @@ def _run_body(
                 for dist in disturbances:
                     obs = dist.observe(obs)
             else:
-                obs = observe()
+                assert obs is not None
                 t = obs.t
             if t >= next_flush:  # [reliability] the log on disk at most 1 s behind
                 if writer is not None and rd is not None:
@@ -302,7 +306,10 @@ def _run_body(
             if k == n_ticks:
                 break
             apply(cmd)
-            step(n_sub)
+            if disturbances:
+                step(n_sub)
+            else:
+                obs = step_observe(n_sub)
             if k == 0:
                 t_first = time.perf_counter()
             if progress is not None and t >= next_report:

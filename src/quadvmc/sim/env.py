@@ -209,6 +209,10 @@ class MujocoSim:
             self._warning_number, self._warning_ids, self._qpos, self._root_q + 2, self._qvel,
             self._nv_check,
         )  # fmt: skip
+        self._check_obs_args = (
+            self._warning_number, self._warning_ids, self._root_q + 2, self._nv_check, self._sd,
+            self._obs_index, self._qpos, self._qvel, self._root_q, self._root_v,
+        )  # fmt: skip
 
     @property
     def time(self) -> float:
@@ -346,6 +350,35 @@ class MujocoSim:
         # observation's fields and the truth are views of it
         buf = np.empty(self._obs_size)
         ok, roll, pitch, yaw = observe_into(*self._obs_args, buf)
+        return self._observation(buf, ok, roll, pitch, yaw)
+
+    def step_observe(self, n: int = 1) -> Observation:
+        """:meth:`step` (n >= 1), then :meth:`observe`: the same, with the last step's
+        check and the observation's gather in one compiled call."""
+        mj_step, m, d = self._mj.mj_step, self.model, self.data
+        wn, wid, qpos, z, qvel, nv = self.check_arguments
+        for _ in range(n - 1):
+            t_before = d.time
+            mj_step(m, d)
+            if state_check(wn, wid, qpos, z, qvel, nv):
+                self.check(t_before)
+        t_before = d.time
+        mj_step(m, d)
+        return self.check_observe(t_before)
+
+    def check_observe(self, t_step: float) -> Observation:
+        """:meth:`check` (``t_step``: the time at the start of the step just taken),
+        then :meth:`observe`, in one compiled call."""
+        buf = np.empty(self._obs_size)
+        bad, ok, roll, pitch, yaw = check_observe_into(*self._check_obs_args, buf)
+        if bad:
+            self.check(t_step)  # raises, naming the cause
+        return self._observation(buf, ok, roll, pitch, yaw)
+
+    def _observation(
+        self, buf: np.ndarray, ok: bool, roll: float, pitch: float, yaw: float
+    ) -> Observation:
+        """The observation of a gather into ``buf`` (:func:`observe_into`)."""
         if not ok:
             raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
         truth = BodyState(buf[38:41], buf[45:48], buf[51:60].reshape(3, 3), buf[48:51],
@@ -593,6 +626,28 @@ def state_check(
     for i in range(nv):
         total += qvel[i]
     return 0 if math.isfinite(total) else 1
+
+
+@kernel
+def check_observe_into(
+    warning_number: np.ndarray,
+    warning_ids: np.ndarray,
+    z_adr: int,
+    nv: int,
+    sensordata: np.ndarray,
+    index: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    root_q: int,
+    root_v: int,
+    out: np.ndarray,
+) -> tuple[int, bool, float, float, float]:
+    """:func:`state_check`, then (if sound) :func:`observe_into`: (the check, then
+    observe_into's four values; False and zeros after a failed check)."""
+    if state_check(warning_number, warning_ids, qpos, z_adr, qvel, nv):
+        return 1, False, 0.0, 0.0, 0.0
+    ok, roll, pitch, yaw = observe_into(sensordata, index, qpos, qvel, root_q, root_v, out)
+    return 0, ok, roll, pitch, yaw
 
 
 def _joint_list() -> list[str]:
