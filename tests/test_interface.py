@@ -39,19 +39,26 @@ def test_split_readings_gives_the_layouts_views(compiled: bool, rng: np.random.G
     assert parts[3][0, 2] == 99.0
 
 
-def test_an_observation_of_fields_gathers_its_readings(rng: np.random.Generator) -> None:
+def test_an_observation_of_fields_copies_them_into_its_readings(
+    rng: np.random.Generator,
+) -> None:
     f = fields(rng)
     obs = Observation(0.5, **f)
     r = obs.readings
     assert r.shape == (READINGS_SIZE,) and r.dtype == np.float64
-    for name, start, stop, _ in READINGS_LAYOUT:
+    for name, start, stop, shape in READINGS_LAYOUT:
         np.testing.assert_array_equal(r[start:stop], f[name].reshape(-1))
-        assert getattr(obs, name) is f[name]
-    obs.q = np.zeros((4, 3))  # readings follow a field that is set
+        v = getattr(obs, name)
+        assert v.shape == shape and np.shares_memory(v, r)
+        assert not np.shares_memory(v, f[name])  # a copy of what was given
+    obs.q = np.zeros((4, 3))  # setting a field writes into the readings
     np.testing.assert_array_equal(obs.readings[10:22], 0.0)
+    np.testing.assert_array_equal(obs.q, 0.0)
+    obs.q[1, 2] = 5.0  # and the fields are views of them
+    assert obs.readings[15] == 5.0
 
 
-def test_an_observation_of_readings_has_views_of_them(rng: np.random.Generator) -> None:
+def test_an_observation_of_readings_keeps_them(rng: np.random.Generator) -> None:
     r = rng.normal(size=READINGS_SIZE)
     truth = object()
     obs = Observation.from_readings(1.25, r, truth)  # type: ignore[arg-type]
@@ -60,27 +67,18 @@ def test_an_observation_of_readings_has_views_of_them(rng: np.random.Generator) 
         v = getattr(obs, name)
         assert v.shape == shape and np.shares_memory(v, r)
         np.testing.assert_array_equal(v.reshape(-1), r[start:stop])
-    # a field set afterwards: it is the observation's own, the others keep their values,
-    # and the readings are gathered from the fields (the array given is left alone)
-    qd = obs.qd.copy()
-    obs.foot_force = np.full(4, 7.0)
-    assert obs.readings is not r
-    np.testing.assert_array_equal(obs.readings[34:38], 7.0)
-    np.testing.assert_array_equal(obs.qd, qd)
-    np.testing.assert_array_equal(r[34:38], r[34:38])
-    assert not np.any(r[34:38] == 7.0)
 
 
-def test_replace_shares_the_readings_and_changes_what_it_is_told(
-    rng: np.random.Generator,
-) -> None:
+def test_replace_shares_the_readings_unless_one_changes(rng: np.random.Generator) -> None:
     r = rng.normal(size=READINGS_SIZE)
+    kept = r.copy()
     obs = Observation.from_readings(1.0, r)
     later = obs.replace(t=2.0)
     assert later.t == 2.0 and obs.t == 1.0 and later.readings is r
     other = obs.replace(gyro=np.ones(3))
     np.testing.assert_array_equal(other.readings[4:7], 1.0)
-    np.testing.assert_array_equal(obs.gyro, r[4:7])
+    np.testing.assert_array_equal(other.readings[7:], kept[7:])
+    np.testing.assert_array_equal(r, kept)  # the original is left alone
     with pytest.raises(TypeError, match="no field 'speed'"):
         obs.replace(speed=1.0)
 
@@ -88,5 +86,8 @@ def test_replace_shares_the_readings_and_changes_what_it_is_told(
 def test_readings_of_the_wrong_size_are_refused(rng: np.random.Generator) -> None:
     f = fields(rng)
     f["q"] = np.zeros((4, 2))
-    with pytest.raises(ValueError, match="34 values, expected 38"):
-        Observation(0.0, **f).readings  # noqa: B018
+    with pytest.raises(ValueError, match=r"observation q: 8 values, expected shape \(4, 3\)"):
+        Observation(0.0, **f)
+    obs = Observation(0.0, **fields(rng))
+    with pytest.raises(ValueError, match="observation gyro: 2 values"):
+        obs.gyro = np.zeros(2)

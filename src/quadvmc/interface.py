@@ -21,7 +21,7 @@ import numpy as np
 from quadvmc.jit import kernel
 
 
-@dataclass
+@dataclass(slots=True)
 class BodyState:
     """Body (trunk CoM) state.
 
@@ -98,30 +98,37 @@ def split_readings(
 
 
 class _Reading:
-    """A field of :class:`Observation`: given, or a view of its readings made when
-    first read."""
+    """A field of :class:`Observation`: a view of its readings, made when first read;
+    setting it writes into the readings."""
 
     def __init__(self, start: int, stop: int, shape: tuple[int, ...]) -> None:
         self.start, self.stop, self.shape = start, stop, shape
-        self.slot = ""
+        self.name = self.slot = ""
 
     def __set_name__(self, owner: type, name: str) -> None:
-        self.slot = "_" + name
+        self.name, self.slot = name, "_" + name
 
     def __get__(self, obs: Observation | None, owner: type | None = None) -> np.ndarray:
         if obs is None:  # pragma: no cover - the class attribute itself
             return self  # type: ignore[return-value]
         v = getattr(obs, self.slot)
         if v is None:
-            v = obs._readings[self.start : self.stop]  # type: ignore[index]
+            v = obs.readings[self.start : self.stop]
             if len(self.shape) > 1:
                 v = v.reshape(self.shape)
             setattr(obs, self.slot, v)
         return v
 
-    def __set__(self, obs: Observation, value: np.ndarray) -> None:
-        obs._own_fields()
-        setattr(obs, self.slot, value)
+    def __set__(self, obs: Observation, value: Any) -> None:
+        obs.readings[self.start : self.stop] = _reading_values(self.name, value)
+
+
+def _reading_values(name: str, value: Any) -> np.ndarray:
+    start, stop, shape = _AT[name]
+    v = np.asarray(value, dtype=float).reshape(-1)
+    if v.shape[0] != stop - start:
+        raise ValueError(f"observation {name}: {v.shape[0]} values, expected shape {shape}")
+    return v
 
 
 class Observation:
@@ -140,14 +147,13 @@ class Observation:
             out as :data:`READINGS_LAYOUT`, for compiled code that takes them in one
             argument (:func:`split_readings`).
 
-    The simulator makes an observation from one array of readings
-    (:meth:`from_readings`): its fields are views of that array, made when first read
-    (a compiled tick reads ``readings`` only). One made from fields builds
-    ``readings`` from them each time it is asked. Setting a field replaces it, and
-    ``readings`` then follows the fields.
+    The fields are views of ``readings`` (made when first read; a compiled tick reads
+    ``readings`` only): the readings given to the constructor are copied into it, and
+    setting a field writes into it. The simulator makes its observation from the array
+    it gathered (:meth:`from_readings`, not copied).
     """
 
-    __slots__ = ("t", "truth", "_readings", "_quat", "_gyro", "_acc", "_q", "_qd", "_foot_force")
+    __slots__ = ("t", "truth", "readings", "_quat", "_gyro", "_acc", "_q", "_qd", "_foot_force")
 
     quat = _Reading(*_AT["quat"])
     gyro = _Reading(*_AT["gyro"])
@@ -167,60 +173,39 @@ class Observation:
         foot_force: np.ndarray,
         truth: BodyState | None = None,
     ) -> None:
-        self.t = t
-        self.truth = truth
-        self._readings: np.ndarray | None = None
-        # each field: given, or None until made from the readings
-        self._quat: np.ndarray | None = quat
-        self._gyro: np.ndarray | None = gyro
-        self._acc: np.ndarray | None = acc
-        self._q: np.ndarray | None = q
-        self._qd: np.ndarray | None = qd
-        self._foot_force: np.ndarray | None = foot_force
+        r = np.empty(READINGS_SIZE)
+        given = (quat, gyro, acc, q, qd, foot_force)
+        for (name, start, stop, _), value in zip(READINGS_LAYOUT, given, strict=True):
+            r[start:stop] = _reading_values(name, value)
+        self._set(t, r, truth)
+
+    def _set(self, t: float, readings: np.ndarray, truth: BodyState | None) -> None:
+        self.t, self.truth, self.readings = t, truth, readings
+        self._quat = self._gyro = self._acc = self._q = self._qd = self._foot_force = None
 
     @classmethod
     def from_readings(
         cls, t: float, readings: np.ndarray, truth: BodyState | None = None
     ) -> Observation:
         """An observation of ``readings`` (float64 (:data:`READINGS_SIZE`,), laid out as
-        :data:`READINGS_LAYOUT`; kept, not copied, so not to be changed afterwards)."""
+        :data:`READINGS_LAYOUT`; kept, not copied)."""
         obs = cls.__new__(cls)
-        obs.t, obs.truth, obs._readings = t, truth, readings
-        obs._quat = obs._gyro = obs._acc = obs._q = obs._qd = obs._foot_force = None
+        obs._set(t, readings, truth)
         return obs
 
-    @property
-    def readings(self) -> np.ndarray:
-        r = self._readings
-        if r is None:  # made from fields, or a field was set: gathered from them
-            r = np.concatenate(
-                [
-                    np.asarray(getattr(self, name), dtype=float).reshape(-1)
-                    for name in _READING_NAMES
-                ]
-            )
-            if r.shape != (READINGS_SIZE,):
-                raise ValueError(
-                    f"observation readings: {r.shape[0]} values, expected {READINGS_SIZE}"
-                )
-        return r
-
-    def _own_fields(self) -> None:
-        """Before a field is set: every field made, and the readings array let go."""
-        if self._readings is not None:
-            for name in _READING_NAMES:
-                getattr(self, name)
-            self._readings = None
-
     def replace(self, **changes: Any) -> Observation:
-        """A copy with some attributes changed (as :func:`dataclasses.replace`); the
-        arrays are shared, not copied."""
-        new = Observation.__new__(Observation)
-        for name in self.__slots__:
-            setattr(new, name, getattr(self, name))
-        for name, value in changes.items():
+        """A copy with some attributes changed (as :func:`dataclasses.replace`): it
+        shares the readings unless a reading is changed (then they are copied)."""
+        fields = {k: v for k, v in changes.items() if k in _AT}
+        for name in changes:
             if name not in ("t", "truth") and name not in _AT:
                 raise TypeError(f"Observation has no field {name!r}")
+        new = Observation.from_readings(
+            changes.get("t", self.t),
+            self.readings.copy() if fields else self.readings,
+            changes.get("truth", self.truth),
+        )
+        for name, value in fields.items():
             setattr(new, name, value)
         return new
 
@@ -229,7 +214,7 @@ class Observation:
         return f"Observation({fields}, truth={self.truth!r})"
 
 
-@dataclass
+@dataclass(slots=True)
 class JointCommand:
     """Joint servo set-points, feedforward torques and (optionally) servo gains.
 

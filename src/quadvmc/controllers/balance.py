@@ -973,7 +973,7 @@ class BalanceController:
         self._delayed += delayed
         self._early += early
         self._late += late
-        self.state.defer(est.state, self._R, readings[4:7])  # the gyro
+        self.state.defer(est.state, self._R, readings)
         self.last_wrench = self._wrench.copy()
         if status == 1:  # the QP's workspace for this many feet is set up first
             f = self._forces(self._loaded, self.last_wrench, n_loaded)

@@ -12,7 +12,7 @@ import numpy as np
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import EstimatorParams, LegOdometryEstimator
 from quadvmc.gait import TrotGait, homogeneous_transform, trot_half, world_to_body
-from quadvmc.interface import BodyState, Observation
+from quadvmc.interface import BodyState, Observation, split_readings
 from quadvmc.jit import kernel
 from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.params import LEG_NAMES, RobotParams
@@ -113,8 +113,9 @@ class StateSource:
         """The state of the last update (None before the first)."""
         d = self._deferred
         if d is not None:  # built when asked for (see defer)
-            s, R, omega = d
-            self._last = BodyState(s[0:3].copy(), s[3:6].copy(), R.copy(), omega)
+            s, R, readings = d
+            gyro = split_readings(readings)[1]
+            self._last = BodyState(s[0:3].copy(), s[3:6].copy(), R.copy(), gyro.copy())
             self._deferred = None
         return self._last
 
@@ -122,12 +123,13 @@ class StateSource:
     def last(self, state: BodyState | None) -> None:
         self._last, self._deferred = state, None
 
-    def defer(self, est_state: np.ndarray, R: np.ndarray, omega: np.ndarray) -> None:
+    def defer(self, est_state: np.ndarray, R: np.ndarray, readings: np.ndarray) -> None:
         """Record an update made by a one-call tick: the estimator's state array
-        (position, velocity first), R_ws (3, 3) and the angular velocity (3,) [rad/s]
-        in {s}; :attr:`last` is built from them when asked for, before the next
-        update (the arrays must not change until then)."""
-        self._deferred = (est_state, R, omega)
+        (position, velocity first), R_ws (3, 3) and the observation's readings
+        (:attr:`~quadvmc.interface.Observation.readings`: the angular velocity is the
+        gyro's); :attr:`last` is built from them (copied) when asked for, before the
+        next update (the arrays must not change until then)."""
+        self._deferred = (est_state, R, readings)
 
     def reset(self, p0: np.ndarray) -> None:
         """Start a new run with the CoM at p0 (3,) [m], at rest."""
@@ -327,22 +329,13 @@ class PlannedTrot:
         self.swing_to_ground = swing_to_ground
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
         self.kernel_legs = np.array([leg.kernel_params for leg in self.legs])
-        self._q_prev: np.ndarray | None = None
-        self._t_prev = 0.0
+        # the last set-points (4, 3) [rad] (None before the first) and their time [s];
+        # a caller that computes set-points itself (a one-call tick) sets both
+        self.q_prev: np.ndarray | None = None
+        self.t_prev = 0.0
 
     def reset(self) -> None:
-        self._q_prev = None
-
-    @property
-    def previous(self) -> tuple[np.ndarray | None, float]:
-        """The last set-points (4, 3) [rad] (None before the first) and their time [s]."""
-        return self._q_prev, self._t_prev
-
-    def record(self, q_des: np.ndarray, t: float) -> None:
-        """Take q_des (4, 3) [rad] at t [s] as the last set-points (a caller that
-        computed them itself, e.g. a fused controller kernel)."""
-        self._q_prev = q_des
-        self._t_prev = t
+        self.q_prev = None
 
     def set_points(
         self, t: float, q_meas: np.ndarray, rpy: tuple[float, float, float] | None = None
@@ -361,15 +354,15 @@ class PlannedTrot:
         else:
             p_s = p_h
         # keep the last reachable set-point rather than stopping the robot
-        hold = self._q_prev if self._q_prev is not None else q_meas
+        hold = self.q_prev if self.q_prev is not None else q_meas
         q_des = np.empty((4, 3))
         legs_ik_or_hold(self.kernel_legs, p_s, hold, q_des)
         qd_des = np.empty((4, 3))
-        q_prev = self._q_prev
+        q_prev = self.q_prev
         set_point_rates_into(q_des, q_des if q_prev is None else q_prev, q_prev is not None,
-                             t - self._t_prev, qd_des)  # fmt: skip
-        self._q_prev = q_des
-        self._t_prev = t
+                             t - self.t_prev, qd_des)  # fmt: skip
+        self.q_prev = q_des
+        self.t_prev = t
         return q_des, qd_des
 
     def _swing_to_ground(self, t: float, p_h: np.ndarray, q_meas: np.ndarray) -> np.ndarray:

@@ -421,6 +421,10 @@ class PaperVmcController:
         self.z_des = self.gait.nominal_com_height
         self._window = cfg.estimator.stance_window
         self.last_wrench = np.zeros(6)
+        # the one-call tick's other outputs (paper_vmc_tick's misc), kept between ticks:
+        # the wrench and R are read until the next tick only
+        self._misc = np.zeros(25)
+        self._misc_wrench, self._misc_R = self._misc[0:6], self._misc[6:15].reshape(3, 3)
         self._force_ticks = 0
         self._ticks = 0
         # the one-call tick (paper_vmc_tick) covers the estimator's state in the planned
@@ -476,21 +480,22 @@ class PaperVmcController:
             return self.step_by_parts(obs)
         t = float(obs.t)
         est = self.state.estimator
-        q_prev, t_prev = self.trot.previous
+        trot = self.trot
+        q_prev, t_prev = trot.q_prev, trot.t_prev
         prev = self._prev
         prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
-        misc = np.empty(25)
+        readings = obs.readings
         n = paper_vmc_tick(
-            *self._tick_args, obs.q if q_prev is None else q_prev, prev, obs.readings, t, cmd,
-            misc,
+            *self._tick_args, obs.q if q_prev is None else q_prev, prev, readings, t, cmd,
+            self._misc,
         )  # fmt: skip
         if n < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
         q_des = cmd[0]
-        self.trot.record(q_des, t)
-        self.state.defer(est.state, misc[6:15].reshape(3, 3), obs.gyro)
-        self.last_wrench = misc[0:6]
+        trot.q_prev, trot.t_prev = q_des, t
+        self.state.defer(est.state, self._misc_R, readings)
+        self.last_wrench = self._misc_wrench  # the latest tick's (overwritten by the next)
         self._ticks += 1
         self._force_ticks += n
         return JointCommand(q_des, cmd[1], cmd[2])

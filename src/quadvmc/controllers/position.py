@@ -167,14 +167,15 @@ class PositionController:
         if not self.fused:
             return self.step_by_parts(obs)
         t = float(obs.t)
-        q_prev, t_prev = self.trot.previous
+        trot = self.trot
+        q_prev, t_prev = trot.q_prev, trot.t_prev
         prev = self._prev
         prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
         position_tick(
             *self._consts, obs.q if q_prev is None else q_prev, prev, obs.readings, t, cmd
         )  # fmt: skip
-        self.trot.record(cmd[0], t)
+        trot.q_prev, trot.t_prev = cmd[0], t
         return JointCommand(cmd[0], cmd[1], cmd[2])
 
     def step_by_parts(self, obs: Observation) -> JointCommand:

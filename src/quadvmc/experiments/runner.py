@@ -250,6 +250,7 @@ def _run_body(
     # [speed] the loop's per-tick lookups, bound once
     observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
     step_observe = sim.step_observe
+    ground_height = sim.ground_height
     series = series_rows.append
     fall_height = sim_p.fall_height
     try:
@@ -288,7 +289,7 @@ def _run_body(
                 log_rows.append(row)
                 if writer is not None:
                     writer.write(row)
-            height = pz - sim.ground_height(px, py)
+            height = pz - ground_height(px, py)
             if height < fall_height:
                 fell, fall_time = True, t
                 fall_reason = f"trunk height {height:.4f} m below {sim_p.fall_height:.4f} m"
