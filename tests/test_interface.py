@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from quadvmc.interface import (
+    PACKED_STATE_SIZE,
     READINGS_LAYOUT,
     READINGS_SIZE,
+    BodyState,
     Observation,
     split_readings,
 )
@@ -91,3 +93,22 @@ def test_readings_of_the_wrong_size_are_refused(rng: np.random.Generator) -> Non
     obs = Observation(0.0, **fields(rng))
     with pytest.raises(ValueError, match="observation gyro: 2 values"):
         obs.gyro = np.zeros(2)
+
+
+def test_a_packed_body_state_has_views_of_it(rng: np.random.Generator) -> None:
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.from_euler("ZYX", [0.3, -0.2, 0.1]).as_matrix()
+    packed = np.concatenate([rng.normal(size=9), R.reshape(-1)])
+    assert packed.shape == (PACKED_STATE_SIZE,)
+    s = BodyState.from_packed(packed)
+    for value, (start, stop) in ((s.p, (0, 3)), (s.v, (3, 6)), (s.omega, (6, 9))):
+        assert np.shares_memory(value, packed)
+        np.testing.assert_array_equal(value, packed[start:stop])
+    np.testing.assert_array_equal(s.R, R)
+    assert s.rpy == pytest.approx((0.1, -0.2, 0.3))
+    given = BodyState.from_packed(packed, (1.0, 2.0, 3.0))
+    assert given.rpy == (1.0, 2.0, 3.0)  # its maker's, as given
+    s.v = np.zeros(3)  # a field set is the state's own
+    np.testing.assert_array_equal(s.v, 0.0)
+    assert not np.all(packed[3:6] == 0.0)  # the packed array is left alone

@@ -13,15 +13,44 @@ logs (``log_channels`` and ``log_values``) and of its run statistics
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from quadvmc.jit import kernel
 
+PACKED_STATE_SIZE = 18
+"""Length of a packed body state (:meth:`BodyState.from_packed`): p (3), v (3),
+omega (3), R (9, row by row)."""
 
-@dataclass(slots=True)
+
+class _Part:
+    """A field of :class:`BodyState`: given, or a view of its packed state made when
+    first read."""
+
+    def __init__(self, start: int, stop: int, shape: tuple[int, ...]) -> None:
+        self.start, self.stop, self.shape = start, stop, shape
+        self.slot = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = "_" + name
+
+    def __get__(self, state: BodyState | None, owner: type | None = None) -> np.ndarray:
+        if state is None:  # pragma: no cover - the class attribute itself
+            return self  # type: ignore[return-value]
+        v = getattr(state, self.slot)
+        if v is None:
+            v = state._packed[self.start : self.stop]  # type: ignore[index]
+            if len(self.shape) > 1:
+                v = v.reshape(self.shape)
+            setattr(state, self.slot, v)
+        return v
+
+    def __set__(self, state: BodyState, value: np.ndarray) -> None:
+        setattr(state, self.slot, value)
+
+
 class BodyState:
     """Body (trunk CoM) state.
 
@@ -32,19 +61,52 @@ class BodyState:
         omega: Angular velocity (3,) in {s} [rad/s].
         rpy_of_R: :attr:`rpy` of R where its maker has worked it out already (the
             simulator's truth), else None; R is then not to be changed.
+
+    The simulator's truth is made from one packed array (:meth:`from_packed`), its
+    fields views of it (v, R and omega made when first read).
     """
 
-    p: np.ndarray
-    v: np.ndarray
-    R: np.ndarray
-    omega: np.ndarray
-    rpy_of_R: tuple[float, float, float] | None = field(default=None, repr=False, compare=False)
+    __slots__ = ("p", "_v", "_R", "_omega", "rpy_of_R", "_packed")
+
+    v = _Part(3, 6, (3,))
+    omega = _Part(6, 9, (3,))
+    R = _Part(9, 18, (3, 3))
+
+    def __init__(
+        self,
+        p: np.ndarray,
+        v: np.ndarray,
+        R: np.ndarray,
+        omega: np.ndarray,
+        rpy_of_R: tuple[float, float, float] | None = None,
+    ) -> None:
+        self.p = p
+        self._v: np.ndarray | None = v
+        self._R: np.ndarray | None = R
+        self._omega: np.ndarray | None = omega
+        self.rpy_of_R = rpy_of_R
+        self._packed: np.ndarray | None = None
+
+    @classmethod
+    def from_packed(
+        cls, packed: np.ndarray, rpy_of_R: tuple[float, float, float] | None = None
+    ) -> BodyState:
+        """A state whose fields are views of ``packed`` (float64 (:data:`PACKED_STATE_SIZE`,):
+        p, v, omega, R row by row; kept, not copied, so not to be changed)."""
+        state = cls.__new__(cls)
+        state.p = packed[0:3]  # read every tick (the others when asked for)
+        state._v = state._R = state._omega = None
+        state.rpy_of_R, state._packed = rpy_of_R, packed
+        return state
 
     @property
     def rpy(self) -> tuple[float, float, float]:
         """Roll, pitch, yaw [rad] (Z-Y-X Euler angles of R)."""
         r = self.rpy_of_R
         return rpy_from_matrix(self.R) if r is None else r
+
+    def __repr__(self) -> str:
+        return f"BodyState(p={self.p!r}, v={self.v!r}, R={self.R!r}, omega={self.omega!r})"
 
 
 @kernel

@@ -14,6 +14,7 @@ import numpy as np
 from quadvmc.errors import ParameterError, SimulationError, check_nonnegative
 from quadvmc.estimation import quat_to_matrix_into
 from quadvmc.interface import (
+    PACKED_STATE_SIZE,
     READINGS_SIZE,
     BodyState,
     JointCommand,
@@ -164,7 +165,7 @@ class MujocoSim:
         self._warning_number = d.warning.number
         self._ctrl_buf = np.empty(12)
         # observe's gather: quat (4), gyro (3), acc (3), joint angles (12), rates (12),
-        # foot forces (4); then the trunk's qpos (7), qvel (6) and R (9)
+        # foot forces (4); then the trunk's state (BodyState.from_packed: p, v, omega, R)
         self._obs_index = np.concatenate(
             [
                 np.arange(self._s_quat, self._s_quat + 4),
@@ -176,7 +177,7 @@ class MujocoSim:
             ]
         ).astype(np.int64)
         assert len(self._obs_index) == READINGS_SIZE  # READINGS_LAYOUT's order
-        self._obs_size = READINGS_SIZE + 7 + 6 + 9  # readings, qpos, qvel, R
+        self._obs_size = READINGS_SIZE + PACKED_STATE_SIZE  # readings, the truth
         self._obs_args = (self._sd, self._obs_index, self._qpos, self._qvel, self._root_q,
                           self._root_v)  # fmt: skip
         self._kp_all = np.full((4, 3), float(self._kp))
@@ -381,8 +382,7 @@ class MujocoSim:
         """The observation of a gather into ``buf`` (:func:`observe_into`)."""
         if not ok:
             raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
-        truth = BodyState(buf[38:41], buf[45:48], buf[51:60].reshape(3, 3), buf[48:51],
-                          (roll, pitch, yaw))  # fmt: skip
+        truth = BodyState.from_packed(buf[READINGS_SIZE:], (roll, pitch, yaw))
         if self._noisy:  # into the fresh readings themselves (the truth lies after them)
             nz, r = self.noise, self.rng
             buf[4:7] += r.normal(0.0, nz.gyro, 3)
@@ -572,19 +572,21 @@ def observe_into(
     root_v: int,
     out: np.ndarray,
 ) -> tuple[bool, float, float, float]:
-    """Gather the readings ``sensordata[index]``, then the trunk's qpos (7) and qvel (6)
-    and its rotation matrix R_ws (9, row-major, from the free joint's quaternion) into
-    out, in that order. Returns (False, 0, 0, 0) for a zero or non-finite quaternion,
-    else True and R's roll, pitch, yaw [rad] (:func:`~quadvmc.interface.matrix_rpy`)."""
+    """Gather the readings ``sensordata[index]``, then the trunk's state packed as
+    :meth:`~quadvmc.interface.BodyState.from_packed` takes it: position, linear and
+    angular velocity (the free joint's qpos[0:3], qvel[0:6]) and R_ws (9, row by row,
+    from the free joint's quaternion), into out. Returns (False, 0, 0, 0) for a zero
+    or non-finite quaternion, else True and R's roll, pitch, yaw [rad]
+    (:func:`~quadvmc.interface.matrix_rpy`)."""
     n = index.shape[0]
     for i in range(n):
         out[i] = sensordata[index[i]]
-    for i in range(7):
+    for i in range(3):
         out[n + i] = qpos[root_q + i]
     for i in range(6):
-        out[n + 7 + i] = qvel[root_v + i]
-    R = out[n + 13 : n + 22].reshape(3, 3)
-    if not quat_to_matrix_into(out[n + 3 : n + 7], R):
+        out[n + 3 + i] = qvel[root_v + i]
+    R = out[n + 9 : n + 18].reshape(3, 3)
+    if not quat_to_matrix_into(qpos[root_q + 3 : root_q + 7], R):
         return False, 0.0, 0.0, 0.0
     roll, pitch, yaw = matrix_rpy(R)
     return True, roll, pitch, yaw
