@@ -112,13 +112,49 @@ def test_the_qp_with_and_without_the_binding_gives_the_same_forces(
         r[:, 2] = -0.5
         w = np.array([*rng.normal(size=3) * 30, *rng.normal(size=2) * 80, 900 + rng.normal() * 300])
         seq.append((r, stance, w))
-    seq[100] = (seq[100][0], seq[100][1], seq[100][2] * np.nan)  # a failed solve: fallback
+    # a failed solve (fallback), then more of the same feet: set up afresh
+    stance = np.array([True, False, True, False])
+    for i in range(100, 110):
+        seq[i] = (seq[i][0], stance, seq[i][2] * (np.nan if i == 100 else 1.0))
 
-    def run() -> tuple[np.ndarray, int, int]:
+    setups = [0]
+
+    def counted(cls: type) -> None:
+        setup = cls.setup
+
+        def wrapper(self: object, *args: object) -> object:
+            setups[0] += 1
+            return setup(self, *args)
+
+        monkeypatch.setattr(cls, "setup", wrapper)
+
+    def run() -> tuple[np.ndarray, int, int, int]:
+        setups[0] = 0
         qp = ForceDistributionQP(ForceQpParams())
         out = np.array([qp.solve(r, s, w) for r, s, w in seq])
-        return out, qp.solves, qp.fallbacks
+        return out, qp.solves, qp.fallbacks, setups[0]
 
+    model_class = daqp.Model
+
+    class CountedModel:  # daqp.Model with its set-ups counted
+        def __init__(self) -> None:
+            self._m = model_class()
+
+        def setup(self, *args: object) -> object:
+            setups[0] += 1
+            return self._m.setup(*args)
+
+        def __getattr__(self, name: str) -> object:
+            return getattr(self._m, name)
+
+        def __setattr__(self, name: str, value: object) -> None:
+            if name == "_m":
+                object.__setattr__(self, name, value)
+            else:
+                setattr(self._m, name, value)
+
+    if daqp_c.available():
+        counted(daqp_c.Solver)
     ref = run()
     assert ref[1] == 300 and ref[2] >= 1
     if daqp_c.available():
@@ -126,9 +162,12 @@ def test_the_qp_with_and_without_the_binding_gives_the_same_forces(
 
         monkeypatch.setattr(fq, "qp_step", python_version(qp_step))
         interpreted = run()
-        monkeypatch.undo()
+        monkeypatch.setattr(fq, "qp_step", qp_step)
         monkeypatch.setattr(daqp_c, "available", lambda: False)
+        monkeypatch.setattr(daqp, "Model", CountedModel)
         model = run()
+        # the same forces and counts, and a failed solve sets its workspace up afresh
+        # in each (one set-up per number of feet, one more per fallback)
         for other in (interpreted, model):
             np.testing.assert_array_equal(other[0], ref[0])
             assert other[1:] == ref[1:]

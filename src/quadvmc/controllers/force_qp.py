@@ -350,7 +350,8 @@ def qp_step(
         n: Number of stance feet.
         buf: The QP's float array (:func:`qp_block`).
         ints: Counters (solves, fallbacks, status code), then per n (work, problem,
-            result addresses, ready 1/0).
+            result addresses, state: 1 ready, 0 not, -1 to be set up afresh after a
+            failed solve).
         results: (5, 16) int32: each n's DAQP result.
         params: (alpha + beta, beta, force scale [N], mu, fz_min [N], fz_max [N]).
         out: (4, 3) out: the forces [N].
@@ -375,7 +376,7 @@ def qp_step(
     scale = params[2]
     qp_terms(r, stance, S, wrench, f_prev, params[0], params[1], scale, rs, A, H, g)
     slot = _SLOT0 + _SLOT * (n - 1)
-    if ints[slot + 3] == 0:
+    if ints[slot + 3] != 1:
         return NEEDS_SETUP
     update_ldp(UPDATE_RINV | UPDATE_V | UPDATE_SENSE, ints[slot], ints[slot + 1])
     solve(ints[slot + 2], ints[slot])
@@ -390,7 +391,7 @@ def qp_step(
         fallback_forces_into(wrench[3:], stance, params[3], params[4], params[5], out)
         ints[1] += 1
         ints[2] = FALLBACK
-        ints[slot + 3] = 0  # set up afresh: the failed active set is not reused
+        ints[slot + 3] = -1  # set up afresh: the failed active set is not reused
     for i in range(4):
         for k in range(3):
             f_prev[i, k] = out[i, k]
@@ -573,6 +574,8 @@ class ForceDistributionQP:
         l_, u_ = bounds
         qp = self._solver(n)
         slot = _SLOT0 + _SLOT * (n - 1)
+        if self.ints[slot + 3] == -1:  # a compiled solve failed: set up afresh
+            self._ready[n] = False
         ok = True
         if not self._ready[n]:
             if self._c:
