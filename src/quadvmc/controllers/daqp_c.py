@@ -164,24 +164,27 @@ _FUNCTIONS: dict[str, tuple[Any, list[Any]]] = {
 }
 
 
-def _load() -> Any:
-    """DAQP's library with the functions' signatures set, or None where the installed
-    DAQP is not :data:`DAQP_VERSION` (or not importable, or lacks a function)."""
+def _load() -> tuple[Any, Any]:
+    """DAQP's library with the functions' signatures set, and the C library's ``free``
+    (for the settings DAQP allocated, as daqp.Model frees them); (None, None) where the
+    installed DAQP is not :data:`DAQP_VERSION` (or either is not found)."""
     try:
         if metadata.version("daqp") != DAQP_VERSION:
-            return None
+            return None, None
         import daqp
 
         lib = ctypes.CDLL(daqp.__file__)
         for name, (restype, argtypes) in _FUNCTIONS.items():
             fn = getattr(lib, name)
             fn.restype, fn.argtypes = restype, argtypes
-    except (ImportError, OSError, AttributeError, metadata.PackageNotFoundError):
-        return None
-    return lib
+        libc_free = ctypes.CDLL(None).free
+        libc_free.restype, libc_free.argtypes = None, [c_void_p]
+    except (ImportError, OSError, AttributeError, TypeError, metadata.PackageNotFoundError):
+        return None, None
+    return lib, libc_free
 
 
-_lib = _load()
+_lib, _libc_free = _load()
 
 
 def available() -> bool:
@@ -233,10 +236,6 @@ def _register_for_numba() -> None:
 
 
 _register_for_numba()
-
-
-_libc_free = ctypes.CDLL(None).free
-_libc_free.restype, _libc_free.argtypes = None, [c_void_p]
 
 
 def _free(work: Workspace) -> None:
