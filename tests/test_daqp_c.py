@@ -95,6 +95,9 @@ def test_setup_refuses_arrays_it_cannot_point_at() -> None:
     with pytest.raises(ValueError, match="H must be a C-ordered float64"):
         daqp_c.Solver().setup(np.eye(3, dtype=np.float32), np.zeros(3), C, np.zeros(5),
                               np.zeros(5), np.zeros(5, dtype=np.int32))  # fmt: skip
+    with pytest.raises(ValueError, match=r"f has shape \(2,\), expected \(3,\)"):
+        daqp_c.Solver().setup(np.eye(3), np.zeros(2), C, np.zeros(5), np.zeros(5),
+                              np.zeros(5, dtype=np.int32))  # fmt: skip
     with pytest.raises(RuntimeError, match="not set up"):
         daqp_c.Solver().solve()
 

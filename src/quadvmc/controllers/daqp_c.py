@@ -318,6 +318,15 @@ class Solver:
                 raise ValueError(f"DAQP setup: {name} must be a C-ordered {np.dtype(dtype)} array")
         mA, n = A.shape
         m = bupper.shape[0]
+        for name, a, shape in (
+            ("H", H, (n, n)),
+            ("f", f, (n,)),
+            ("bupper", bupper, (m,)),
+            ("blower", blower, (m,)),
+            ("sense", sense, (m,)),
+        ):
+            if a.shape != shape or m < mA:
+                raise ValueError(f"DAQP setup: {name} has shape {a.shape}, expected {shape}")
         if x is None:
             x = np.zeros(n)
         elif x.dtype != np.float64 or x.shape != (n,) or not x.flags.c_contiguous:
