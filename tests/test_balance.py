@@ -230,7 +230,7 @@ def test_balance_params_validate_and_name_the_field() -> None:
 
 def test_the_ablation_switches_are_every_use_field() -> None:
     uses = {f.name for f in dataclasses.fields(BalanceParams) if f.name.startswith("use_")}
-    assert set(ABLATION_SWITCHES) == uses and len(uses) == 6
+    assert set(ABLATION_SWITCHES) == uses and len(uses) == 7
 
 
 @pytest.mark.parametrize("switch", ABLATION_SWITCHES)

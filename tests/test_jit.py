@@ -208,6 +208,7 @@ def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -
         ("balance", {}),
         ("balance", {"use_qp": False, "use_compliant_stance": False, "use_foot_placement": False}),
         ("balance", {"use_contact_events": False, "use_drift_correction": False}),
+        ("balance", {"use_position_placement": False}),
     ],
 )
 def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, object]) -> None:

@@ -18,7 +18,9 @@ Per tick:
    track the swing trajectory with the model's stiff gains.
 6. **Foot placement** at hip + v_cmd T_st / 2 + k (v - v_cmd), k = sqrt(h / g) by
    default, clipped, fore-aft and lateral in the heading frame; the lateral
-   command steers back toward the path (drift correction).
+   command steers back toward the path (drift correction), and the lateral
+   placement also answers the lateral error, with a softer speed gain (position
+   placement).
 
 Each part can be switched off (``BalanceParams.use_*``) for an ablation; switched
 off, it falls back to what ``none`` / ``paper-vmc`` do in its place.
@@ -125,6 +127,7 @@ ABLATION_SWITCHES: tuple[str, ...] = (
     "use_contact_events",
     "use_foot_placement",
     "use_drift_correction",
+    "use_position_placement",
 )
 """The parts of ``balance`` that :class:`BalanceParams` can switch off, for an ablation."""
 
@@ -158,6 +161,15 @@ class BalanceParams:
         placement_clip: Largest offset [m] (fore-aft, lateral) of the feedback term.
         path_gain: Lateral speed command per lateral error [1/s] (drift correction).
         max_path_speed: Saturation of that command [m/s].
+        lateral_position_gain: Lateral placement per lateral error [m/m] (the
+            placement term of ``use_position_placement``).
+        lateral_position_clip: Saturation of that term [m].
+        lateral_speed_gain_change: Added to k [s] on the measured lateral speed
+            alone (``use_position_placement``): a softer lateral speed capture,
+            which the position term lets the trot afford.
+        lateral_speed_change_clip: Saturation [m] of that change's term, so that
+            after a push (lateral speeds beyond 0.5 m/s) the capture is k's again:
+            without it 3 of the 36 lateral pushes of 300-450 N fell.
         inertia: Body inertia diag [kg m^2] for the moment; None: the robot's
             composite inertia at the nominal stance.
         use_attitude: Roll, pitch and yaw spring-dampers in the wrench.
@@ -167,6 +179,9 @@ class BalanceParams:
         use_foot_placement: Velocity feedback in the foot placement; off: v_cmd T_st/2 only.
         use_drift_correction: Lateral position and yaw feedback; off: neither
             the lateral position spring nor the yaw spring, nor the path speed command.
+        use_position_placement: The lateral placement also answers the lateral
+            error (``lateral_position_gain``, saturated) and its speed term is
+            k + ``lateral_speed_gain_change``; off: v_cmd,y T_st / 2 + k (v - v_cmd,y).
     """
 
     gains: BodyGains = field(default_factory=BodyGains)
@@ -187,6 +202,10 @@ class BalanceParams:
     placement_clip: tuple[float, float] = (0.3, 0.4)
     path_gain: float = 0.5
     max_path_speed: float = 0.2
+    lateral_position_gain: float = 0.05
+    lateral_position_clip: float = 0.005
+    lateral_speed_gain_change: float = -0.04
+    lateral_speed_change_clip: float = 0.025
     inertia: tuple[float, float, float] | None = None
     use_attitude: bool = True
     use_qp: bool = True
@@ -194,6 +213,7 @@ class BalanceParams:
     use_contact_events: bool = True
     use_foot_placement: bool = True
     use_drift_correction: bool = True
+    use_position_placement: bool = True
 
     def __post_init__(self) -> None:
         for name in (
@@ -219,6 +239,9 @@ class BalanceParams:
             check_nonnegative("placement_clip", v)
         check_nonnegative("path_gain", self.path_gain)
         check_nonnegative("max_path_speed", self.max_path_speed)
+        check_nonnegative("lateral_position_gain", self.lateral_position_gain)
+        check_nonnegative("lateral_position_clip", self.lateral_position_clip)
+        check_nonnegative("lateral_speed_change_clip", self.lateral_speed_change_clip)
         if len(self.many_feet_force_weights) != 3:
             raise ParameterError(
                 "many_feet_force_weights", self.many_feet_force_weights, "expected three"
@@ -692,6 +715,38 @@ def balance_tick(
 
 
 @kernel
+def foot_offsets(
+    placement: np.ndarray, p: np.ndarray, yaw: float, speeds: np.ndarray
+) -> tuple[float, float]:
+    """Step 4's foot placement: the touchdown's (fore-aft, lateral) offset [m] from
+    the hip, heading frame: v_cmd T_st / 2 + k (v - v_cmd), each feedback term
+    clipped; with the position placement (``placement[7]`` 1) the lateral one adds
+    ``lateral_speed_gain_change`` times v_y and ``lateral_position_gain`` times the
+    lateral error y (each saturated), then is clipped again.
+
+    Args:
+        placement: As :func:`balance_commands`.
+        p: CoM position (3,) [m], world axes; yaw: heading [rad].
+        speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s].
+    """
+    v_cmd, v_fwd, v_lat, v_lat_cmd = speeds[0], speeds[1], speeds[2], speeds[3]
+    T_st, k = placement[0], placement[1]
+    off_x, off_y = v_cmd * T_st / 2.0, v_lat_cmd * T_st / 2.0
+    if placement[4] != 0.0:
+        cx, cyl = placement[2], placement[3]
+        off_x += max(-cx, min(cx, k * (v_fwd - v_cmd)))
+        off_y += max(-cyl, min(cyl, k * (v_lat - v_lat_cmd)))
+        if placement[7] != 0.0:
+            y_lat = -math.sin(yaw) * p[0] + math.cos(yaw) * p[1]  # as in body_wrench
+            lim = placement[9]
+            dy = max(-lim, min(lim, placement[8] * y_lat))
+            lim_v = placement[11]
+            dv = max(-lim_v, min(lim_v, placement[10] * v_lat))
+            off_y = max(-cyl, min(cyl, off_y + dy + dv))
+    return off_x, off_y
+
+
+@kernel
 def balance_commands(
     P: np.ndarray, fk: np.ndarray, R: np.ndarray, p: np.ndarray, stance: np.ndarray,
     loaded: np.ndarray, anchor: np.ndarray, has_anchor: np.ndarray, t_event: np.ndarray,
@@ -708,19 +763,15 @@ def balance_commands(
     Args:
         speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s].
         placement: (T_st [s], k [s], clip fore-aft [m], clip lateral [m], use the
-            velocity feedback 1/0, foot radius [m], touchdown depth [m]).
+            velocity feedback 1/0, foot radius [m], touchdown depth [m], use the
+            position placement 1/0, its gain [m/m], its clip [m], the lateral
+            speed gain's change [s], its clip [m]) (:func:`foot_offsets`).
         The rest: as :func:`leg_commands`.
 
     Returns:
         The number of targets that were out of reach as asked.
     """
-    v_cmd, v_fwd, v_lat, v_lat_cmd = speeds[0], speeds[1], speeds[2], speeds[3]
-    T_st, k = placement[0], placement[1]
-    off_x, off_y = v_cmd * T_st / 2.0, v_lat_cmd * T_st / 2.0
-    if placement[4] != 0.0:
-        cx, cyl = placement[2], placement[3]
-        off_x += max(-cx, min(cx, k * (v_fwd - v_cmd)))
-        off_y += max(-cyl, min(cyl, k * (v_lat - v_lat_cmd)))
+    off_x, off_y = foot_offsets(placement, p, yaw, speeds)
     drop = placement[5] - p[2] - placement[6]
     return leg_commands(
         P, fk, R, p, stance, loaded, f, anchor, has_anchor, t, t_event, swing_time, lift,
@@ -819,7 +870,9 @@ class BalanceController:
             (
                 self.T_st, self.k_place, *params.placement_clip,
                 1.0 if params.use_foot_placement else 0.0, self.foot_radius,
-                params.touchdown_depth,
+                params.touchdown_depth, 1.0 if params.use_position_placement else 0.0,
+                params.lateral_position_gain, params.lateral_position_clip,
+                params.lateral_speed_gain_change, params.lateral_speed_change_clip,
             )
         )  # fmt: skip
         self._reset_legs()
@@ -992,12 +1045,9 @@ class BalanceController:
         f = self._forces(loaded_a, wrench, n_loaded)
 
         # 4. set-points, gains and torques per leg
-        off_x, off_y = v_cmd * self.T_st / 2.0, v_lat_cmd * self.T_st / 2.0
-        if p.use_foot_placement:
-            cx, cyl = p.placement_clip
-            k = self.k_place
-            off_x += max(-cx, min(cx, k * (v_fwd - v_cmd)))
-            off_y += max(-cyl, min(cyl, k * (v_lat - v_lat_cmd)))
+        sp4 = self._speeds
+        sp4[0], sp4[1], sp4[2], sp4[3] = v_cmd, v_fwd, v_lat, v_lat_cmd
+        off_x, off_y = foot_offsets(self._placement, state.p, yaw, sp4)
         drop = self.foot_radius - float(state.p[2]) - p.touchdown_depth
         kp_sw, kd_sw = p.swing_kp, p.swing_kd
         kp_st = p.stance_kp if p.use_compliant_stance else kp_sw
