@@ -20,6 +20,7 @@ from quadvmc.controllers.balance import (
     BalanceParams,
     BodyGains,
     composite_inertia,
+    foot_offsets,
 )
 from quadvmc.controllers.force_qp import (
     FORCE_SCALE,
@@ -304,3 +305,23 @@ def test_balance_kernels_compiled_and_interpreted_agree(monkeypatch: pytest.Monk
     for a, b in zip(compiled, interpreted, strict=True):
         for field in ("q_des", "qd_des", "tau_ff", "kp", "kd"):
             assert getattr(a, field) == pytest.approx(getattr(b, field), rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_the_position_placement_terms(compiled: bool) -> None:
+    """foot_offsets: k (v - v_cmd), plus with the position placement the saturated
+    term on y and the softer speed capture, which fades back to k's for a push."""
+    fn = foot_offsets if compiled else python_version(foot_offsets)
+    T_st, k = 0.5, 0.28
+    base = [T_st, k, 0.3, 0.4, 1.0, 0.02, 0.0]
+    off = np.array([*base, 0.0, 0.05, 0.005, -0.04, 0.025])
+    on = off.copy()
+    on[7] = 1.0
+    p = np.array([1.0, 0.2, 0.5])  # 0.2 m left of the path, heading 0
+    for v_y, soft in ((0.2, -0.008), (0.625, -0.025), (0.9, -0.014), (1.3, 0.0)):
+        speeds = np.array([0.5, 0.5, v_y, 0.0])
+        x0, y0 = fn(off, p, 0.0, speeds)
+        x1, y1 = fn(on, p, 0.0, speeds)
+        assert x0 == x1 == pytest.approx(0.5 * T_st / 2)
+        assert y0 == pytest.approx(k * v_y)
+        assert y1 - y0 == pytest.approx(0.005 + soft)  # y term at its 5 mm clip

@@ -174,9 +174,10 @@ class BalanceParams:
         lateral_speed_gain_change: Added to k [s] on the measured lateral speed
             alone (``use_position_placement``): a softer lateral speed capture,
             which the position term lets the trot afford.
-        lateral_speed_change_clip: Saturation [m] of that change's term, so that
-            after a push (lateral speeds beyond 0.5 m/s) the capture is k's again:
-            without it 3 of the 36 lateral pushes of 300-450 N fell.
+        lateral_speed_change_clip: Largest size [m] of that change's term: beyond it
+            the term fades back to 0 at twice it, so that after a push (lateral
+            speeds beyond 0.6-1.25 m/s) the capture is k's again (unbounded, 3 of the
+            36 lateral pushes of 300-450 N of the quick suite fell).
         inertia: Body inertia diag [kg m^2] for the moment; None: the robot's
             composite inertia at the nominal stance.
         use_attitude: Roll, pitch and yaw spring-dampers in the wrench.
@@ -727,8 +728,9 @@ def foot_offsets(
     """Step 4's foot placement: the touchdown's (fore-aft, lateral) offset [m] from
     the hip, heading frame: v_cmd T_st / 2 + k (v - v_cmd), each feedback term
     clipped; with the position placement (``placement[7]`` 1) the lateral one adds
-    ``lateral_speed_gain_change`` times v_y and ``lateral_position_gain`` times the
-    lateral error y (each saturated), then is clipped again.
+    ``lateral_speed_gain_change`` times v_y (up to its clip, then fading back to 0 at
+    twice the clip) and ``lateral_position_gain`` times the lateral error y
+    (saturated), then is clipped again.
 
     Args:
         placement: As :func:`balance_commands`.
@@ -746,8 +748,12 @@ def foot_offsets(
             y_lat = -math.sin(yaw) * p[0] + math.cos(yaw) * p[1]  # as in body_wrench
             lim = placement[9]
             dy = max(-lim, min(lim, placement[8] * y_lat))
+            # the softer speed capture for the trot's own sway only: up to lim_v it
+            # is the gain's, then it fades back to 0 at 2 lim_v (a push: k's capture)
             lim_v = placement[11]
-            dv = max(-lim_v, min(lim_v, placement[10] * v_lat))
+            dv = placement[10] * v_lat
+            if abs(dv) > lim_v:
+                dv = math.copysign(max(0.0, 2.0 * lim_v - abs(dv)), dv)
             off_y = max(-cyl, min(cyl, off_y + dy + dv))
     return off_x, off_y
 
