@@ -32,7 +32,7 @@ from quadvmc.controllers.force_qp import (
     qp_terms,
     wrench_matrix,
 )
-from quadvmc.errors import ParameterError
+from quadvmc.errors import ParameterError, ShapeError
 from quadvmc.interface import JointCommand
 from quadvmc.jit import python_version
 from quadvmc.kinematics import LegKinematics
@@ -325,3 +325,24 @@ def test_the_position_placement_terms(compiled: bool) -> None:
         assert x0 == x1 == pytest.approx(0.5 * T_st / 2)
         assert y0 == pytest.approx(k * v_y)
         assert y1 - y0 == pytest.approx(0.005 + soft)  # y term at its 5 mm clip
+
+
+def test_the_fallback_rule_refuses_wrong_shapes() -> None:
+    with pytest.raises(ShapeError, match="stance: expected shape"):
+        fallback_forces(np.zeros(3), np.ones(3, dtype=bool), 0.3, 10.0, 800.0)
+    with pytest.raises(ShapeError, match="F_des: expected shape"):
+        fallback_forces(np.zeros(6), np.ones(4, dtype=bool), 0.3, 10.0, 800.0)
+
+
+def test_the_qp_refuses_wrong_shapes_and_a_wrong_count() -> None:
+    qp = ForceDistributionQP(ForceQpParams())
+    r = nominal_feet(RobotParams())
+    stance = np.array([True, False, True, False])
+    w = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 880.0])
+    with pytest.raises(ShapeError, match="r: expected shape"):
+        qp.solve(r[:3], stance, w)
+    with pytest.raises(ShapeError, match="wrench: expected shape"):
+        qp.solve(r, stance, w[:5])
+    with pytest.raises(ParameterError, match="n_stance"):
+        qp.solve(r, stance, w, n_stance=3)
+    assert qp.solves == 0

@@ -42,7 +42,7 @@ from quadvmc.controllers.daqp_c import (
     solve,
     update_ldp,
 )
-from quadvmc.errors import ParameterError, check_nonnegative, check_positive
+from quadvmc.errors import ParameterError, ShapeError, check_nonnegative, check_positive
 from quadvmc.jit import kernel
 
 N_FEET = 4
@@ -252,10 +252,14 @@ def fallback_forces(
     Returns:
         Foot forces (4, 3) [N] in world axes; zero for swing feet.
     """
+    F = np.asarray(F_des, dtype=float)
+    st = np.asarray(stance, dtype=np.bool_)
+    if F.shape != (3,):
+        raise ShapeError("F_des", "shape (3,)", F.shape)
+    if st.shape != (N_FEET,):
+        raise ShapeError("stance", f"shape ({N_FEET},)", st.shape)
     f = np.empty((N_FEET, 3))
-    fallback_forces_into(
-        np.asarray(F_des, dtype=float), np.asarray(stance, dtype=np.bool_), mu, fz_min, fz_max, f
-    )
+    fallback_forces_into(F, st, mu, fz_min, fz_max, f)
     return f
 
 
@@ -530,16 +534,25 @@ class ForceDistributionQP:
             fz_min, fz_max: Override the normal force bounds for this solve.
             weights: Override S (6,), moment rows then force rows.
             n_stance: How many of ``stance`` are True, where the caller knows it
-                (saves counting them).
+                (checked).
         """
         p = self.params
-        mask = stance if type(stance) is np.ndarray and stance.dtype == np.bool_ else (
-            np.asarray(stance, dtype=np.bool_)
-        )  # fmt: skip
-        n = int(np.count_nonzero(mask)) if n_stance is None else n_stance
-        r = np.asarray(r, dtype=float)
-        wrench = np.asarray(wrench, dtype=float)
-        S = self._S if weights is None else np.asarray(weights, dtype=float)
+        mask = np.asarray(stance, dtype=np.bool_)
+        r = np.ascontiguousarray(r, dtype=float)
+        wrench = np.ascontiguousarray(wrench, dtype=float)
+        S = self._S if weights is None else np.ascontiguousarray(weights, dtype=float)
+        # the compiled code reads these as given: wrong shapes are refused here
+        for name, a, shape in (
+            ("stance", mask, (N_FEET,)),
+            ("r", r, (N_FEET, 3)),
+            ("wrench", wrench, (6,)),
+            ("weights", S, (6,)),
+        ):
+            if a.shape != shape:
+                raise ShapeError(name, f"shape {shape}", a.shape)
+        n = int(np.count_nonzero(mask))
+        if n_stance is not None and n_stance != n:
+            raise ParameterError("n_stance", n_stance, f"the stance has {n} feet")
         out = np.empty((N_FEET, 3))
         if n == 0 or (fz_min is None and fz_max is None):
             code = qp_step(r, mask, n, S, wrench, self.f_prev, self.buf, self.ints,
