@@ -20,8 +20,11 @@ Step accounting (docs/speed.md): the controller ticks every ``n_sub`` physics st
 (``sim.control_period / sim.mjcf.timestep``; 1 with the defaults); per-tick parts are
 divided by ``n_sub``, so every figure is *per physics step*, and the **ratio** of a
 controller is the whole closed loop per physics step over the bare ``mj_step`` per
-physics step, both measured in the same run on the same states. The real-time factor
-is simulated time over wall time of ``run`` (after start-up).
+physics step: MuJoCo's step alone, timed on the same trajectory's states replayed in a
+tight loop (:func:`bare_step`; the same call inside the loop, ``physics``, takes longer
+because the loop's Python evicts MuJoCo's data from the caches, and that cost is the
+loop's). The real-time factor is simulated time over wall time of ``run`` (after
+start-up).
 
 Also measured: the start-up of ``quadvmc simulate`` in a fresh process (imports, model
 generation and compile, controller, first tick: numba's cache load) and a worker that
@@ -245,6 +248,48 @@ def as_is(controller: str, duration: float) -> dict[str, Any]:
     }
 
 
+def bare_step(controller: str, duration: float, rounds: int = 3) -> float:
+    """MuJoCo's bare ``mj_step`` [us], median, on the states of the same trajectory:
+    the episode is run once with its controller while its states are recorded
+    (``mj_getState``, full physics with the warm start, and the servo gains), then each
+    state is set and stepped in a tight loop, nothing else between the steps. In the
+    closed loop the same call takes longer, since the Python around it evicts MuJoCo's
+    data from the caches: that cost is the loop's, so the ratio's reference is this."""
+    import mujoco
+
+    from quadvmc.experiments.runner import set_up_episode
+
+    ep = set_up_episode(_config(controller, duration))
+    sim, ctrl, n_sub = ep.sim, ep.ctrl, ep.n_sub
+    m, d = sim.model, sim.data
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    states, gains = [], []
+    obs = sim.observe()
+    for _ in range(ep.n_ticks):
+        sim.apply(ctrl.step(obs))
+        for _ in range(n_sub):
+            st = np.empty(mujoco.mj_stateSize(m, spec))
+            mujoco.mj_getState(m, d, st, spec)
+            states.append(st)
+            gains.append(m.actuator_biasprm.copy())
+            mujoco.mj_step(m, d)
+        obs = sim.observe()
+        if obs.truth is not None and obs.truth.p[2] < ep.z0 * 0.5:  # fallen: stop there
+            break
+    clock = time.perf_counter
+    medians = []
+    for _ in range(rounds):
+        ts = np.empty(len(states))
+        for j, (st, g) in enumerate(zip(states, gains, strict=True)):
+            mujoco.mj_setState(m, d, st, spec)
+            m.actuator_biasprm[:] = g
+            t0 = clock()
+            mujoco.mj_step(m, d)
+            ts[j] = clock() - t0
+        medians.append(float(np.median(ts)))
+    return float(np.median(medians) * 1e6)
+
+
 def measure(controller: str, duration: float) -> dict[str, Any]:
     """Both runs of one controller, the instrumented one checked against ``run``."""
     ins = instrumented(controller, duration)
@@ -253,13 +298,16 @@ def measure(controller: str, duration: float) -> dict[str, Any]:
     n = min(len(a), len(b))
     if n == 0 or not np.array_equal(a[:n], b[:n]):
         raise AssertionError(f"{controller}: the instrumented loop logs other rows than run()")
+    bare = bare_step(controller, duration)
     m = ins["mj_step_median_us"]
-    ins["ratio"] = ins["step_median_us"] / m
+    ins["bare_mj_step_median_us"] = bare
+    ins["ratio"] = ins["step_median_us"] / bare
+    ins["ratio_in_loop_step"] = ins["step_median_us"] / m
     ins["ratio_mean"] = ins["step_mean_us"] / ins["mj_step_mean_us"]
     ins["run_step_us"] = ref["step_us"]
-    ins["run_ratio"] = ref["step_us"] / ins["mj_step_mean_us"]
+    ins["run_ratio"] = ref["step_us"] / bare
     ins["real_time_factor"] = ref["real_time_factor"]
-    ins["bare_real_time_factor"] = 1e6 * 1e-3 / m  # mj_step alone (timestep 1 ms)
+    ins["bare_real_time_factor"] = 1e6 * 1e-3 / bare  # mj_step alone (timestep 1 ms)
     return ins
 
 
@@ -355,7 +403,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     print(f"closed loop, {args.duration:.1f} s per controller, per physics step [us] (median)")
     head = "".join(f"{n[:9]:>10}" for n in PARTS)
-    print(f"{'controller':<11}{head}{'whole':>9}{'ratio':>7}{'tick':>7}{'RTF':>6}  targets")
+    print(
+        f"{'controller':<11}{head}{'whole':>9}{'bare':>7}{'ratio':>7}{'(loop)':>7}{'tick':>7}"
+        f"{'RTF':>6}  targets"
+    )
     for name in names:
         m = measure(name, args.duration)
         out["controllers"][name] = m
@@ -366,17 +417,22 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             tick_ok = m["tick_median_us"] <= TICK_TARGETS_US[name]
             line += f", tick {'PASS' if tick_ok else 'MISS'}"
         print(
-            f"{name:<11}{parts}{m['step_median_us']:>9.2f}{m['ratio']:>7.2f}"
+            f"{name:<11}{parts}{m['step_median_us']:>9.2f}{m['bare_mj_step_median_us']:>7.2f}"
+            f"{m['ratio']:>7.2f}{m['ratio_in_loop_step']:>7.2f}"
             f"{m['tick_median_us']:>7.1f}{m['real_time_factor']:>6.0f}  {line}"
         )
     print("  (estimator nan: not run (none), or run inside the one-call tick (under controller))")
+    print(
+        "  (bare: mj_step alone on the same states, replayed in a tight loop; ratio = whole /"
+        " bare; (loop): whole / physics, the same call inside the loop)"
+    )
     print("  means per step [us]:")
     for name in names:
         m = out["controllers"][name]
         parts = "".join(f"{m['parts_mean_us'][n]:>10.2f}" for n in PARTS)
         print(
             f"{name:<11}{parts}{m['step_mean_us']:>9.2f}{m['ratio_mean']:>7.2f}"
-            f"   run() itself {m['run_step_us']:.2f} us/step ({m['run_ratio']:.2f}x mj_step)"
+            f"   run() itself {m['run_step_us']:.2f} us/step ({m['run_ratio']:.2f}x bare mj_step)"
         )
     ref = names[1] if len(names) > 1 else names[0]
     st = startup(ref, 20.0)
