@@ -356,15 +356,11 @@ class MujocoSim:
     def step_observe(self, n: int = 1) -> Observation:
         """:meth:`step` (n >= 1), then :meth:`observe`: the same, with the last step's
         check and the observation's gather in one compiled call."""
-        mj_step, m, d = self._mj.mj_step, self.model, self.data
-        wn, wid, qpos, z, qvel, nv = self.check_arguments
-        for _ in range(n - 1):
-            t_before = d.time
-            mj_step(m, d)
-            if state_check(wn, wid, qpos, z, qvel, nv):
-                self.check(t_before)
+        if n > 1:
+            self.step(n - 1)
+        d = self.data
         t_before = d.time
-        mj_step(m, d)
+        self._mj.mj_step(self.model, d)
         return self.check_observe(t_before)
 
     def check_observe(self, t_step: float) -> Observation:
