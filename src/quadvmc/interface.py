@@ -25,30 +25,38 @@ PACKED_STATE_SIZE = 18
 omega (3), R (9, row by row)."""
 
 
-class _Part:
-    """A field of :class:`BodyState`: given, or a view of its packed state made when
-    first read."""
+class _View:
+    """A field that is a view of a part of its owner's backing array (the attribute
+    ``source``), made when first read and kept in the slot ``_<name>``; a field set is
+    kept as given (:class:`BodyState`) or written into the array (:class:`Observation`:
+    ``write``)."""
 
-    def __init__(self, start: int, stop: int, shape: tuple[int, ...]) -> None:
+    def __init__(
+        self, start: int, stop: int, shape: tuple[int, ...], source: str, write: bool = False
+    ) -> None:
         self.start, self.stop, self.shape = start, stop, shape
-        self.slot = ""
+        self.source, self.write = source, write
+        self.name = self.slot = ""
 
     def __set_name__(self, owner: type, name: str) -> None:
-        self.slot = "_" + name
+        self.name, self.slot = name, "_" + name
 
-    def __get__(self, state: BodyState | None, owner: type | None = None) -> np.ndarray:
-        if state is None:  # pragma: no cover - the class attribute itself
+    def __get__(self, obj: Any, owner: type | None = None) -> np.ndarray:
+        if obj is None:  # pragma: no cover - the class attribute itself
             return self  # type: ignore[return-value]
-        v = getattr(state, self.slot)
+        v = getattr(obj, self.slot)
         if v is None:
-            v = state._packed[self.start : self.stop]  # type: ignore[index]
+            v = getattr(obj, self.source)[self.start : self.stop]
             if len(self.shape) > 1:
                 v = v.reshape(self.shape)
-            setattr(state, self.slot, v)
+            setattr(obj, self.slot, v)
         return v
 
-    def __set__(self, state: BodyState, value: np.ndarray) -> None:
-        setattr(state, self.slot, value)
+    def __set__(self, obj: Any, value: Any) -> None:
+        if self.write:
+            getattr(obj, self.source)[self.start : self.stop] = _reading_values(self.name, value)
+        else:
+            setattr(obj, self.slot, value)
 
 
 class BodyState:
@@ -68,9 +76,9 @@ class BodyState:
 
     __slots__ = ("p", "_v", "_R", "_omega", "rpy_of_R", "_packed")
 
-    v = _Part(3, 6, (3,))
-    omega = _Part(6, 9, (3,))
-    R = _Part(9, 18, (3, 3))
+    v = _View(3, 6, (3,), "_packed")
+    omega = _View(6, 9, (3,), "_packed")
+    R = _View(9, 18, (3, 3), "_packed")
 
     def __init__(
         self,
@@ -159,32 +167,6 @@ def split_readings(
     return readings[0:4], readings[4:7], readings[7:10], legs[0], legs[1], readings[34:38]
 
 
-class _Reading:
-    """A field of :class:`Observation`: a view of its readings, made when first read;
-    setting it writes into the readings."""
-
-    def __init__(self, start: int, stop: int, shape: tuple[int, ...]) -> None:
-        self.start, self.stop, self.shape = start, stop, shape
-        self.name = self.slot = ""
-
-    def __set_name__(self, owner: type, name: str) -> None:
-        self.name, self.slot = name, "_" + name
-
-    def __get__(self, obs: Observation | None, owner: type | None = None) -> np.ndarray:
-        if obs is None:  # pragma: no cover - the class attribute itself
-            return self  # type: ignore[return-value]
-        v = getattr(obs, self.slot)
-        if v is None:
-            v = obs.readings[self.start : self.stop]
-            if len(self.shape) > 1:
-                v = v.reshape(self.shape)
-            setattr(obs, self.slot, v)
-        return v
-
-    def __set__(self, obs: Observation, value: Any) -> None:
-        obs.readings[self.start : self.stop] = _reading_values(self.name, value)
-
-
 def _reading_values(name: str, value: Any) -> np.ndarray:
     start, stop, shape = _AT[name]
     v = np.asarray(value, dtype=float).reshape(-1)
@@ -217,12 +199,12 @@ class Observation:
 
     __slots__ = ("t", "truth", "readings", "_quat", "_gyro", "_acc", "_q", "_qd", "_foot_force")
 
-    quat = _Reading(*_AT["quat"])
-    gyro = _Reading(*_AT["gyro"])
-    acc = _Reading(*_AT["acc"])
-    q = _Reading(*_AT["q"])
-    qd = _Reading(*_AT["qd"])
-    foot_force = _Reading(*_AT["foot_force"])
+    quat = _View(*_AT["quat"], "readings", write=True)
+    gyro = _View(*_AT["gyro"], "readings", write=True)
+    acc = _View(*_AT["acc"], "readings", write=True)
+    q = _View(*_AT["q"], "readings", write=True)
+    qd = _View(*_AT["qd"], "readings", write=True)
+    foot_force = _View(*_AT["foot_force"], "readings", write=True)
 
     def __init__(
         self,
