@@ -293,6 +293,10 @@ class Solver:
         """DAQP's settings of this workspace (change them in place)."""
         return self._work.settings[0]
 
+    def set_iter_limit(self, n: int) -> None:
+        """DAQP's iteration limit (``settings.iter_limit``)."""
+        self._work.settings[0].iter_limit = n
+
     def setup(
         self,
         H: np.ndarray,
@@ -400,3 +404,50 @@ class Solver:
     def _check_model(self) -> None:
         if not self._has_model:
             raise RuntimeError("DAQP problem not set up: call setup() first")
+
+
+class ModelSolver:
+    """:class:`Solver`'s interface over ``daqp.Model`` (DAQP's Python interface), for
+    an installed DAQP other than :data:`DAQP_VERSION`; it makes the same calls the
+    binding mirrors, so the solutions are the same."""
+
+    def __init__(self) -> None:
+        import daqp
+
+        self._model = daqp.Model()
+        self._Hf: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
+        self._x = np.zeros(0)
+
+    def setup(
+        self,
+        H: np.ndarray,
+        f: np.ndarray,
+        A: np.ndarray,
+        bupper: np.ndarray,
+        blower: np.ndarray,
+        sense: np.ndarray,
+        x: np.ndarray | None = None,
+    ) -> int:
+        """``daqp.Model.setup``; DAQP's setup flag (< 0: failed)."""
+        self._Hf = (H, f)
+        self._x = np.zeros(H.shape[0]) if x is None else x
+        return int(self._model.setup(H, f, A, bupper, blower, sense)[0])
+
+    def set_iter_limit(self, n: int) -> None:
+        """DAQP's iteration limit."""
+        self._model.settings = {"iter_limit": n}
+
+    def update(self, bupper: np.ndarray | None = None, blower: np.ndarray | None = None) -> int:
+        """``daqp.Model.update(H=H, f=f)`` of the set-up arrays, with the bounds where
+        given."""
+        H, f = self._Hf
+        if bupper is not None and blower is not None:
+            return int(self._model.update(H=H, f=f, bupper=bupper, blower=blower))
+        return int(self._model.update(H=H, f=f))
+
+    def solve(self) -> tuple[np.ndarray, int]:
+        """``daqp.Model.solve``: the solution (also written into the set-up's x) and
+        DAQP's exit flag."""
+        x, _, flag, _ = self._model.solve()
+        self._x[:] = x
+        return self._x, int(flag)

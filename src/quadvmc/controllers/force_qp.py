@@ -415,10 +415,7 @@ class ForceDistributionQP:
     """
 
     def __init__(self, params: ForceQpParams) -> None:
-        import daqp
-
         self.params = params
-        self._daqp = daqp
         self._c = daqp_c.available()
         self._S = np.array((*params.moment_weights, *params.force_weights))
         self._solvers: dict[int, Any] = {}
@@ -504,7 +501,7 @@ class ForceDistributionQP:
                 qp = daqp_c.Solver(self._results[n])
                 self.ints[slot : slot + 3] = (*qp.addresses, qp.result_address)
             else:
-                qp = self._daqp.Model()
+                qp = daqp_c.ModelSolver()
             self._solvers[n] = qp
             self._ready[n] = False
         return qp
@@ -591,31 +588,19 @@ class ForceDistributionQP:
             self._ready[n] = False
         ok = True
         if not self._ready[n]:
-            if self._c:
-                ok = qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32),
-                              self._blocks[n]["x"]) > 0  # fmt: skip
-            else:
-                ok = int(qp.setup(H, g, C, u_, l_, np.zeros(5 * n, dtype=np.int32))[0]) > 0
+            sense = np.zeros(5 * n, dtype=np.int32)
+            ok = qp.setup(H, g, C, u_, l_, sense, self._blocks[n]["x"]) > 0
             if ok:  # bounds that admit no solution fail here
-                if self._c:
-                    qp.settings.iter_limit = p.max_iter
-                else:
-                    qp.settings = {"iter_limit": p.max_iter}
+                qp.set_iter_limit(p.max_iter)
                 self._ready[n] = True
                 self._set_bounds[n] = bounds
         elif self._set_bounds.get(n) is bounds:
-            qp.update() if self._c else qp.update(H=H, f=g)
+            qp.update()
         else:
-            if self._c:
-                qp.update(u_, l_)
-            else:
-                qp.update(H=H, f=g, bupper=u_, blower=l_)
+            qp.update(u_, l_)
             self._set_bounds[n] = bounds
         if ok:
-            if self._c:
-                xs, flag = qp.solve()
-            else:
-                xs, _, flag, _ = qp.solve()
+            xs, flag = qp.solve()
             ok = flag > 0 and accept_forces(xs, C, l_, u_, mask, s, out)
         self.ints[0] += 1
         if not ok:
