@@ -995,7 +995,7 @@ class BalanceController:
         """The one-call tick's arguments that stay from tick to tick (arrays changed in
         place), as tuples; made again when :meth:`reset` replaces arrays."""
         p, est = self.params, self.state.estimator
-        self._tick_args = (
+        tick = (  # balance_tick's
             *self._gait_k, self._masks, self.contacts.state, self._thresholds, self._P,
             self._fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
             self.swing_time, self._lift, p.use_contact_events, self._timing, self._stance,
@@ -1010,7 +1010,7 @@ class BalanceController:
         )  # fmt: skip
         qp_S, f_prev, qp_buf, qp_ints, qp_results, qp_params = self.qp.kernel_args
         self._step_args = (
-            *self._tick_args, p.use_qp, qp_S, self._S_many, f_prev, qp_buf, qp_ints,
+            *tick, p.use_qp, qp_S, self._S_many, f_prev, qp_buf, qp_ints,
             qp_results, qp_params, self._f, self._anchor,
             self._has_anchor, self._speeds, self._placement, self._reach_down, self.H,
             self._shrink, self._gains,
