@@ -310,8 +310,7 @@ def paper_vmc_tick(
         prev: (has previous set-points 1/0, their time [s]), updated to (1, t).
         readings, t: The observation (:attr:`Observation.readings`) and its time [s].
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
-        misc: (25,) out: the wrench F (6,) in {w}, R_ws (9,), the force feet (4,) 1/0,
-            the estimated CoM position (3,) [m] and velocity (3,) [m/s].
+        misc: (15,) out: the wrench F (6,) in {w}, R_ws (9,).
 
     Returns:
         The number of feet carrying the wrench, or -1 (nothing changed) for a zero or
@@ -363,10 +362,7 @@ def paper_vmc_tick(
         add_acceleration_feedforward(legs, q, planned, params[9] * body[2], cmd[2])
     n = 0
     for i in range(4):
-        misc[15 + i] = 1.0 if stance[i] else 0.0
         n += 1 if stance[i] else 0
-    for i in range(6):
-        misc[19 + i] = est_state[i]
     prev[0], prev[1] = 1.0, t
     return n
 
@@ -423,7 +419,7 @@ class PaperVmcController:
         self.last_wrench = np.zeros(6)
         # the one-call tick's other outputs (paper_vmc_tick's misc), kept between ticks:
         # the wrench and R are read until the next tick only
-        self._misc = np.zeros(25)
+        self._misc = np.zeros(15)
         self._misc_wrench, self._misc_R = self._misc[0:6], self._misc[6:15].reshape(3, 3)
         self._force_ticks = 0
         self._ticks = 0
