@@ -333,6 +333,120 @@ def test_step_observe_is_step_then_observe(robot: RobotParams, n: int) -> None:
         b.step_observe(n)
 
 
+def _commands(q0: np.ndarray, rng: np.random.Generator, n: int) -> list[JointCommand]:
+    """Commands near the stance with each gains mode of MujocoSim.apply in turn: the
+    model's gains, the command's own (stiff, soft, zero), the model's again."""
+    out = []
+    for k in range(n):
+        q = q0 + rng.normal(0.0, 0.02, (4, 3))
+        qd, tau = rng.normal(0.0, 0.1, (4, 3)), rng.normal(0.0, 5.0, (4, 3))
+        phase = (k // 5) % 4
+        if phase == 1:
+            out.append(JointCommand(q, qd, tau, kp=np.full((4, 3), 800.0), kd=np.full((4, 3), 9.0)))
+        elif phase == 2:
+            kp = rng.uniform(0.0, 2000.0, (4, 3))
+            kp[0] = 0.0
+            out.append(JointCommand(q, qd, tau, kp=kp))
+        else:
+            out.append(JointCommand(q, qd, tau))
+    return out
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_advance_is_apply_then_step_observe(robot: RobotParams, n: int) -> None:
+    """The one compiled call (MuJoCo's C step reached from the kernel) against the
+    Python calls one by one: the same observations, state, set-points and gains to
+    the last bit, through every gains mode."""
+    q0, z0 = stance(robot)
+    a, b = MujocoSim(robot, noise=NOISE, seed=4), MujocoSim(robot, noise=NOISE, seed=4)
+    for sim in (a, b):
+        sim.reset(q0, z0)
+    for cmd in _commands(q0, np.random.default_rng(5), 60):
+        a.apply(cmd)
+        oa = a.step_observe(n)
+        ob = b.advance(cmd, n)
+        assert oa.t == ob.t
+        np.testing.assert_array_equal(oa.readings, ob.readings)
+        assert oa.truth is not None and ob.truth is not None
+        np.testing.assert_array_equal(oa.truth.p, ob.truth.p)
+        assert oa.truth.rpy == ob.truth.rpy
+        for x, y in zip(a.servo_gains(), b.servo_gains(), strict=True):
+            np.testing.assert_array_equal(x, y)
+        np.testing.assert_array_equal(a.data.ctrl, b.data.ctrl)
+        np.testing.assert_array_equal(a.data.qacc_warmstart, b.data.qacc_warmstart)
+
+
+def test_advance_goes_through_mujocos_c_step_when_compiled(robot: RobotParams) -> None:
+    from quadvmc import jit
+    from quadvmc.sim import mujoco_c
+
+    assert mujoco_c.available() == jit.ENABLED  # the library ships in MuJoCo's wheel
+    sim = MujocoSim(robot)
+    assert sim._c_step == mujoco_c.available()
+
+
+def test_the_interpreted_advance_into_matches_the_compiled_one(robot: RobotParams) -> None:
+    """The kernel's Python twin (ctypes views of MuJoCo's memory, ctypes mj_step)."""
+    from quadvmc import jit
+    from quadvmc.sim import env, mujoco_c
+
+    if not mujoco_c.available():
+        pytest.skip("the compiled kernel is not used without numba")
+    q0, z0 = stance(robot)
+    a, b = MujocoSim(robot), MujocoSim(robot)
+    for sim in (a, b):
+        sim.reset(q0, z0)
+    slow = jit.python_version(env.advance_into)
+    for cmd in _commands(q0, np.random.default_rng(6), 25):
+        outs = []
+        for sim, fn in ((a, env.advance_into), (b, slow)):
+            q, qd, tau, kp, kd, mode = sim._command(cmd)
+            out = np.empty(sim._obs_size)
+            res = fn(mode, q, qd, tau, kp, kd, sim._advance_ints, sim._ctrl_buf, out)
+            sim._commanded(res[0], mode, q, qd, tau, kp, kd)
+            outs.append((tuple(res), out))
+        assert outs[0][0] == outs[1][0]
+        np.testing.assert_array_equal(outs[0][1], outs[1][1])
+        np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+
+
+def test_mujoco_c_mj_step_is_mujocos_step(robot: RobotParams) -> None:
+    from quadvmc.sim import mujoco_c
+
+    q0, z0 = stance(robot)
+    a, b = MujocoSim(robot), MujocoSim(robot)
+    for sim in (a, b):
+        sim.reset(q0, z0)
+    for _ in range(10):
+        mujoco.mj_step(a.model, a.data)
+        mujoco_c.mj_step(mujoco_c.model_address(b.model), mujoco_c.data_address(b.data))
+    assert a.data.time == b.data.time
+    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+    np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
+
+
+def test_advance_refuses_bad_commands_like_apply(robot: RobotParams) -> None:
+    q0, z0 = stance(robot)
+    sim = MujocoSim(robot)
+    sim.reset(q0, z0)
+    zero = np.zeros((4, 3))
+    kp = np.full((4, 3), 100.0)
+    kp[1, 2] = -1.0
+    t0 = sim.time
+    with pytest.raises(ParameterError, match="kp"):
+        sim.advance(JointCommand(q0, zero, zero, kp=kp))
+    assert sim.time == t0  # nothing stepped
+    assert np.all(sim.servo_gains()[0] == MjcfOptions().servo_kp)  # nothing written
+    bad = q0.copy()
+    bad[2, 1] = math.nan
+    with pytest.raises(SimulationError, match="non-finite joint command"):
+        sim.advance(JointCommand(bad, zero, zero))
+    assert sim.time == t0
+    sim.data.qvel[sim._root_v] = 1e12
+    with pytest.raises(SimulationError, match="t = "):
+        sim.advance(JointCommand(q0, zero, zero))
+
+
 def test_a_nan_command_raises_simulation_error(robot: RobotParams) -> None:
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)
@@ -382,3 +496,41 @@ def test_simulators_built_from_one_cached_model_do_not_share_state(robot: RobotP
     a.apply(JointCommand(q, np.zeros((4, 3)), np.zeros((4, 3)), kp=kp, kd=np.zeros((4, 3))))
     assert np.all(a.servo_gains()[0] == 123.0)
     assert np.all(b.servo_gains()[0] == MjcfOptions().servo_kp)
+
+
+_ADVANCE_SCRIPT = """
+import numpy as np
+from quadvmc.interface import JointCommand
+from quadvmc.params import RobotParams
+from quadvmc.quadruped import Quadruped
+from quadvmc.sim.env import MujocoSim
+robot = RobotParams()
+quad = Quadruped(robot)
+q0 = quad.ik(quad.nominal_feet(0.62))
+sim = MujocoSim(robot)
+sim.reset(q0, robot.h + 0.62 + robot.foot_radius)
+for k in range(50):
+    sim.advance(JointCommand(q0 + 0.001 * k, np.zeros((4, 3)), np.zeros((4, 3))))
+print(sim._c_step, repr(sim.data.qpos.tolist()))
+"""
+
+
+def test_advance_in_a_fresh_process_is_the_same(robot: RobotParams) -> None:
+    """A process that loads the kernel from numba's cache (its C step linked again, by
+    name, at another address) steps as this one does (run twice: the first may
+    compile, the second loads)."""
+    import subprocess
+    import sys
+
+    q0, z0 = stance(robot)
+    sim = MujocoSim(robot)
+    sim.reset(q0, z0)
+    for k in range(50):
+        sim.apply(JointCommand(q0 + 0.001 * k, np.zeros((4, 3)), np.zeros((4, 3))))
+        sim.step()
+    want = f"{sim._c_step} {sim.data.qpos.tolist()!r}"
+    for _ in range(2):
+        out = subprocess.run(
+            [sys.executable, "-c", _ADVANCE_SCRIPT], capture_output=True, text=True, check=True
+        )
+        assert out.stdout.strip() == want

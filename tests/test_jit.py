@@ -269,3 +269,25 @@ def test_matrix_rpy_compiled_equals_interpreted_and_the_python_formula(
             math.atan2(R[1, 0], R[0, 0]),
         )
         assert a == ref
+
+
+@jit.kernel
+def _scale_at(f_address: int, i_address: int, n: int, factor: float) -> float:
+    """Scales the floats at f_address in place; the sum of the int32s at i_address."""
+    x = jit.float_array_at(f_address, n)
+    y = jit.int32_array_at(i_address, n)
+    total = 0.0
+    for k in range(n):
+        x[k] *= factor
+        total += y[k]
+    return total
+
+
+def test_arrays_at_an_address_see_and_change_that_memory() -> None:
+    """float_array_at / int32_array_at: compiled and interpreted, the caller's memory
+    itself (no copy), read and written."""
+    for fn in (_scale_at, jit.python_version(_scale_at)):
+        x = np.arange(5.0)
+        y = np.array([3, -1, 4, 1, -5], dtype=np.int32)
+        assert fn(x.ctypes.data, y.ctypes.data, 5, 2.0) == 2.0
+        np.testing.assert_array_equal(x, 2.0 * np.arange(5.0))

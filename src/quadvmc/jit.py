@@ -104,6 +104,109 @@ def python_version(fn: Callable[..., Any]) -> Callable[..., Any]:
     return getattr(fn, "py_func", fn)
 
 
+# ------------------------------------------------------- C functions and C memory
+def bind_c_function(py_func: Callable[..., Any], symbol: str, address: int, signature: Any) -> None:
+    """Make compiled callers of ``py_func`` call the C function at ``address`` instead.
+
+    ``py_func`` is the interpreted way to call it (through ctypes); ``signature`` is
+    numba's (``types.void(types.voidptr, types.voidptr)``). Kernels reach the function
+    through a symbol that numba links by name, so their on-disk cache stays valid in
+    another process (where the library lies at another address): bind the function
+    before the first call of a kernel that calls it. Without numba nothing is done.
+    Two or three arguments.
+    """
+    if _numba is None:
+        return
+    import llvmlite.binding as llvm
+    from numba import types
+    from numba.extending import overload
+
+    llvm.add_symbol(symbol, int(address))
+    c_fn = types.ExternalFunction(symbol, signature)
+    n_args = len(signature.args)
+    if n_args == 2:
+
+        @overload(py_func)
+        def _call2(a: Any, b: Any) -> Any:
+            def impl(a: Any, b: Any) -> Any:
+                return c_fn(a, b)
+
+            return impl
+
+    elif n_args == 3:
+
+        @overload(py_func)
+        def _call3(a: Any, b: Any, c: Any) -> Any:
+            def impl(a: Any, b: Any, c: Any) -> Any:
+                return c_fn(a, b, c)
+
+            return impl
+
+    else:  # pragma: no cover - a programming error
+        raise ValueError(f"bind_c_function: {n_args} arguments (2 or 3 supported)")
+
+
+def float_array_at(address: int, n: int) -> Any:
+    """The float64 array of ``n`` values at memory ``address`` (no copy): a C
+    library's buffer, seen from a kernel without passing it as an argument. The
+    memory must outlive the array's use."""
+    import ctypes
+
+    import numpy as np
+
+    ptr = ctypes.cast(int(address), ctypes.POINTER(ctypes.c_double))
+    return np.ctypeslib.as_array(ptr, (int(n),))
+
+
+def int32_array_at(address: int, n: int) -> Any:
+    """:func:`float_array_at` for int32 values."""
+    import ctypes
+
+    import numpy as np
+
+    ptr = ctypes.cast(int(address), ctypes.POINTER(ctypes.c_int32))
+    return np.ctypeslib.as_array(ptr, (int(n),))
+
+
+def _register_array_at() -> None:
+    """Compiled versions of :func:`float_array_at` and :func:`int32_array_at`."""
+    if _numba is None:
+        return
+    from numba import carray, types
+    from numba.extending import intrinsic, overload
+
+    def pointer_of(item: Any) -> Any:
+        @intrinsic
+        def _pointer(typingctx: Any, address: Any) -> Any:
+            sig = types.CPointer(item)(types.int64)
+
+            def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+                return builder.inttoptr(args[0], context.get_value_type(sig.return_type))
+
+            return sig, codegen
+
+        return _pointer
+
+    f64_pointer, i32_pointer = pointer_of(types.float64), pointer_of(types.int32)
+
+    @overload(float_array_at)
+    def _float_array_at(address: Any, n: Any) -> Any:
+        def impl(address: Any, n: Any) -> Any:
+            return carray(f64_pointer(address), n)
+
+        return impl
+
+    @overload(int32_array_at)
+    def _int32_array_at(address: Any, n: Any) -> Any:
+        def impl(address: Any, n: Any) -> Any:
+            return carray(i32_pointer(address), n)
+
+        return impl
+
+
+_register_array_at()
+
+
 # ----------------------------------------------------------------- math helpers
 _VELTKAMP = 134217729.0  # 2**27 + 1, Dekker's splitting constant
 _DBL_MIN = 2.2250738585072014e-308

@@ -209,30 +209,22 @@ def _register_for_numba() -> None:
 
     if not jit.ENABLED or _lib is None:
         return
-    import llvmlite.binding as llvm
     from numba import types
-    from numba.extending import overload
 
-    for name in ("daqp_update_ldp", "daqp_solve"):
-        llvm.add_symbol(name, ctypes.cast(getattr(_lib, name), c_void_p).value)
-    c_update = types.ExternalFunction(
-        "daqp_update_ldp", types.int32(types.int32, types.voidptr, types.voidptr)
+    def address(name: str) -> int:
+        value = ctypes.cast(getattr(_lib, name), c_void_p).value
+        assert value is not None
+        return value
+
+    jit.bind_c_function(
+        update_ldp,
+        "daqp_update_ldp",
+        address("daqp_update_ldp"),
+        types.int32(types.int32, types.voidptr, types.voidptr),
     )
-    c_solve = types.ExternalFunction("daqp_solve", types.void(types.voidptr, types.voidptr))
-
-    @overload(update_ldp)
-    def _update_ldp(mask: Any, work: Any, problem: Any) -> Any:
-        def impl(mask: Any, work: Any, problem: Any) -> Any:
-            return c_update(mask, work, problem)
-
-        return impl
-
-    @overload(solve)
-    def _solve(result: Any, work: Any) -> Any:
-        def impl(result: Any, work: Any) -> Any:
-            c_solve(result, work)
-
-        return impl
+    jit.bind_c_function(
+        solve, "daqp_solve", address("daqp_solve"), types.void(types.voidptr, types.voidptr)
+    )
 
 
 _register_for_numba()

@@ -249,13 +249,13 @@ def _run_body(
     t_status = -math.inf  # wall clock of the last "running" status
     # [speed] the loop's per-tick lookups, bound once
     observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
-    step_observe = sim.step_observe
+    advance = sim.advance
     ground_height = sim.ground_height
     series = series_rows.append
     fall_height = sim_p.fall_height
     try:
         # without disturbances the observation comes with the step before it (one
-        # compiled call for the last step's check and the observation)
+        # compiled call for the command, the step, its check and the observation)
         obs: Observation | None = observe() if not disturbances else None
         for k in range(n_ticks + 1):
             if disturbances:
@@ -306,11 +306,11 @@ def _run_body(
                 break
             if k == n_ticks:
                 break
-            apply(cmd)
             if disturbances:
+                apply(cmd)
                 step(n_sub)
             else:
-                obs = step_observe(n_sub)
+                obs = advance(cmd, n_sub)
             if k == 0:
                 t_first = time.perf_counter()
             if progress is not None and t >= next_report:

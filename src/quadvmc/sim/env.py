@@ -21,8 +21,9 @@ from quadvmc.interface import (
     Observation,
     matrix_rpy,
 )
-from quadvmc.jit import kernel
+from quadvmc.jit import float_array_at, int32_array_at, kernel
 from quadvmc.params import RobotParams
+from quadvmc.sim import mujoco_c
 from quadvmc.sim.mjcf import (
     MjcfOptions,
     ModelIndex,
@@ -30,6 +31,7 @@ from quadvmc.sim.mjcf import (
     servo_ctrl,
     touch_sensor_names,
 )
+from quadvmc.sim.mujoco_c import mj_step
 
 
 @dataclass(frozen=True)
@@ -214,6 +216,16 @@ class MujocoSim:
             self._warning_number, self._warning_ids, self._root_q + 2, self._nv_check, self._sd,
             self._obs_index, self._qpos, self._qvel, self._root_q, self._root_v,
         )  # fmt: skip
+        # advance's one compiled call (advance_into) reaches MuJoCo's arrays and mj_step
+        # through the addresses of the model's and data's C memory (kept alive by them)
+        self._c_step = mujoco_c.available()
+        self._advance_ints = advance_layout(
+            mujoco_c.model_address(self.model) if self._c_step else 0,
+            mujoco_c.data_address(self.data) if self._c_step else 0,
+            self._qpos, self._qvel, self._ctrl, self._sd, self._warning_number, self._biasprm,
+            self._root_q + 2, self._nv_check, self._root_q, self._root_v, self._aid_list,
+            self._warning_ids, self._obs_index,
+        )  # fmt: skip
 
     @property
     def time(self) -> float:
@@ -250,6 +262,23 @@ class MujocoSim:
         A command with ``kp``/``kd`` sets those gains per joint (zero included)
         until a command without them restores the model's defaults.
         """
+        q_des, qd_des, tau_ff, kp, kd, mode = self._command(cmd)
+        if mode == 0:  # the model's gains in force: the set-points only
+            status = 0 if servo_ctrl_into(q_des, qd_des, tau_ff, *self._servo_args) else 2
+        else:
+            status = command_into(
+                q_des, qd_des, tau_ff, kp, kd, self._aid_list, self._ctrl_buf, self._ctrl,
+                self._biasprm,
+            )  # fmt: skip
+        self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)
+
+    def _command(
+        self, cmd: JointCommand
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """A command's arrays as the kernels take them (float (4, 3) each): q_des,
+        qd_des, tau_ff, kp, kd and the mode: 0 the model's gains, in force already
+        (only the set-points are written); 1 the command's own gains; 2 the model's
+        gains again, after a command with its own (gains and set-points written)."""
         kp, kd = cmd.kp, cmd.kd
         q_des, qd_des, tau_ff = cmd.q_des, cmd.qd_des, cmd.tau_ff
         if not (
@@ -264,23 +293,24 @@ class MujocoSim:
             and tau_ff.dtype is _F64
         ):
             q_des, qd_des, tau_ff = _joint_array(q_des), _joint_array(qd_des), _joint_array(tau_ff)
-        if kp is None and kd is None and self._gains_default:  # the model's gains in force
-            if not servo_ctrl_into(q_des, qd_des, tau_ff, *self._servo_args):
-                self._bad_command(q_des, qd_des, tau_ff, self._kp_all, self._kd_all)
-            return
-        own_gains = kp is not None or kd is not None
-        if own_gains:
-            kp = self._kp_all if kp is None else _joint_array(kp)
-            kd = self._kd_all if kd is None else _joint_array(kd)
-        else:  # the model's gains again, after a command with its own
-            kp, kd = self._kp_all, self._kd_all
-        status = command_into(
-            q_des, qd_des, tau_ff, kp, kd, self._aid_list, self._ctrl_buf, self._ctrl,
-            self._biasprm,
-        )  # fmt: skip
+        if kp is None and kd is None:
+            mode = 0 if self._gains_default else 2
+            return q_des, qd_des, tau_ff, self._kp_all, self._kd_all, mode
+        kp = self._kp_all if kp is None else _joint_array(kp)
+        kd = self._kd_all if kd is None else _joint_array(kd)
+        return q_des, qd_des, tau_ff, kp, kd, 1
+
+    def _commanded(
+        self, status: int, mode: int, q_des: np.ndarray, qd_des: np.ndarray,
+        tau_ff: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+    ) -> None:  # fmt: skip
+        """After a command was written (:meth:`_command`'s mode; the kernel's status: 0
+        written; 1 a bad gain, nothing written; 2 a non-finite set-point, the gains
+        written but no set-point): the gains in force noted, a failure raised."""
         if status == 1:
             raise _bad_gains(kp, kd)
-        self._gains_default = not own_gains
+        if mode != 0:
+            self._gains_default = mode == 2
         if status == 2:
             self._bad_command(q_des, qd_des, tau_ff, kp, kd)
 
@@ -370,6 +400,25 @@ class MujocoSim:
         bad, ok, roll, pitch, yaw = check_observe_into(*self._check_obs_args, buf)
         if bad:
             self.check(t_step)  # raises, naming the cause
+        return self._observation(buf, ok, roll, pitch, yaw)
+
+    def advance(self, cmd: JointCommand, n: int = 1) -> Observation:
+        """:meth:`apply` ``cmd``, :meth:`step` n >= 1 times, then :meth:`observe`: the
+        same, and for one step (the default control period) in one compiled call
+        (:func:`advance_into`; see :mod:`quadvmc.sim.mujoco_c`) where it can be."""
+        if n != 1 or not self._c_step:
+            self.apply(cmd)
+            return self.step_observe(n)
+        q_des, qd_des, tau_ff, kp, kd, mode = self._command(cmd)
+        buf = np.empty(self._obs_size)
+        t_before = self.data.time
+        status, bad, ok, roll, pitch, yaw = advance_into(
+            mode, q_des, qd_des, tau_ff, kp, kd, self._advance_ints, self._ctrl_buf, buf
+        )
+        if status != 0 or mode != 0:
+            self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)
+        if bad:
+            self.check(t_before)  # raises, naming the cause
         return self._observation(buf, ok, roll, pitch, yaw)
 
     def _observation(
@@ -646,6 +695,81 @@ def check_observe_into(
         return 1, False, 0.0, 0.0, 0.0
     ok, roll, pitch, yaw = observe_into(sensordata, index, qpos, qvel, root_q, root_v, out)
     return 0, ok, roll, pitch, yaw
+
+
+ADVANCE_FIXED = 20
+"""Entries of :func:`advance_layout` before its three index lists."""
+
+
+def advance_layout(
+    model: int, data: int, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray,
+    sensordata: np.ndarray, warning_number: np.ndarray, biasprm: np.ndarray, z_adr: int,
+    nv: int, root_q: int, root_v: int, actuator: np.ndarray, warning_ids: np.ndarray,
+    index: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """The int64 array :func:`advance_into` takes: the model's and data's addresses
+    (``mjModel*``, ``mjData*``); the addresses and sizes of MuJoCo's arrays qpos, qvel,
+    ctrl, sensordata, warning numbers (int32, with their stride in int32s) and the
+    actuators' biasprm (rows, columns); the state check's trunk-height address and
+    velocity count, the free joint's qpos and qvel addresses; then the 12 actuators,
+    the watched warnings and the readings' sensor indices (as :func:`servo_ctrl_into`,
+    :func:`state_check` and :func:`observe_into` take them). The arrays must live as
+    long as it is used."""
+    for a in (qpos, qvel, ctrl, sensordata, biasprm):
+        assert a.dtype == np.float64 and a.flags.c_contiguous
+    # the warnings' counts are a field of MuJoCo's warning structures: strided
+    w_stride, rem = divmod(warning_number.strides[0], 4)
+    assert warning_number.dtype == np.int32 and rem == 0 and w_stride >= 1
+    head = [
+        model, data,
+        qpos.ctypes.data, qpos.size, qvel.ctypes.data, qvel.size, ctrl.ctypes.data, ctrl.size,
+        sensordata.ctypes.data, sensordata.size, warning_number.ctypes.data,
+        warning_number.size, w_stride, biasprm.ctypes.data, biasprm.shape[0],
+        biasprm.shape[1], z_adr, nv, root_q, root_v,
+    ]  # fmt: skip
+    assert len(head) == ADVANCE_FIXED and len(actuator) == 12
+    return np.array([*head, len(warning_ids), *actuator, *warning_ids, *index], dtype=np.int64)
+
+
+@kernel
+def advance_into(
+    mode: int, q_des: np.ndarray, qd_des: np.ndarray, tau_ff: np.ndarray, kp: np.ndarray,
+    kd: np.ndarray, ints: np.ndarray, buf: np.ndarray, out: np.ndarray,
+) -> tuple[int, int, bool, float, float, float]:  # fmt: skip
+    """:meth:`MujocoSim.advance`'s one call: the command written to MuJoCo (mode 0:
+    :func:`servo_ctrl_into`; else :func:`command_into`, gains first), one ``mj_step``,
+    then :func:`check_observe_into` into ``out``; MuJoCo's memory is reached through
+    ``ints`` (:func:`advance_layout`), ``buf`` (12,) is the set-points' scratch.
+
+    Returns (the command's status: 0, or command_into's 1 / 2, nothing stepped; then
+    check_observe_into's (check, ok, roll, pitch, yaw)).
+    """
+    qpos = float_array_at(ints[2], ints[3])
+    qvel = float_array_at(ints[4], ints[5])
+    ctrl = float_array_at(ints[6], ints[7])
+    n_w = ints[ADVANCE_FIXED]
+    a0 = ADVANCE_FIXED + 1
+    actuator = ints[a0 : a0 + 12]
+    if mode == 0:
+        if not servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, actuator, buf, ctrl):
+            return 2, 0, False, 0.0, 0.0, 0.0
+    else:
+        rows, cols = ints[14], ints[15]
+        biasprm = float_array_at(ints[13], rows * cols).reshape((rows, cols))
+        status = command_into(q_des, qd_des, tau_ff, kp, kd, actuator, buf, ctrl, biasprm)
+        if status != 0:
+            return status, 0, False, 0.0, 0.0, 0.0
+    mj_step(ints[0], ints[1])
+    n_warn, w_stride = ints[11], ints[12]
+    warning_number = int32_array_at(ints[10], (n_warn - 1) * w_stride + 1)[::w_stride]
+    sensordata = float_array_at(ints[8], ints[9])
+    warning_ids = ints[a0 + 12 : a0 + 12 + n_w]
+    index = ints[a0 + 12 + n_w :]
+    bad, ok, roll, pitch, yaw = check_observe_into(
+        warning_number, warning_ids, ints[16], ints[17], sensordata, index, qpos, qvel,
+        ints[18], ints[19], out,
+    )  # fmt: skip
+    return 0, bad, ok, roll, pitch, yaw
 
 
 def _joint_list() -> list[str]:
