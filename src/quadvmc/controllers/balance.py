@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from quadvmc import jit
 from quadvmc.controllers.common import (
     STATE_CHANNELS,
     ContactDetector,
@@ -55,7 +56,16 @@ from quadvmc.errors import ParameterError, check_nonnegative, check_positive
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift, trot_body, trot_half
 from quadvmc.interface import JointCommand, Observation, heading, matrix_rpy, split_readings
-from quadvmc.jit import kernel
+from quadvmc.jit import (
+    bind_arguments,
+    block_bool,
+    block_bool_2d,
+    block_f64,
+    block_f64_2d,
+    block_i32_2d,
+    block_i64,
+    kernel,
+)
 from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.params import LEG_NAMES, RobotParams
 
@@ -858,6 +868,68 @@ def balance_step(
     return 0, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt, code, unreachable
 
 
+@kernel
+def balance_step_bound(
+    b: np.ndarray, readings: np.ndarray, t: float, q_prev: np.ndarray, cmd: np.ndarray
+) -> tuple[int, int, int, int, int, float, float, float, float, float, int, int]:
+    """:func:`balance_step` with its leading arguments bound in one block ``b``
+    (:func:`~quadvmc.jit.bind_arguments` of :attr:`BalanceController`'s step arguments:
+    its 39 arrays, then its numbers): the same call, for a fraction of numba's
+    per-argument dispatch."""
+    s = block_f64(b, 39)
+    return balance_step(
+        block_f64(b, 0),
+        block_f64_2d(b, 1),
+        block_bool_2d(b, 2),
+        block_f64(b, 3),
+        block_f64(b, 4),
+        block_f64_2d(b, 5),
+        block_f64_2d(b, 6),
+        block_i64(b, 7),
+        block_bool(b, 8),
+        block_f64(b, 9),
+        block_f64(b, 10),
+        block_f64(b, 11),
+        block_f64_2d(b, 12),
+        s[0] != 0.0,
+        (s[1], s[2], s[3], s[4]),
+        block_bool(b, 13),
+        block_bool(b, 14),
+        block_bool(b, 15),
+        block_f64(b, 16),
+        block_f64(b, 17),
+        block_f64_2d(b, 18),
+        block_f64_2d(b, 19),
+        block_f64(b, 20),
+        block_f64(b, 21),
+        block_f64(b, 22),
+        block_f64(b, 23),
+        s[5],
+        s[6] != 0.0,
+        s[7] != 0.0,
+        block_f64_2d(b, 24),
+        block_f64(b, 25),
+        s[8] != 0.0,
+        block_f64(b, 26),
+        block_f64(b, 27),
+        block_f64_2d(b, 28),
+        block_f64(b, 29),
+        block_i64(b, 30),
+        block_i32_2d(b, 31),
+        block_f64(b, 32),
+        block_f64_2d(b, 33),
+        block_f64_2d(b, 34),
+        block_bool(b, 35),
+        block_f64(b, 36),
+        block_f64(b, 37),
+        (s[9], s[10]),
+        s[11],
+        block_f64(b, 38),
+        (s[12], s[13], s[14], s[15]),
+        readings, t, q_prev, cmd,
+    )  # fmt: skip
+
+
 class BalanceController:
     """The balance controller of the module docstring."""
 
@@ -1015,6 +1087,9 @@ class BalanceController:
             self._has_anchor, self._speeds, self._placement, self._reach_down, self.H,
             self._shrink, self._gains,
         )  # fmt: skip
+        # compiled, the tick takes them bound in one block (balance_step_bound)
+        self._step_block, self._step_bound = bind_arguments(self._step_args)
+        assert len(self._step_bound) == 40  # balance_step_bound's 39 arrays and numbers
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> JointCommand:
@@ -1026,7 +1101,11 @@ class BalanceController:
         cmd = np.empty((5, 4, 3))
         q_prev = obs.q if self.q_prev is None else self.q_prev
         (status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt, code,
-         unreachable) = balance_step(*self._step_args, readings, t, q_prev, cmd)  # fmt: skip
+         unreachable) = (
+            balance_step_bound(self._step_block, readings, t, q_prev, cmd)
+            if jit.ENABLED
+            else balance_step(*self._step_args, readings, t, q_prev, cmd)
+        )  # fmt: skip
         if status < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
         self._delayed += delayed
