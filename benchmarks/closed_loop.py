@@ -3,28 +3,32 @@
 Usage: python benchmarks/closed_loop.py [--duration S] [--controllers a,b] [--json]
 
 For each controller the benchmark runs the loop of ``quadvmc simulate``
-(:func:`quadvmc.experiments.run`) twice on the default configuration:
+(:func:`quadvmc.experiments.run`) on the default configuration:
 
-1. **instrumented**: a copy of that loop with a clock between its parts, the same
+1. **as is**: ``run`` itself, in memory, untouched, three times: its loop's wall time
+   per physics step (from the end of the first tick to the end: everything
+   ``simulate`` does per step, the mean over the run), the median run. This is the
+   figure of the **ratio**, ``run() / bare``.
+2. **instrumented**: a copy of that loop with a clock between its parts, the same
    calls in the same order (it checks that its log rows equal those of ``run``, so
-   it does the same work). Parts, per physics step: ``physics`` (``mj_step``, timed
-   alone: the *bare step* of the ratios), ``divergence check``, ``actuation`` (the
-   command written to MuJoCo), ``sensing`` (``observe``: sensors, noise, ground
-   truth), ``estimator`` (the controller's state estimate), ``controller`` (the rest
-   of its tick), ``disturbance`` (the disturbances' ``apply``: the push), ``logging``
-   (the per-tick series, the log rows, the CSV writer) and ``loop`` (the loop's own
-   bookkeeping: time, fall and stop checks, and the clocks' own cost);
-2. **as is**: ``run`` itself, in memory, untouched: its wall time per step.
+   it does the same work). Parts, per physics step (medians; the first tick, which
+   loads the kernels, left out): ``simulator`` (:meth:`MujocoSim.advance`: the command
+   written to MuJoCo, ``mj_step``, the divergence check and the sensors' gather, one
+   compiled call; with disturbances, ``apply``, ``step`` and ``observe``),
+   ``estimator`` (the controller's state estimate, where it is a call of its own),
+   ``controller`` (the rest of its tick), ``disturbance`` (the disturbances'
+   ``apply``: the push), ``logging`` (the per-tick series, the log rows, the CSV
+   writer) and ``loop`` (the loop's own bookkeeping: time, flush, fall and stop
+   checks, and the clocks' own cost). The simulator's part is split into the bare
+   step and the rest (the command, the check, the gather, the observation's objects,
+   and the slower ``mj_step`` of a loop whose Python has used the caches).
 
 Step accounting (docs/speed.md): the controller ticks every ``n_sub`` physics steps
 (``sim.control_period / sim.mjcf.timestep``; 1 with the defaults); per-tick parts are
-divided by ``n_sub``, so every figure is *per physics step*, and the **ratio** of a
-controller is the whole closed loop per physics step over the bare ``mj_step`` per
-physics step: MuJoCo's step alone, timed on the same trajectory's states replayed in a
-tight loop (:func:`bare_step`; the same call inside the loop, ``physics``, takes longer
-because the loop's Python evicts MuJoCo's data from the caches, and that cost is the
-loop's). The real-time factor is simulated time over wall time of ``run`` (after
-start-up).
+divided by ``n_sub``, so every figure is *per physics step*. The **bare step** is
+MuJoCo's step alone, timed on the same trajectory's states replayed in a tight loop
+(:func:`bare_step`). The real-time factor is simulated time over the loop's wall time
+of ``run``.
 
 Also measured: the start-up of ``quadvmc simulate`` in a fresh process (imports, model
 generation and compile, controller, first tick: numba's cache load) and a worker that
@@ -53,17 +57,7 @@ import numpy as np
 RATIO_TARGETS = {"none": 2.0, "paper-vmc": 2.0, "balance": 3.0}
 TICK_TARGETS_US = {"paper-vmc": 10.0, "balance": 60.0}  # issue 8; balance: issue 6, QP in
 SIMULATE_20S_TARGET_S = 1.0
-PARTS = (
-    "physics",
-    "check",
-    "actuation",
-    "sensing",
-    "estimator",
-    "controller",
-    "disturbance",
-    "logging",
-    "loop",
-)
+PARTS = ("simulator", "estimator", "controller", "disturbance", "logging", "loop")
 
 
 def _config(controller: str, duration: float) -> Any:
@@ -80,11 +74,8 @@ def _config(controller: str, duration: float) -> Any:
 
 def instrumented(controller: str, duration: float) -> dict[str, Any]:
     """Run the loop of ``run`` with a clock between its parts (module docstring)."""
-    import mujoco
-
     from quadvmc.experiments.runner import log_row, set_up_episode
     from quadvmc.logs import CsvLogWriter, RowBuffer
-    from quadvmc.sim.env import state_check
 
     cfg = _config(controller, duration)
     sim_p = cfg.sim
@@ -107,20 +98,16 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
         state.update = timed_update
 
     marks: list[tuple[float, ...]] = []
-    steps_each: list[float] = []
     log_rows = RowBuffer(len(columns))
     series = RowBuffer(7)
-    model, data = sim.model, sim.data
     clock = time.perf_counter
     fall_tilt = math.radians(sim_p.fall_tilt_deg)
-    check_args = sim.check_arguments
     next_flush = 1.0
     with tempfile.TemporaryDirectory() as tmp:
         writer = CsvLogWriter(Path(tmp) / "log.csv", columns)
         k_end = n_ticks
-        # as run(): without disturbances the observation comes with the last physics
-        # step of the tick before (MujocoSim.check_observe), its time counted as sensing
-        # of the tick that uses it
+        # as run(): without disturbances the observation comes with the command and the
+        # step of the tick before (MujocoSim.advance), its time counted as the simulator's
         s0 = clock()
         obs_next = sim.observe() if not disturbances else None
         carried = clock() - s0
@@ -162,54 +149,35 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
                 k_end = k
                 break
             c6 = clock()
-            sim.apply(cmd)
+            if disturbances:
+                sim.apply(cmd)
+                sim.step(n_sub)
+            else:
+                obs_next = sim.advance(cmd, n_sub)
             c7 = clock()
-            phys = chk = fused = 0.0
-            for i in range(n_sub):
-                s0 = clock()
-                t_before = data.time
-                mujoco.mj_step(model, data)
-                s1 = clock()
-                if disturbances or i < n_sub - 1:
-                    if state_check(*check_args):
-                        sim.check(t_before)
-                    s2 = clock()
-                    chk += s2 - s1
-                else:
-                    obs_next = sim.check_observe(t_before)
-                    s2 = clock()
-                    fused = s2 - s1
-                phys += s1 - s0
-                steps_each.append(s1 - s0)
-            c8 = clock()
             # raw marks only in the loop (the parts are worked out after it)
-            marks.append(
-                (t_top, c0, c1, c2, c3, c4, c5, c6, c7, c8, est[0] - e0, phys, chk, carried, fused)
-            )
-            carried = fused
-            t_top = c8
+            marks.append((t_top, c0, c1, c2, c3, c4, c5, c6, c7, est[0] - e0, carried))
+            carried = 0.0
+            t_top = c7
         writer.close()
-    M = np.array(marks[:k_end]).reshape(-1, 15)
-    top, c0, c1, c2, c3, c4, c5, c6, c7, c8, e, phys, chk, carried_, fused_ = M.T
+    # the first tick loads the kernels (start-up, measured apart)
+    M = np.array(marks[1:k_end]).reshape(-1, 11)
+    top, c0, c1, c2, c3, c4, c5, c6, c7, e, carried_ = M.T
     T = np.column_stack(
         [
-            phys,
-            chk,
-            c7 - c6,  # actuation
-            (c2 - c1) + carried_,  # sensing (with the last step's check, when fused)
+            (c7 - c6) + (c2 - c1) + carried_,  # simulator: command, physics, check, sensing
             e,  # estimator
             (c4 - c3) - e,  # controller
             c1 - c0,  # disturbance
             (c3 - c2) + (c5 - c4),  # logging
             # everything else between two loop tops (time, flush, fall checks, clocks)
-            (c0 - top) + (c6 - c5) + (c8 - c7 - phys - chk - fused_),
+            (c0 - top) + (c6 - c5),
         ]
     )
     T = T / n_sub  # per physics step
     total = T.sum(axis=1)
     fused = bool(getattr(ctrl, "fused", False))  # estimator inside a one-call tick
-    steps = np.array(steps_each[: k_end * n_sub])
-    tick_us = (T[:, 4] + T[:, 5]) * n_sub * 1e6
+    tick_us = (T[:, 1] + T[:, 2]) * n_sub * 1e6
     med = {n: float(np.median(T[:, i]) * 1e6) for i, n in enumerate(PARTS)}
     mean = {n: float(np.mean(T[:, i]) * 1e6) for i, n in enumerate(PARTS)}
     if fused or state is None:
@@ -217,32 +185,39 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     return {
         "n_sub": n_sub,
         "one_call_tick": fused,
+        "one_call_simulator": bool(sim.one_call_step and n_sub == 1 and not disturbances),
         "steps": int(k_end * n_sub),
         "fell": k_end < n_ticks,
         "parts_median_us": med,
         "parts_mean_us": mean,
         "step_median_us": float(np.median(total) * 1e6),
         "step_mean_us": float(np.mean(total) * 1e6),
-        "mj_step_median_us": float(np.median(steps) * 1e6),
-        "mj_step_mean_us": float(np.mean(steps) * 1e6),
         "tick_median_us": float(np.median(tick_us)),
         "tick_p99_us": float(np.percentile(tick_us, 99)),
         "log": log_rows.array(),
     }
 
 
-def as_is(controller: str, duration: float) -> dict[str, Any]:
-    """``run`` untouched, in memory: wall time per physics step and real-time factor."""
+def as_is(controller: str, duration: float, runs: int = 3) -> dict[str, Any]:
+    """``run`` untouched, in memory, ``runs`` times: its loop's wall time per physics
+    step (``metrics["loop_s"]``: from the end of the first tick to the end; everything
+    ``quadvmc simulate`` does per step, means over the run) and real-time factor,
+    the median run."""
     from quadvmc.experiments import run
 
     cfg = _config(controller, duration)
-    t0 = time.perf_counter()
-    res = run(cfg, None, figures=False)
-    wall = time.perf_counter() - t0
-    steps = round(res.metrics["duration_s"] / cfg.sim.mjcf.timestep)
+    steps_us, rtf, res = [], [], None
+    for _ in range(runs):
+        res = run(cfg, None, figures=False)
+        m = res.metrics
+        steps = round((m["duration_s"] - cfg.sim.control_period) / cfg.sim.mjcf.timestep)
+        steps_us.append(m["loop_s"] / max(steps, 1) * 1e6)
+        rtf.append(m["loop_real_time_factor"])
+    assert res is not None
     return {
-        "step_us": wall / max(steps, 1) * 1e6,
-        "real_time_factor": res.metrics["duration_s"] / wall,
+        "step_us": float(np.median(steps_us)),
+        "step_us_runs": steps_us,
+        "real_time_factor": float(np.median(rtf)),
         "fell": bool(res.metrics["fell"]),
         "log": res.log,
     }
@@ -299,13 +274,12 @@ def measure(controller: str, duration: float) -> dict[str, Any]:
     if n == 0 or not np.array_equal(a[:n], b[:n]):
         raise AssertionError(f"{controller}: the instrumented loop logs other rows than run()")
     bare = bare_step(controller, duration)
-    m = ins["mj_step_median_us"]
     ins["bare_mj_step_median_us"] = bare
-    ins["ratio"] = ins["step_median_us"] / bare
-    ins["ratio_in_loop_step"] = ins["step_median_us"] / m
-    ins["ratio_mean"] = ins["step_mean_us"] / ins["mj_step_mean_us"]
     ins["run_step_us"] = ref["step_us"]
-    ins["run_ratio"] = ref["step_us"] / bare
+    ins["run_step_us_runs"] = ref["step_us_runs"]
+    ins["ratio"] = ref["step_us"] / bare  # the target's: run() itself
+    ins["ratio_median_step"] = ins["step_median_us"] / bare
+    ins["simulator_over_bare_us"] = ins["parts_median_us"]["simulator"] - bare
     ins["real_time_factor"] = ref["real_time_factor"]
     ins["bare_real_time_factor"] = 1e6 * 1e-3 / bare  # mj_step alone (timestep 1 ms)
     return ins
@@ -401,11 +375,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "duration_s": args.duration,
         "controllers": {},
     }
-    print(f"closed loop, {args.duration:.1f} s per controller, per physics step [us] (median)")
+    print(f"closed loop, {args.duration:.1f} s per controller, per physics step [us]")
     head = "".join(f"{n[:9]:>10}" for n in PARTS)
     print(
-        f"{'controller':<11}{head}{'whole':>9}{'bare':>7}{'ratio':>7}{'(loop)':>7}{'tick':>7}"
-        f"{'RTF':>6}  targets"
+        f"{'controller':<11}{head}{'sum':>8}{'run()':>8}{'bare':>7}{'ratio':>7}{'(med)':>7}"
+        f"{'tick':>7}{'RTF':>6}  targets"
     )
     for name in names:
         m = measure(name, args.duration)
@@ -417,23 +391,32 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             tick_ok = m["tick_median_us"] <= TICK_TARGETS_US[name]
             line += f", tick {'PASS' if tick_ok else 'MISS'}"
         print(
-            f"{name:<11}{parts}{m['step_median_us']:>9.2f}{m['bare_mj_step_median_us']:>7.2f}"
-            f"{m['ratio']:>7.2f}{m['ratio_in_loop_step']:>7.2f}"
+            f"{name:<11}{parts}{m['step_median_us']:>8.2f}{m['run_step_us']:>8.2f}"
+            f"{m['bare_mj_step_median_us']:>7.2f}{m['ratio']:>7.2f}{m['ratio_median_step']:>7.2f}"
             f"{m['tick_median_us']:>7.1f}{m['real_time_factor']:>6.0f}  {line}"
         )
-    print("  (estimator nan: not run (none), or run inside the one-call tick (under controller))")
     print(
-        "  (bare: mj_step alone on the same states, replayed in a tight loop; ratio = whole /"
-        " bare; (loop): whole / physics, the same call inside the loop)"
+        "  (parts: medians per step; sum: their sum; run(): run() itself, its loop's mean per"
+        " step, median of 3 runs;\n   bare: mj_step alone on the same states, replayed in a"
+        " tight loop; ratio = run() / bare, the target's; (med) = sum / bare)"
     )
+    print(
+        "  (simulator: the command, mj_step, the divergence check and the sensors' gather in"
+        " one compiled call (MujocoSim.advance); estimator nan: not run, or inside the"
+        " one-call tick)"
+    )
+    for name in names:
+        m = out["controllers"][name]
+        print(
+            f"  {name}: simulator {m['parts_median_us']['simulator']:.2f} = bare step "
+            f"{m['bare_mj_step_median_us']:.2f} + {m['simulator_over_bare_us']:.2f} (command,"
+            " check, gather, observation, and MuJoCo's step slowed by the loop's use of the caches)"
+        )
     print("  means per step [us]:")
     for name in names:
         m = out["controllers"][name]
         parts = "".join(f"{m['parts_mean_us'][n]:>10.2f}" for n in PARTS)
-        print(
-            f"{name:<11}{parts}{m['step_mean_us']:>9.2f}{m['ratio_mean']:>7.2f}"
-            f"   run() itself {m['run_step_us']:.2f} us/step ({m['run_ratio']:.2f}x bare mj_step)"
-        )
+        print(f"{name:<11}{parts}{m['step_mean_us']:>8.2f}")
     ref = names[1] if len(names) > 1 else names[0]
     st = startup(ref, 20.0)
     out["simulate_20s"] = st

@@ -382,7 +382,7 @@ def test_advance_goes_through_mujocos_c_step_when_compiled(robot: RobotParams) -
 
     assert mujoco_c.available() == jit.ENABLED  # the library ships in MuJoCo's wheel
     sim = MujocoSim(robot)
-    assert sim._c_step == mujoco_c.available()
+    assert sim.one_call_step == mujoco_c.available()
 
 
 def test_the_interpreted_advance_into_matches_the_compiled_one(robot: RobotParams) -> None:
@@ -511,7 +511,7 @@ sim = MujocoSim(robot)
 sim.reset(q0, robot.h + 0.62 + robot.foot_radius)
 for k in range(50):
     sim.advance(JointCommand(q0 + 0.001 * k, np.zeros((4, 3)), np.zeros((4, 3))))
-print(sim._c_step, repr(sim.data.qpos.tolist()))
+print(sim.one_call_step, repr(sim.data.qpos.tolist()))
 """
 
 
@@ -528,7 +528,7 @@ def test_advance_in_a_fresh_process_is_the_same(robot: RobotParams) -> None:
     for k in range(50):
         sim.apply(JointCommand(q0 + 0.001 * k, np.zeros((4, 3)), np.zeros((4, 3))))
         sim.step()
-    want = f"{sim._c_step} {sim.data.qpos.tolist()!r}"
+    want = f"{sim.one_call_step} {sim.data.qpos.tolist()!r}"
     for _ in range(2):
         out = subprocess.run(
             [sys.executable, "-c", _ADVANCE_SCRIPT], capture_output=True, text=True, check=True

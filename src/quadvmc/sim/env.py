@@ -233,6 +233,11 @@ class MujocoSim:
         return float(self.data.time)
 
     @property
+    def one_call_step(self) -> bool:
+        """Whether :meth:`advance` takes a one-step tick in one compiled call."""
+        return self._c_step
+
+    @property
     def timestep(self) -> float:
         """Physics time step [s]."""
         return float(self.model.opt.timestep)
