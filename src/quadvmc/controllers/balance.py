@@ -7,7 +7,8 @@ Per tick:
 2. **Contact-driven leg phases**: a leg lifts off when the clock ends its stance;
    a swinging foot that the sensor finds on the ground after ``early_touchdown`` of
    its swing lands early; one still in the air at the end of its swing keeps
-   reaching down until it touches.
+   reaching down until it touches, and so does one that bounces off the ground
+   as it lands (its touchdown is undone).
 3. **Desired body wrench** in the heading frame: weight compensation plus
    spring-dampers on the forward speed (toward the commanded walking speed), the
    lateral position (saturated) and velocity, the height, and roll, pitch, yaw.
@@ -159,7 +160,12 @@ class BalanceParams:
         max_liftoff_delay: Longest time [s] a stance foot waits past its planned
             lift-off for the other pair to touch down.
         odometry_settle_time: Time [s] after touchdown before leg odometry trusts a
-            foot to be still (it slides and bounces as it lands).
+            foot to be still (it slides and bounces as it lands). With contact
+            events, a foot whose sensor loses the ground within this time of its
+            touchdown bounced: it has carried nothing, so it is swinging again, late,
+            and reaches down for the ground (held at the touchdown point, unloaded,
+            it stayed off the ground: after a lateral push both feet of the
+            catching step bounced and the old pair carried the robot alone).
         touchdown_depth: The swing aims this far [m] below the ground, so the foot
             lands with some speed and load inside the swing instead of at its end.
         reach_down_speed: Speed [m/s] at which a late foot keeps reaching down.
@@ -587,7 +593,10 @@ def leg_phases(
     are on the ground and staying (a late touchdown), for at most
     ``max_liftoff_delay``; a delayed lift-off swings faster, to land on the clock.
     A swinging foot that touches after ``early_touchdown`` of its swing lands
-    (with contact events; else the clock lands it).
+    (with contact events; else the clock lands it). With contact events, a foot that
+    loses contact within ``odometry_settle_time`` of its touchdown bounced: it is in
+    swing again, at its end (late: it reaches down until it touches; the touchdown
+    that follows is counted as late, the bounced one was counted too).
 
     Args:
         t: Time [s]; planned: (4,) bool, the clock's stance.
@@ -632,6 +641,11 @@ def leg_phases(
             swing_time[i] = max(MIN_SWING * T_sw, T_sw - (t - due))
             for a in range(3):
                 lift[i, a] = fk[i, a]
+        elif phase[i] == STANCE and use_contact_events and contact[i] == 0.0:
+            if t - t_event[i] < settle <= t:
+                # it bounced off as it landed: still swinging, at its end (late)
+                phase[i] = SWING
+                t_event[i] = t - swing_time[i]
         elif phase[i] == SWING:
             r = (t - t_event[i]) / swing_time[i]
             if use_contact_events:
