@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -16,11 +18,14 @@ from quadvmc.config import ExperimentConfig, SimParams
 from quadvmc.controllers import ControllerConfig, make_controller
 from quadvmc.controllers.balance import (
     ABLATION_SWITCHES,
+    STANCE,
+    SWING,
     BalanceController,
     BalanceParams,
     BodyGains,
     composite_inertia,
     foot_offsets,
+    leg_phases,
 )
 from quadvmc.controllers.force_qp import (
     FORCE_SCALE,
@@ -325,6 +330,44 @@ def test_the_position_placement_terms(compiled: bool) -> None:
         assert x0 == x1 == pytest.approx(0.5 * T_st / 2)
         assert y0 == pytest.approx(k * v_y)
         assert y1 - y0 == pytest.approx(0.005 + soft)  # y term at its 5 mm clip
+
+
+def _land_then_read(
+    fn: Callable[..., Any], contact_events: bool, lost_after: float
+) -> tuple[int, float]:
+    """A swinging foot (RF) touches at r = 0.9 and its sensor loses the ground
+    ``lost_after`` seconds later; returns its phase and t_event just after."""
+    T_sw, settle = 0.5, 0.05
+    timing = (T_sw, 0.1, 0.8, settle)
+    planned = np.array([False, True, False, True])
+    fk = np.zeros((4, 12))
+    phase = np.array([SWING, STANCE, SWING, STANCE], dtype=np.int64)
+    planned_prev = planned.copy()
+    lift_due = np.full(4, math.nan)
+    t_event = np.array([2.0, 1.5, 2.0, 1.5])  # RF and LH lifted off at 2 s
+    swing_time = np.full(4, T_sw)
+    lift = np.zeros((4, 3))
+    out = [np.zeros(4, dtype=bool) for _ in range(3)]
+    state = (phase, planned_prev, lift_due, t_event, swing_time, lift)
+    t_td = 2.0 + 0.9 * T_sw
+    for t, contact in ((t_td, 1.0), (t_td + lost_after, 0.0)):
+        c = np.array([contact, 1.0, 0.0, 1.0])
+        fn(t, planned, c, fk, *state, contact_events, timing, *out)
+        if t == t_td and contact_events:
+            assert phase[0] == STANCE and t_event[0] == t_td  # it landed (early)
+    return int(phase[0]), float(t_event[0])
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_foot_that_bounces_as_it_lands_swings_again_late(compiled: bool) -> None:
+    """leg_phases: a foot whose contact ends within odometry_settle_time of its
+    touchdown is in swing again, at its end (r = 1: it reaches down); one that
+    loses contact later stays in stance; without contact events nothing changes."""
+    fn = leg_phases if compiled else python_version(leg_phases)
+    t_lost = 2.45 + 0.02
+    assert _land_then_read(fn, True, 0.02) == (SWING, pytest.approx(t_lost - 0.5))
+    assert _land_then_read(fn, True, 0.06) == (STANCE, pytest.approx(2.45))
+    assert _land_then_read(fn, False, 0.02) == (SWING, 2.0)  # the clock: swinging still
 
 
 def test_the_fallback_rule_refuses_wrong_shapes() -> None:
