@@ -250,7 +250,7 @@ def _run_body(
     # [speed] the loop's per-tick lookups, bound once
     observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
     advance = sim.advance
-    ground_height = sim.ground_height
+    ground_height, flat = sim.ground_height, sim.flat_ground
     series = series_rows.append
     fall_height = sim_p.fall_height
     try:
@@ -289,7 +289,7 @@ def _run_body(
                 log_rows.append(row)
                 if writer is not None:
                     writer.write(row)
-            height = pz - ground_height(px, py)
+            height = pz if flat else pz - ground_height(px, py)
             if height < fall_height:
                 fell, fall_time = True, t
                 fall_reason = f"trunk height {height:.4f} m below {sim_p.fall_height:.4f} m"

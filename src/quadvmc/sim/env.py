@@ -414,7 +414,24 @@ class MujocoSim:
         if n != 1 or not self._c_step:
             self.apply(cmd)
             return self.step_observe(n)
-        q_des, qd_des, tau_ff, kp, kd, mode = self._command(cmd)
+        q_des, qd_des, tau_ff = cmd.q_des, cmd.qd_des, cmd.tau_ff
+        if (
+            cmd.kp is None
+            and cmd.kd is None
+            and self._gains_default
+            and q_des.__class__ is np.ndarray
+            and qd_des.__class__ is np.ndarray
+            and tau_ff.__class__ is np.ndarray
+            and q_des.shape == _JOINTS
+            and qd_des.shape == _JOINTS
+            and tau_ff.shape == _JOINTS
+            and q_des.dtype is _F64
+            and qd_des.dtype is _F64
+            and tau_ff.dtype is _F64
+        ):  # the model's gains in force, the set-points as the kernels take them
+            kp, kd, mode = self._kp_all, self._kd_all, 0
+        else:
+            q_des, qd_des, tau_ff, kp, kd, mode = self._command(cmd)
         buf = np.empty(self._obs_size)
         t_before = self.data.time
         status, bad, ok, roll, pitch, yaw = advance_into(
@@ -476,6 +493,11 @@ class MujocoSim:
         out = self._log_buf
         log_state_into(*self._log_args, self.data.contact.geom, out)
         return out.tolist()
+
+    @property
+    def flat_ground(self) -> bool:
+        """Whether the ground is the flat floor at height 0 (:meth:`ground_height`)."""
+        return self._terrain is None
 
     def ground_height(self, x: float, y: float) -> float:
         """Height [m] of the ground at (x, y) [m] in {w}: 0 on the flat floor."""
