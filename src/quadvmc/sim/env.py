@@ -414,12 +414,10 @@ class MujocoSim:
         if n != 1 or not self._c_step:
             self.apply(cmd)
             return self.step_observe(n)
-        q_des, qd_des, tau_ff = cmd.q_des, cmd.qd_des, cmd.tau_ff
+        q_des, qd_des, tau_ff, kp, kd = cmd.q_des, cmd.qd_des, cmd.tau_ff, cmd.kp, cmd.kd
+        mode = -1  # the kernels' mode (see _command), where the arrays need no conversion
         if (
-            cmd.kp is None
-            and cmd.kd is None
-            and self._gains_default
-            and q_des.__class__ is np.ndarray
+            q_des.__class__ is np.ndarray
             and qd_des.__class__ is np.ndarray
             and tau_ff.__class__ is np.ndarray
             and q_des.shape == _JOINTS
@@ -428,17 +426,30 @@ class MujocoSim:
             and q_des.dtype is _F64
             and qd_des.dtype is _F64
             and tau_ff.dtype is _F64
-        ):  # the model's gains in force, the set-points as the kernels take them
-            kp, kd, mode = self._kp_all, self._kd_all, 0
-        else:
+        ):
+            if kp is None and kd is None:
+                if self._gains_default:  # the model's gains in force: set-points only
+                    kp, kd, mode = self._kp_all, self._kd_all, 0
+            elif (
+                kp.__class__ is np.ndarray
+                and kd.__class__ is np.ndarray
+                and kp.shape == _JOINTS
+                and kd.shape == _JOINTS
+                and kp.dtype is _F64
+                and kd.dtype is _F64
+            ):  # the command's own gains
+                mode = 1
+        if mode < 0:
             q_des, qd_des, tau_ff, kp, kd, mode = self._command(cmd)
         buf = np.empty(self._obs_size)
         t_before = self.data.time
         status, bad, ok, roll, pitch, yaw = advance_into(
             mode, q_des, qd_des, tau_ff, kp, kd, self._advance_ints, self._ctrl_buf, buf
         )
-        if status != 0 or mode != 0:
-            self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)
+        if status != 0:
+            self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)  # raises
+        if mode != 0:
+            self._gains_default = mode == 2
         if bad:
             self.check(t_before)  # raises, naming the cause
         return self._observation(buf, ok, roll, pitch, yaw)
