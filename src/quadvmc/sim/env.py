@@ -441,6 +441,7 @@ class MujocoSim:
                 mode = 1
         if mode < 0:
             q_des, qd_des, tau_ff, kp, kd, mode = self._command(cmd)
+        assert kp is not None and kd is not None
         buf = np.empty(self._obs_size)
         t_before = self.data.time
         status, bad, ok, roll, pitch, yaw = advance_into(
