@@ -5,9 +5,10 @@ Usage: python benchmarks/closed_loop.py [--duration S] [--controllers a,b] [--js
 For each controller the benchmark runs the loop of ``quadvmc simulate``
 (:func:`quadvmc.experiments.run`) on the default configuration:
 
-1. **as is**: ``run`` itself, in memory, untouched, three times: its loop's wall time
-   per physics step (from the end of the first tick to the end: everything
-   ``simulate`` does per step, the mean over the run), the median run. This is the
+1. **as is**: ``run`` itself, untouched, into a run directory as ``quadvmc simulate``
+   (the log streamed to log.csv), three times: its loop's wall time per physics step
+   (from the end of the first tick to the end: everything ``simulate`` does per step,
+   the mean over the run), the median run. This is the
    figure of the **ratio**, ``run() / bare``.
 2. **instrumented**: a copy of that loop with a clock between its parts, the same
    calls in the same order (it checks that its log rows equal those of ``run``, so
@@ -199,16 +200,18 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
 
 
 def as_is(controller: str, duration: float, runs: int = 3) -> dict[str, Any]:
-    """``run`` untouched, in memory, ``runs`` times: its loop's wall time per physics
-    step (``metrics["loop_s"]``: from the end of the first tick to the end; everything
-    ``quadvmc simulate`` does per step, means over the run) and real-time factor,
-    the median run."""
+    """``run`` untouched, into a run directory (as ``quadvmc simulate``: the log
+    streamed to log.csv, status.json), ``runs`` times: its loop's wall time per
+    physics step (``metrics["loop_s"]``: from the end of the first tick to the end;
+    everything ``simulate`` does per step, means over the run; the figures, made after
+    the loop, are not asked for) and real-time factor, the median run."""
     from quadvmc.experiments import run
 
     cfg = _config(controller, duration)
     steps_us, rtf, res = [], [], None
     for _ in range(runs):
-        res = run(cfg, None, figures=False)
+        with tempfile.TemporaryDirectory() as tmp:  # as simulate: log.csv, status.json
+            res = run(cfg, Path(tmp) / "run", figures=False)
         m = res.metrics
         steps = round((m["duration_s"] - cfg.sim.control_period) / cfg.sim.mjcf.timestep)
         steps_us.append(m["loop_s"] / max(steps, 1) * 1e6)
@@ -309,7 +312,10 @@ sim.step(1)
 t4 = time.perf_counter()
 import dataclasses
 from quadvmc.experiments import run
-res = run(cfg.replace(sim=dataclasses.replace(cfg.sim, duration=DURATION)), None, figures=False)
+import tempfile
+with tempfile.TemporaryDirectory() as tmp:
+    res = run(cfg.replace(sim=dataclasses.replace(cfg.sim, duration=DURATION)), tmp + "/run",
+              figures=False)
 t5 = time.perf_counter()
 print(json.dumps({"import_s": t1 - t0, "model_s": t2 - t1, "controller_s": t3 - t2,
                   "first_tick_s": t4 - t3, "run_s": t5 - t4, "fell": res.metrics["fell"]}))

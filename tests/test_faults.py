@@ -282,17 +282,36 @@ def test_a_saved_config_reproduces_its_run_bit_for_bit(tmp_path: Path) -> None:
 
 
 def test_the_streamed_log_is_the_log_write_csv_writes(tmp_path: Path) -> None:
-    rows = np.random.default_rng(0).normal(size=(5, 8))
+    rows = np.random.default_rng(0).normal(size=(250, 8))
     rows[1, 2] = math.nan
     cols = [f"c{i}" for i in range(8)]
     with CsvLogWriter(tmp_path / "s.csv", cols) as w:
-        for r in rows:
+        for k, r in enumerate(rows):
             w.write(r.tolist())
-    np.savetxt(
-        tmp_path / "w.csv", rows, delimiter=",", header=",".join(cols), comments="", fmt="%.17g"
-    )
+            if k % 100 == 99:
+                w.flush()  # as the run loop does every simulated second
+    write_csv(tmp_path / "w.csv", rows, tuple(cols))
     assert (tmp_path / "s.csv").read_bytes() == (tmp_path / "w.csv").read_bytes()
-    assert callable(write_csv)
+
+
+def test_the_log_reads_back_every_number_bit_for_bit(tmp_path: Path) -> None:
+    """csv_lines writes each float so that it reads back the same (numpy's reader and
+    Python's float() alike), the awkward ones included."""
+    from quadvmc.logs import csv_lines
+
+    rng = np.random.default_rng(1)
+    rows = rng.normal(size=(40, 6)) * 10.0 ** rng.integers(-300, 300, size=(40, 6))
+    rows[0] = (math.nan, math.inf, -math.inf, -0.0, 5e-324, 0.1)
+    rows[1] = (1.0, 3.0, 1e16, 2.0**-1074, 1.7976931348623157e308, -1e-7)
+    text = csv_lines(rows)
+    back = np.array([[float(v) for v in line.split(",")] for line in text.splitlines()])
+    assert np.array_equal(back.view(np.int64), rows.view(np.int64))  # bits: -0.0, nan too
+    cols = tuple(f"c{i}" for i in range(6))
+    write_csv(tmp_path / "x.csv", rows, cols)
+    with open(tmp_path / "x.csv") as fh:
+        assert fh.readline().strip() == ",".join(cols)
+    loaded = np.loadtxt(tmp_path / "x.csv", delimiter=",", skiprows=1)
+    assert np.array_equal(loaded, rows, equal_nan=True)
 
 
 # --------------------------------------------------- item 7: divergence time

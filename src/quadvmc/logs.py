@@ -77,15 +77,41 @@ def log_columns(channels: tuple[str, ...] = ()) -> tuple[str, ...]:
 
 
 def write_csv(path: str | Path, rows: np.ndarray, columns: tuple[str, ...] = COLUMNS) -> None:
-    """Write log rows (N, len(columns)) with a header; floats written exactly (repr)."""
+    """Write log rows (N, len(columns)) with a header; every number exactly
+    (:func:`csv_lines`)."""
     rows = np.asarray(rows, dtype=float)
     if rows.ndim != 2 or rows.shape[1] != len(columns):
         raise ValueError(f"rows: expected shape (N, {len(columns)}), received {rows.shape}")
-    np.savetxt(path, rows, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
+    with open(path, "w") as fh:
+        fh.write(",".join(columns) + "\n")
+        fh.write(csv_lines(rows))
 
 
-_NUMBER_FORMAT = "%.17g"
-"""Every number of the log, exactly (the format :func:`write_csv` gives numpy)."""
+def csv_lines(rows: np.ndarray) -> str:
+    """The CSV lines of rows (N, M) of floats, no header: each number as the shortest
+    text that reads back as the same float (so a log read back is the run's numbers,
+    bit for bit; ``nan``, ``inf``, ``-inf`` as such).
+
+    The text is made by pyarrow's CSV writer (C++), about twice as fast as Python's
+    ``%.17g``, which matters: a log row is ~110 numbers, written every 10 ms of
+    simulated time.
+    """
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+
+    rows = np.asarray(rows, dtype=np.float64)
+    if rows.ndim != 2:
+        raise ValueError(f"rows: expected shape (N, M), received {rows.shape}")
+    if rows.shape[0] == 0:
+        return ""
+    columns = np.ascontiguousarray(rows.T)
+    batch = pa.RecordBatch.from_arrays(
+        [pa.array(c) for c in columns], names=[str(i) for i in range(len(columns))]
+    )
+    sink = pa.BufferOutputStream()
+    pa_csv.write_csv(batch, sink, pa_csv.WriteOptions(include_header=False))
+    text: str = sink.getvalue().to_pybytes().decode("ascii")
+    return text
 
 
 class CsvLogWriter:
@@ -94,8 +120,8 @@ class CsvLogWriter:
     The bytes are those :func:`write_csv` writes for the same rows, so
     :func:`read_csv` reads it and the same seed gives the same file. Rows are
     held until :meth:`flush` (the run loop flushes every simulated second) and
-    then written whole, so a killed run loses at most its last second and its
-    file never ends in half a row.
+    then formatted and written whole (:func:`csv_lines`), so a killed run loses at
+    most its last second and its file never ends in half a row.
 
     Args:
         path: The CSV file (created or truncated).
@@ -105,11 +131,10 @@ class CsvLogWriter:
     def __init__(self, path: str | Path, columns: Sequence[str] = COLUMNS) -> None:
         self.path = Path(path)
         self.columns = tuple(columns)
-        self._fmt = ",".join([_NUMBER_FORMAT] * len(self.columns)) + "\n"
         self._fh: IO[str] | None = open(self.path, "w")
         self._fh.write(",".join(self.columns) + "\n")
         self._fh.flush()
-        self._pending: list[str] = []  # whole lines, so the file never ends mid-row
+        self._pending: list[Sequence[float]] = []  # whole rows, formatted at the flush
         self.rows = 0
 
     def write(self, row: Sequence[float]) -> None:
@@ -118,14 +143,16 @@ class CsvLogWriter:
             raise ValueError(f"{self.path}: log already closed")
         if len(row) != len(self.columns):
             raise ValueError(f"row: expected {len(self.columns)} values, received {len(row)}")
-        self._pending.append(self._fmt % tuple(row))
+        self._pending.append(tuple(row))  # a copy: the caller may reuse its row
         self.rows += 1
 
     def flush(self) -> None:
         """Hand the rows written so far to the operating system."""
         if self._fh is not None:
-            self._fh.write("".join(self._pending))
-            self._pending.clear()
+            if self._pending:
+                rows = np.array(self._pending, dtype=float).reshape(-1, len(self.columns))
+                self._pending = []
+                self._fh.write(csv_lines(rows))
             self._fh.flush()
 
     def close(self) -> None:
