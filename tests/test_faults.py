@@ -294,6 +294,33 @@ def test_the_streamed_log_is_the_log_write_csv_writes(tmp_path: Path) -> None:
     assert (tmp_path / "s.csv").read_bytes() == (tmp_path / "w.csv").read_bytes()
 
 
+def test_an_error_of_the_log_writer_thread_is_raised_not_lost(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The rows are formatted and written by a thread: its failure (here a full disk)
+    comes out of the next flush or of close, and the file is closed all the same."""
+    import quadvmc.logs as logs
+
+    def full_disk(rows: np.ndarray) -> str:
+        raise OSError(28, "No space left on device")
+
+    w = CsvLogWriter(tmp_path / "s.csv", ["a", "b"])
+    w.write([1.0, 2.0])
+    monkeypatch.setattr(logs, "csv_lines", full_disk)
+    raised = []
+    for call in (w.flush, w.close):  # the flush if the thread was quick, else close
+        try:
+            call()
+        except OSError as exc:
+            raised.append(exc)
+    assert len(raised) == 1 and "No space" in str(raised[0])  # raised once
+    assert w._fh is None  # closed
+    monkeypatch.undo()
+    with CsvLogWriter(tmp_path / "t.csv", ["a", "b"]) as w2:  # nothing shared
+        w2.write([1.0, 2.0])
+    assert (tmp_path / "t.csv").read_text() == "a,b\n1,2\n"
+
+
 def test_the_log_reads_back_every_number_bit_for_bit(tmp_path: Path) -> None:
     """csv_lines writes each float so that it reads back the same (numpy's reader and
     Python's float() alike), the awkward ones included."""

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 
@@ -119,9 +119,13 @@ class CsvLogWriter:
 
     The bytes are those :func:`write_csv` writes for the same rows, so
     :func:`read_csv` reads it and the same seed gives the same file. Rows are
-    held until :meth:`flush` (the run loop flushes every simulated second) and
-    then formatted and written whole (:func:`csv_lines`), so a killed run loses at
-    most its last second and its file never ends in half a row.
+    held until :meth:`flush` (the run loop flushes every simulated second); then
+    they are formatted (:func:`csv_lines`) and written whole by one writer thread,
+    in order, while the run goes on: the formatting (about 2 ms a simulated second
+    of a default log) runs outside the loop's thread, in C++ without the GIL. A
+    killed run loses at most its last two seconds, and its file never ends in half a
+    row. An error of the writer thread (a full disk) is raised by the next
+    :meth:`flush` or by :meth:`close`, which waits for every row to be written.
 
     Args:
         path: The CSV file (created or truncated).
@@ -135,6 +139,8 @@ class CsvLogWriter:
         self._fh.write(",".join(self.columns) + "\n")
         self._fh.flush()
         self._pending: list[Sequence[float]] = []  # whole rows, formatted at the flush
+        self._thread: Any = None  # the writer (a one-thread executor), made at the first flush
+        self._jobs: list[Any] = []  # its futures not yet checked
         self.rows = 0
 
     def write(self, row: Sequence[float]) -> None:
@@ -147,26 +153,52 @@ class CsvLogWriter:
         self.rows += 1
 
     def flush(self) -> None:
-        """Hand the rows written so far to the operating system."""
-        if self._fh is not None:
-            if self._pending:
-                rows = np.array(self._pending, dtype=float).reshape(-1, len(self.columns))
-                self._pending = []
-                self._fh.write(csv_lines(rows))
-            self._fh.flush()
+        """Hand the rows written so far to the writer thread (which writes them to the
+        operating system); raise an error the thread met since the last flush."""
+        if self._fh is not None and self._pending:
+            rows = np.array(self._pending, dtype=float).reshape(-1, len(self.columns))
+            self._pending = []
+            if self._thread is None:
+                from concurrent.futures import ThreadPoolExecutor
+
+                self._thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="quadvmc-log")
+            self._jobs.append(self._thread.submit(_write_rows, self._fh, rows))
+        self._check_jobs(wait=False)
+
+    def _check_jobs(self, wait: bool) -> None:
+        """Drop the finished jobs (all, after waiting, with ``wait``), raising the first
+        error among them."""
+        while self._jobs and (wait or self._jobs[0].done()):
+            job = self._jobs.pop(0)  # in order; an error raised once
+            job.result()  # raises the thread's error
 
     def close(self) -> None:
-        """Flush and close (again: nothing)."""
-        if self._fh is not None:
+        """Flush, wait for every row to be written, and close (again: nothing)."""
+        if self._fh is None:
+            return
+        try:
             self.flush()
-            self._fh.close()
-            self._fh = None
+        finally:
+            try:
+                self._check_jobs(wait=True)
+            finally:
+                if self._thread is not None:
+                    self._thread.shutdown(wait=True)
+                    self._thread = None
+                self._fh.close()
+                self._fh = None
 
     def __enter__(self) -> CsvLogWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _write_rows(fh: IO[str], rows: np.ndarray) -> None:
+    """The writer thread's job: rows formatted and written, handed to the OS."""
+    fh.write(csv_lines(rows))
+    fh.flush()
 
 
 class RowBuffer:
