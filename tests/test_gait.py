@@ -550,3 +550,15 @@ def test_body_positions_are_body_position_at_each_time() -> None:
     assert plan.body_positions(ts.reshape(17, 53)).shape == (17, 53)
     with pytest.raises(ParameterError):
         plan.body_positions([1.0, -0.5])
+
+
+def test_log_plan_is_the_plans_position_speed_and_stance() -> None:
+    from quadvmc.gait import GaitParams, TrotGait
+
+    plan = TrotGait(GaitParams(), RobotParams())
+    for t in np.linspace(0.0, 6.0, 613):
+        x, v, stance = plan.log_plan(float(t))
+        assert x == plan.body_position(float(t)) and v == plan.body_velocity(float(t))
+        assert stance == tuple(plan.in_stance(float(t)).astype(float).tolist())
+    with pytest.raises(ParameterError):
+        plan.log_plan(-1.0)

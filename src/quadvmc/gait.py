@@ -597,6 +597,11 @@ class TrotGait:
         self.stance_masks = (stance_even.copy(), ~stance_even)
         """Planned stance (4,) bool in even and in odd half cycles."""
         self._all_stance = np.ones(4, dtype=bool)
+        # in_stance as floats, even and odd half cycles, then standing (for log_plan)
+        self._stance_floats = (
+            *(tuple(float(v) for v in m) for m in self._stance_masks),
+            (1.0, 1.0, 1.0, 1.0),
+        )
 
         # Per-half-cycle table (closed form, no integration): X_k body x at the start
         # of half cycle k, A_k its advance in it, H_k the lift, stance_x0 the stance
@@ -674,6 +679,14 @@ class TrotGait:
         if h is None:
             return self._all_stance.copy()
         return self._stance_masks[h[0] % 2].copy()
+
+    def log_plan(self, t: float) -> tuple[float, float, tuple[float, ...]]:
+        """The plan's part of a log row at t: the CoM's x [m] and x velocity [m/s] (as
+        :meth:`body_position`, :meth:`body_velocity`) and the planned contact (4,) as
+        1.0 / 0.0 (:meth:`in_stance`), from one evaluation."""
+        x, v = self._body(t)[:2]
+        k, _ = trot_half(self.kernel_params, t)
+        return x, v, self._stance_floats[2 if k < 0 else k % 2]
 
     def swing_progress(self, t: float) -> np.ndarray:
         """Swing progress (4,) in [0, 1] of swinging legs; NaN for legs in stance."""

@@ -18,6 +18,7 @@ convert to degrees and millimetres. Columns, in order:
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -225,7 +226,7 @@ class RowBuffer:
         rows = self._rows
         rows.append(tuple(row))  # a copy (no copy of a tuple), as numpy would keep
         if len(rows) == self._chunk:
-            self._full.append(np.array(rows, dtype=float))
+            self._full.append(_rows_array(rows, self.width))
             rows.clear()
 
     def __len__(self) -> int:
@@ -233,8 +234,15 @@ class RowBuffer:
 
     def array(self) -> np.ndarray:
         """All rows as one (N, width) array (a copy)."""
-        cur = np.array(self._rows, dtype=float).reshape(-1, self.width)
+        cur = _rows_array(self._rows, self.width)
         return np.concatenate([*self._full, cur], axis=0)
+
+
+def _rows_array(rows: list[tuple[float, ...]], width: int) -> np.ndarray:
+    """Rows of ``width`` floats as one (N, width) array (numpy's fastest way from
+    Python floats: one flat iteration)."""
+    flat = itertools.chain.from_iterable(rows)
+    return np.fromiter(flat, dtype=float, count=len(rows) * width).reshape(-1, width)
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:

@@ -433,7 +433,7 @@ def log_row(
     (its x now, z_plan [m]), the push, and the controller's channels."""
     s = sim.log_state()
     t = sim.time
-    x_plan = plan.body_position(t)
+    x_plan, v_plan, stance = plan.log_plan(t)
     return [
         t,
         *s[0:7],
@@ -442,10 +442,10 @@ def log_row(
         x_plan,
         0.0,
         z_plan,
-        plan.body_velocity(t),
+        v_plan,
         *sim.external_force.tolist(),
         *s[13:53],
-        *plan.in_stance(t).astype(float).tolist(),
+        *stance,
         *ctrl.log_values(),
     ]
 
