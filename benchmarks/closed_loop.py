@@ -226,8 +226,9 @@ def as_is(controller: str, duration: float, runs: int = 3) -> dict[str, Any]:
     }
 
 
-def bare_step(controller: str, duration: float, rounds: int = 3) -> float:
-    """MuJoCo's bare ``mj_step`` [us], median, on the states of the same trajectory:
+def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float, float]:
+    """MuJoCo's bare ``mj_step`` [us], (median, mean) over the steps (each the median
+    of ``rounds`` rounds), on the states of the same trajectory:
     the episode is run once with its controller while its states are recorded
     (``mj_getState``, full physics with the warm start, and the servo gains), then each
     state is set and stepped in a tight loop, nothing else between the steps. In the
@@ -255,7 +256,7 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> float:
         if obs.truth is not None and obs.truth.p[2] < ep.z0 * 0.5:  # fallen: stop there
             break
     clock = time.perf_counter
-    medians = []
+    medians, means = [], []
     for _ in range(rounds):
         ts = np.empty(len(states))
         for j, (st, g) in enumerate(zip(states, gains, strict=True)):
@@ -265,7 +266,8 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> float:
             mujoco.mj_step(m, d)
             ts[j] = clock() - t0
         medians.append(float(np.median(ts)))
-    return float(np.median(medians) * 1e6)
+        means.append(float(np.mean(ts)))
+    return float(np.median(medians) * 1e6), float(np.median(means) * 1e6)
 
 
 def measure(controller: str, duration: float) -> dict[str, Any]:
@@ -276,15 +278,19 @@ def measure(controller: str, duration: float) -> dict[str, Any]:
     n = min(len(a), len(b))
     if n == 0 or not np.array_equal(a[:n], b[:n]):
         raise AssertionError(f"{controller}: the instrumented loop logs other rows than run()")
-    bare = bare_step(controller, duration)
+    bare, bare_mean = bare_step(controller, duration)
     ins["bare_mj_step_median_us"] = bare
+    ins["bare_mj_step_mean_us"] = bare_mean
     ins["run_step_us"] = ref["step_us"]
     ins["run_step_us_runs"] = ref["step_us_runs"]
-    ins["ratio"] = ref["step_us"] / bare  # the target's: run() itself
-    ins["ratio_median_step"] = ins["step_median_us"] / bare
+    # the target's: run() itself, its mean step, over the bare step's mean (the same
+    # statistic: a step with more contacts is slower in both)
+    ins["ratio"] = ref["step_us"] / bare_mean
+    ins["ratio_to_bare_median"] = ref["step_us"] / bare
+    ins["ratio_median_step"] = ins["step_median_us"] / bare  # medians both
     ins["simulator_over_bare_us"] = ins["parts_median_us"]["simulator"] - bare
     ins["real_time_factor"] = ref["real_time_factor"]
-    ins["bare_real_time_factor"] = 1e6 * 1e-3 / bare  # mj_step alone (timestep 1 ms)
+    ins["bare_real_time_factor"] = 1e6 * 1e-3 / bare_mean  # mj_step alone (timestep 1 ms)
     return ins
 
 
@@ -384,8 +390,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(f"closed loop, {args.duration:.1f} s per controller, per physics step [us]")
     head = "".join(f"{n[:9]:>10}" for n in PARTS)
     print(
-        f"{'controller':<11}{head}{'sum':>8}{'run()':>8}{'bare':>7}{'ratio':>7}{'(med)':>7}"
-        f"{'tick':>7}{'RTF':>6}  targets"
+        f"{'controller':<11}{head}{'sum':>8}{'bare':>7}{'(med)':>7}{'run()':>8}{'bare':>7}"
+        f"{'ratio':>7}{'tick':>7}{'RTF':>6}  targets"
     )
     for name in names:
         m = measure(name, args.duration)
@@ -397,14 +403,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             tick_ok = m["tick_median_us"] <= TICK_TARGETS_US[name]
             line += f", tick {'PASS' if tick_ok else 'MISS'}"
         print(
-            f"{name:<11}{parts}{m['step_median_us']:>8.2f}{m['run_step_us']:>8.2f}"
-            f"{m['bare_mj_step_median_us']:>7.2f}{m['ratio']:>7.2f}{m['ratio_median_step']:>7.2f}"
+            f"{name:<11}{parts}{m['step_median_us']:>8.2f}{m['bare_mj_step_median_us']:>7.2f}"
+            f"{m['ratio_median_step']:>7.2f}{m['run_step_us']:>8.2f}"
+            f"{m['bare_mj_step_mean_us']:>7.2f}{m['ratio']:>7.2f}"
             f"{m['tick_median_us']:>7.1f}{m['real_time_factor']:>6.0f}  {line}"
         )
     print(
-        "  (parts: medians per step; sum: their sum; run(): run() itself, its loop's mean per"
-        " step, median of 3 runs;\n   bare: mj_step alone on the same states, replayed in a"
-        " tight loop; ratio = run() / bare, the target's; (med) = sum / bare)"
+        "  (medians: the parts, their sum, the bare step, (med) = sum / bare; means: run(), run()"
+        " itself, its loop's mean per step (median of 3 runs),\n   the bare step's mean, ratio ="
+        " run() / bare mean, the target's; bare: mj_step alone on the same states, replayed in"
+        " a tight loop)"
     )
     print(
         "  (simulator: the command, mj_step, the divergence check and the sensors' gather in"

@@ -467,6 +467,8 @@ class PaperVmcController:
         tick to tick), as one tuple; made again when :meth:`reset` replaces the
         estimator."""
         est = self.state.estimator
+        self._est_state = est.state
+        self._t_tick = math.nan  # the time of the last one-call tick (prev then (1, it))
         self._tick_args = (*self._consts, self.contacts.state, est.state, est.kernel_params)
         # compiled, the tick takes them, prev and misc bound in one block
         self._tick_block, self._tick_bound = bind_arguments(
@@ -495,27 +497,28 @@ class PaperVmcController:
         if not self.fused:
             return self.step_by_parts(obs)
         t = float(obs.t)
-        est = self.state.estimator
         trot = self.trot
         q_prev, t_prev = trot.q_prev, trot.t_prev
-        prev = self._prev
-        prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
+        if q_prev is None or t_prev != self._t_tick:  # else prev is (1, t_prev) already
+            prev = self._prev
+            prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
         readings = obs.readings
         q_from = obs.q if q_prev is None else q_prev
         if jit.ENABLED:
             n = paper_vmc_tick_bound(self._tick_block, q_from, readings, t, cmd)
         else:
-            n = paper_vmc_tick(*self._tick_args, q_from, prev, readings, t, cmd, self._misc)
+            n = paper_vmc_tick(*self._tick_args, q_from, self._prev, readings, t, cmd, self._misc)
         if n < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
-        q_des = cmd[0]
-        trot.q_prev, trot.t_prev = q_des, t
-        self.state.defer(est.state, self._misc_R, readings)
+        q_des, qd_des, tau = cmd
+        trot.q_prev = q_des
+        trot.t_prev = self._t_tick = t  # the kernel has set prev to (1, t)
+        self.state.defer(self._est_state, self._misc_R, readings)
         self.last_wrench = self._misc_wrench  # the latest tick's (overwritten by the next)
         self._ticks += 1
         self._force_ticks += n
-        return JointCommand(q_des, cmd[1], cmd[2])
+        return JointCommand(q_des, qd_des, tau)
 
     def step_by_parts(self, obs: Observation) -> JointCommand:
         """:meth:`step` one method at a time (any set-up; the reference of the one-call

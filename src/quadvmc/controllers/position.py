@@ -193,8 +193,9 @@ class PositionController:
             position_tick_bound(self._tick_block, q_from, obs.readings, t, cmd)
         else:
             position_tick(*self._consts, q_from, prev, obs.readings, t, cmd)
-        trot.q_prev, trot.t_prev = cmd[0], t
-        return JointCommand(cmd[0], cmd[1], cmd[2])
+        q_des, qd_des, tau = cmd
+        trot.q_prev, trot.t_prev = q_des, t
+        return JointCommand(q_des, qd_des, tau)
 
     def step_by_parts(self, obs: Observation) -> JointCommand:
         """:meth:`step` one method at a time (any set-up; the reference of the one-call
