@@ -25,11 +25,14 @@ def test_closed_loop_benchmark_json(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     data = json.loads(out.strip().splitlines()[-1])
     m = data["controllers"]["none"]
-    for key in ("run_step_us", "bare_mj_step_median_us", "ratio", "step_median_us"):
+    for key in ("run_step_us", "bare_mj_step_median_us", "bare_mj_step_mean_us", "ratio"):
         assert math.isfinite(m[key]) and m[key] > 0, key
     for part in module.PARTS:
         assert part in m["parts_median_us"]
-    assert m["ratio"] == pytest.approx(m["run_step_us"] / m["bare_mj_step_median_us"])
+    assert m["ratio"] == pytest.approx(m["run_step_us"] / m["bare_mj_step_mean_us"])
+    assert m["ratio_to_bare_median"] == pytest.approx(
+        m["run_step_us"] / m["bare_mj_step_median_us"]
+    )
     assert ("PASS" in out) or ("MISS" in out)
     assert data["simulate_20s"]["run_s"] > 0
     assert data["worker"]["episodes"] == 2

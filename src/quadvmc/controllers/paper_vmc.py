@@ -511,14 +511,14 @@ class PaperVmcController:
             n = paper_vmc_tick(*self._tick_args, q_from, self._prev, readings, t, cmd, self._misc)
         if n < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
-        q_des, qd_des, tau = cmd
+        q_des = cmd[0]
         trot.q_prev = q_des
         trot.t_prev = self._t_tick = t  # the kernel has set prev to (1, t)
         self.state.defer(self._est_state, self._misc_R, readings)
         self.last_wrench = self._misc_wrench  # the latest tick's (overwritten by the next)
         self._ticks += 1
         self._force_ticks += n
-        return JointCommand(q_des, qd_des, tau)
+        return JointCommand(q_des, cmd[1], cmd[2])
 
     def step_by_parts(self, obs: Observation) -> JointCommand:
         """:meth:`step` one method at a time (any set-up; the reference of the one-call

@@ -193,9 +193,9 @@ class PositionController:
             position_tick_bound(self._tick_block, q_from, obs.readings, t, cmd)
         else:
             position_tick(*self._consts, q_from, prev, obs.readings, t, cmd)
-        q_des, qd_des, tau = cmd
+        q_des = cmd[0]
         trot.q_prev, trot.t_prev = q_des, t
-        return JointCommand(q_des, qd_des, tau)
+        return JointCommand(q_des, cmd[1], cmd[2])
 
     def step_by_parts(self, obs: Observation) -> JointCommand:
         """:meth:`step` one method at a time (any set-up; the reference of the one-call
