@@ -310,6 +310,25 @@ def part_robust(pool: ProcessPoolExecutor, suite: str) -> dict[str, Any]:
 PARTS = {"trot": part_trot, "push": part_push, "envelope": part_envelope, "robust": part_robust}
 
 
+def _commit() -> str | None:
+    """The checkout's commit (with "+dirty" for uncommitted changes), or None."""
+    import subprocess
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        rev = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True,
+            text=True, check=True,
+        ).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+            capture_output=True, text=True, check=True,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return rev + ("+dirty" if dirty else "")
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     import multiprocessing
 
@@ -327,6 +346,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.workers < 1:
         p.error(f"--workers {args.workers}: expected at least 1")
     out: dict[str, Any] = {
+        "commit": _commit(),
+        "date": time.strftime("%Y-%m-%d"),
         "machine": {
             "platform": platform.platform(),
             "python": sys.version.split()[0],
