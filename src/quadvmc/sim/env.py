@@ -415,7 +415,9 @@ class MujocoSim:
             self.apply(cmd)
             return self.step_observe(n)
         q_des, qd_des, tau_ff, kp, kd = cmd.q_des, cmd.qd_des, cmd.tau_ff, cmd.kp, cmd.kd
-        mode = -1  # the kernels' mode (see _command), where the arrays need no conversion
+        # the kernels' mode (see _command) where the arrays need no conversion: _command's
+        # checks, written out here since this runs every tick (a call and a tuple fewer)
+        mode = -1
         if (
             q_des.__class__ is np.ndarray
             and qd_des.__class__ is np.ndarray
