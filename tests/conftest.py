@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 import numpy as np
 import pytest
 
@@ -84,3 +86,12 @@ def gl_backend() -> str:
         return select_gl_backend()
     except RenderBackendError as exc:
         pytest.skip(f"no headless OpenGL backend (install libegl1 libgl1-mesa-dri): {exc}")
+
+
+def default_signals() -> None:
+    """``preexec_fn`` of a child process that is sent SIGINT or SIGTERM: both at their
+    default action, as in a terminal's job. A shell's background job (``make test &``,
+    nohup) starts with SIGINT ignored, and a child inherits that, so a Ctrl-C test
+    would otherwise test nothing but the ignoring."""
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_DFL)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import default_signals
 
 from quadvmc import cli
 from quadvmc.bench_report import holm, write_summary
@@ -150,8 +151,9 @@ def test_ctrl_c_stops_the_bench_and_its_workers_within_seconds(tiny: tuple) -> N
     cmd = [sys.executable, "-m", "quadvmc.cli", "bench", str(root / "tiny.toml"), "--out",
            str(out), "--workers", "2"]  # fmt: skip
     proc = subprocess.Popen(
-        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
-    )
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
+        preexec_fn=default_signals,
+    )  # fmt: skip
     parts = out / PARTS_DIR
     deadline = time.monotonic() + 60.0
     while time.monotonic() < deadline and len(list(parts.glob("part-*.parquet"))) < 2:
