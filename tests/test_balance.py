@@ -347,8 +347,9 @@ def _land_then_read(
     t_event = np.array([2.0, 1.5, 2.0, 1.5])  # RF and LH lifted off at 2 s
     swing_time = np.full(4, T_sw)
     lift = np.zeros((4, 3))
+    bounced = np.zeros(4, dtype=bool)
     out = [np.zeros(4, dtype=bool) for _ in range(3)]
-    state = (phase, planned_prev, lift_due, t_event, swing_time, lift)
+    state = (phase, planned_prev, lift_due, t_event, swing_time, lift, bounced)
     t_td = 2.0 + 0.9 * T_sw
     for t, contact in ((t_td, 1.0), (t_td + lost_after, 0.0)):
         c = np.array([contact, 1.0, 0.0, 1.0])
@@ -368,6 +369,48 @@ def test_a_foot_that_bounces_as_it_lands_swings_again_late(compiled: bool) -> No
     assert _land_then_read(fn, True, 0.02) == (SWING, pytest.approx(t_lost - 0.5))
     assert _land_then_read(fn, True, 0.06) == (STANCE, pytest.approx(2.45))
     assert _land_then_read(fn, False, 0.02) == (SWING, 2.0)  # the clock: swinging still
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_foot_bounces_once_a_step(compiled: bool) -> None:
+    """A flickering sensor (a slip, noise) does not undo landing after landing: the
+    second loss of contact after the re-landing keeps the foot in stance; the next
+    step (after the clock's lift-off) may bounce again."""
+    fn = leg_phases if compiled else python_version(leg_phases)
+    T_sw, settle = 0.5, 0.05
+    timing = (T_sw, 0.1, 0.8, settle)
+    fk = np.zeros((4, 12))
+    phase = np.array([SWING, STANCE, SWING, STANCE], dtype=np.int64)
+    planned = np.array([False, True, False, True])
+    planned_prev = planned.copy()
+    lift_due = np.full(4, math.nan)
+    t_event = np.array([2.0, 1.5, 2.0, 1.5])
+    swing_time = np.full(4, T_sw)
+    lift = np.zeros((4, 3))
+    bounced = np.zeros(4, dtype=bool)
+    out = [np.zeros(4, dtype=bool) for _ in range(3)]
+
+    def tick(t: float, rf_contact: float, plan: np.ndarray) -> int:
+        c = np.array([rf_contact, 1.0, 1.0, 1.0])
+        fn(t, plan, c, fk, phase, planned_prev, lift_due, t_event, swing_time, lift,
+           bounced, True, timing, *out)  # fmt: skip
+        return int(phase[0])
+
+    t0 = 2.0 + 0.9 * T_sw
+    assert tick(t0, 1.0, planned) == STANCE  # lands
+    assert tick(t0 + 0.01, 0.0, planned) == SWING  # bounced: swinging again
+    assert bounced[0]
+    assert tick(t0 + 0.02, 1.0, planned) == STANCE  # lands again
+    assert tick(t0 + 0.03, 0.0, planned) == STANCE  # a second loss: kept
+    assert tick(t0 + 0.04, 1.0, planned) == STANCE
+    stance_all = np.ones(4, dtype=bool)
+    tick(3.0, 1.0, stance_all)  # the clock: RF in its planned stance
+    t1 = 3.5
+    assert tick(t1, 1.0, ~stance_all | np.array([False, True, False, True])) == SWING
+    assert not bounced[0]  # lifted off: the next landing may bounce again
+    back = np.array([True, False, True, False])
+    assert tick(t1 + 0.45, 1.0, back) == STANCE
+    assert tick(t1 + 0.46, 0.0, back) == SWING
 
 
 def test_the_fallback_rule_refuses_wrong_shapes() -> None:

@@ -590,6 +590,7 @@ def leg_phases(
     t_event: np.ndarray,
     swing_time: np.ndarray,
     lift: np.ndarray,
+    bounced: np.ndarray,
     use_contact_events: bool,
     timing: tuple[float, float, float, float],
     stance: np.ndarray,
@@ -606,7 +607,9 @@ def leg_phases(
     (with contact events; else the clock lands it). With contact events, a foot that
     loses contact within ``odometry_settle_time`` of its touchdown bounced: it is in
     swing again, at its end (late: it reaches down until it touches; the touchdown
-    that follows is counted as late, the bounced one was counted too).
+    that follows is counted as late, the bounced one was counted too). A foot
+    bounces once a step: its next landing is kept until its lift-off (a sensor that
+    flickers, slipping or noisy, would otherwise undo touchdown after touchdown).
 
     Args:
         t: Time [s]; planned: (4,) bool, the clock's stance.
@@ -616,7 +619,8 @@ def leg_phases(
         phase: (4,) int, STANCE or SWING; planned_prev: (4,) bool, last tick's clock;
             lift_due: (4,) the time the clock ended the stance (NaN: not due);
             t_event: (4,) [s] last touchdown or lift-off; swing_time: (4,) [s];
-            lift: (4, 3) lift-off points in {s}. All updated.
+            lift: (4, 3) lift-off points in {s}; bounced: (4,) bool, the foot's
+            landing was undone this step. All updated.
         use_contact_events: :class:`BalanceParams` switch.
         timing: (T_sw [s], max_liftoff_delay [s], early_touchdown [-],
             odometry_settle_time [s]).
@@ -647,14 +651,16 @@ def leg_phases(
             else:
                 continue
             phase[i] = SWING
+            bounced[i] = False
             t_event[i] = t
             swing_time[i] = max(MIN_SWING * T_sw, T_sw - (t - due))
             for a in range(3):
                 lift[i, a] = fk[i, a]
         elif phase[i] == STANCE and use_contact_events and contact[i] == 0.0:
-            if t - t_event[i] < settle <= t:
+            if not bounced[i] and t - t_event[i] < settle <= t:
                 # it bounced off as it landed: still swinging, at its end (late)
                 phase[i] = SWING
+                bounced[i] = True
                 t_event[i] = t - swing_time[i]
         elif phase[i] == SWING:
             r = (t - t_event[i]) / swing_time[i]
@@ -679,7 +685,7 @@ def balance_tick(
     g: np.ndarray, table: np.ndarray, masks: np.ndarray, contact: np.ndarray,
     thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
     planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
-    swing_time: np.ndarray, lift: np.ndarray, use_contact_events: bool,
+    swing_time: np.ndarray, lift: np.ndarray, bounced: np.ndarray, use_contact_events: bool,
     timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
     still: np.ndarray, est_state: np.ndarray, est_params: np.ndarray, est_legs: np.ndarray,
     R: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
@@ -726,7 +732,7 @@ def balance_tick(
         planned[:] = masks[k % 2]
     delayed, early, late = leg_phases(
         t, planned, contact, fk, phase, planned_prev, lift_due, t_event, swing_time, lift,
-        use_contact_events, timing, stance, loaded, still,
+        bounced, use_contact_events, timing, stance, loaded, still,
     )  # fmt: skip
     estimator_update(est_state, est_params, est_legs, R, gyro, acc, q, qd, still, t)
     dt = t - prev[1] if prev[0] != 0.0 else 0.0
@@ -821,7 +827,7 @@ def balance_step(
     g: np.ndarray, table: np.ndarray, masks: np.ndarray, contact: np.ndarray,
     thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
     planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
-    swing_time: np.ndarray, lift: np.ndarray, use_contact_events: bool,
+    swing_time: np.ndarray, lift: np.ndarray, bounced: np.ndarray, use_contact_events: bool,
     timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
     still: np.ndarray, est_state: np.ndarray, est_params: np.ndarray, est_legs: np.ndarray,
     R: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
@@ -857,7 +863,7 @@ def balance_step(
     """
     status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt = balance_tick(
         g, table, masks, contact, thresholds, P, fk, phase, planned_prev, lift_due, t_event,
-        swing_time, lift, use_contact_events, timing, stance, loaded, still, est_state,
+        swing_time, lift, bounced, use_contact_events, timing, stance, loaded, still, est_state,
         est_params, est_legs, R, prev, G, setpoint, inertia, two_foot_lateral_scale,
         use_drift_correction, use_attitude, r_w, wrench, readings, t,
     )  # fmt: skip
@@ -888,9 +894,9 @@ def balance_step_bound(
 ) -> tuple[int, int, int, int, int, float, float, float, float, float, int, int]:
     """:func:`balance_step` with its leading arguments bound in one block ``b``
     (:func:`~quadvmc.jit.bind_arguments` of :attr:`BalanceController`'s step arguments:
-    its 39 arrays, then its numbers): the same call, for a fraction of numba's
+    its 40 arrays, then its numbers): the same call, for a fraction of numba's
     per-argument dispatch."""
-    s = block_f64(b, 39)
+    s = block_f64(b, 40)
     return balance_step(
         block_f64(b, 0),
         block_f64_2d(b, 1),
@@ -905,40 +911,41 @@ def balance_step_bound(
         block_f64(b, 10),
         block_f64(b, 11),
         block_f64_2d(b, 12),
+        block_bool(b, 13),
         s[0] != 0.0,
         (s[1], s[2], s[3], s[4]),
-        block_bool(b, 13),
         block_bool(b, 14),
         block_bool(b, 15),
-        block_f64(b, 16),
+        block_bool(b, 16),
         block_f64(b, 17),
-        block_f64_2d(b, 18),
+        block_f64(b, 18),
         block_f64_2d(b, 19),
-        block_f64(b, 20),
+        block_f64_2d(b, 20),
         block_f64(b, 21),
         block_f64(b, 22),
         block_f64(b, 23),
+        block_f64(b, 24),
         s[5],
         s[6] != 0.0,
         s[7] != 0.0,
-        block_f64_2d(b, 24),
-        block_f64(b, 25),
-        s[8] != 0.0,
+        block_f64_2d(b, 25),
         block_f64(b, 26),
+        s[8] != 0.0,
         block_f64(b, 27),
-        block_f64_2d(b, 28),
-        block_f64(b, 29),
-        block_i64(b, 30),
-        block_i32_2d(b, 31),
-        block_f64(b, 32),
-        block_f64_2d(b, 33),
+        block_f64(b, 28),
+        block_f64_2d(b, 29),
+        block_f64(b, 30),
+        block_i64(b, 31),
+        block_i32_2d(b, 32),
+        block_f64(b, 33),
         block_f64_2d(b, 34),
-        block_bool(b, 35),
-        block_f64(b, 36),
+        block_f64_2d(b, 35),
+        block_bool(b, 36),
         block_f64(b, 37),
+        block_f64(b, 38),
         (s[9], s[10]),
         s[11],
-        block_f64(b, 38),
+        block_f64(b, 39),
         (s[12], s[13], s[14], s[15]),
         readings, t, q_prev, cmd,
     )  # fmt: skip
@@ -1005,6 +1012,7 @@ class BalanceController:
         self._wrench = np.zeros(6)
         self._reach_down = (params.reach_down_speed, params.reach_down_max)
         self._lift = np.zeros((4, 3))
+        self._bounced = np.zeros(4, dtype=bool)
         self._anchor = np.zeros((4, 3))
         self._has_anchor = np.zeros(4, dtype=bool)
         self._stance = np.ones(4, dtype=bool)
@@ -1057,6 +1065,7 @@ class BalanceController:
         self.swing_time = np.full(4, self.T_sw)
         self.t_event = np.zeros(4)
         self._lift[:] = 0.0  # lift-off points in {s}
+        self._bounced[:] = False  # a landing undone this step (leg_phases)
         self._has_anchor[:] = False  # stance anchors in world axes, set at touchdown
         self.q_prev: np.ndarray | None = None
         self._prev[:] = 0.0
@@ -1084,7 +1093,8 @@ class BalanceController:
         tick = (  # balance_tick's
             *self._gait_k, self._masks, self.contacts.state, self._thresholds, self._P,
             self._fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
-            self.swing_time, self._lift, p.use_contact_events, self._timing, self._stance,
+            self.swing_time, self._lift, self._bounced, p.use_contact_events, self._timing,
+            self._stance,
             self._loaded, self._still, est.state, est.kernel_params, est.kernel_legs, self._R,
             self._prev, self._G, self._setpoint, self._inertia, p.gains.two_foot_lateral_scale,
             p.use_drift_correction, p.use_attitude, self._r_w, self._wrench,
@@ -1103,7 +1113,7 @@ class BalanceController:
         )  # fmt: skip
         # compiled, the tick takes them bound in one block (balance_step_bound)
         self._step_block, self._step_bound = bind_arguments(self._step_args)
-        assert len(self._step_bound) == 40  # balance_step_bound's 39 arrays and numbers
+        assert len(self._step_bound) == 41  # balance_step_bound's 40 arrays and numbers
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> JointCommand:
@@ -1179,6 +1189,7 @@ class BalanceController:
             self.t_event,
             self.swing_time,
             self._lift,
+            self._bounced,
             p.use_contact_events,
             self._timing,
             stance_a,
