@@ -173,9 +173,9 @@ class BalanceParams:
             foot to be still (it slides and bounces as it lands). With contact
             events, a foot whose sensor loses the ground within this time of its
             touchdown bounced: it has carried nothing, so it is swinging again, late,
-            and reaches down for the ground (held at the touchdown point, unloaded,
-            it stayed off the ground: after a lateral push both feet of the
-            catching step bounced and the old pair carried the robot alone).
+            and reaches down for the ground, once a step (held at the touchdown
+            point, unloaded, it stayed off the ground: after a lateral push both feet
+            of the catching step bounced and the old pair carried the robot alone).
         touchdown_depth: The swing aims this far [m] below the ground, so the foot
             lands with some speed and load inside the swing instead of at its end.
         reach_down_speed: Speed [m/s] at which a late foot keeps reaching down.
@@ -895,7 +895,9 @@ def balance_step_bound(
     """:func:`balance_step` with its leading arguments bound in one block ``b``
     (:func:`~quadvmc.jit.bind_arguments` of :attr:`BalanceController`'s step arguments:
     its 40 arrays, then its numbers): the same call, for a fraction of numba's
-    per-argument dispatch."""
+    per-argument dispatch. The arrays are numbered in balance_step's order, the numbers
+    after them in ``s``; tests/test_jit.py requires the same commands as balance_step
+    called with every argument."""
     s = block_f64(b, 40)
     return balance_step(
         block_f64(b, 0),
