@@ -449,10 +449,8 @@ class MujocoSim:
         status, bad, ok, roll, pitch, yaw = advance_into(
             mode, q_des, qd_des, tau_ff, kp, kd, self._advance_ints, self._ctrl_buf, buf
         )
-        if status != 0:
-            self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)  # raises
-        if mode != 0:
-            self._gains_default = mode == 2
+        if status != 0 or mode != 0:  # the gains in force noted, a failure raised
+            self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)
         if bad:
             self.check(t_before)  # raises, naming the cause
         return self._observation(buf, ok, roll, pitch, yaw)
