@@ -76,7 +76,7 @@ def _config(controller: str, duration: float) -> Any:
 def instrumented(controller: str, duration: float) -> dict[str, Any]:
     """Run the loop of ``run`` with a clock between its parts (module docstring)."""
     from quadvmc.experiments.runner import log_row, set_up_episode
-    from quadvmc.logs import CsvLogWriter, RowBuffer
+    from quadvmc.outputs.logs import CsvLogWriter, RowBuffer
 
     cfg = _config(controller, duration)
     sim_p = cfg.sim
@@ -307,7 +307,7 @@ cfg = cfg.replace(controller=cfg.controller.with_name(CONTROLLER))
 sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
 t2 = time.perf_counter()
 ctrl = make_controller(None, cfg.robot, cfg.gait, cfg.controller)
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.quadruped import Quadruped
 quad = Quadruped(cfg.robot)
 z0 = cfg.gait.nominal_com_height(cfg.robot)
 sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)

@@ -264,7 +264,7 @@ def part_envelope(pool: ProcessPoolExecutor, suite: str) -> dict[str, Any]:
 
 
 def part_robust(pool: ProcessPoolExecutor, suite: str) -> dict[str, Any]:
-    from quadvmc.params import paper_robot
+    from quadvmc.model.params import paper_robot
 
     trunk = paper_robot().trunk
     heavy = {

@@ -4,7 +4,7 @@ Run from the repository root (the package installed, or with ``PYTHONPATH=src``)
 
     python benchmarks/kinematics.py [--json] [--n N] [--repeat R] [--min-time S] [--leg RF]
 
-One run prints one table, for one leg (RF of :func:`quadvmc.params.paper_robot` by default):
+One run prints one table, for one leg (RF of :func:`quadvmc.model.params.paper_robot` by default):
 
 * per call, single configuration: quadvmc against ``modern_robotics`` for the same outputs
   (FK + space Jacobian, FK pose, foot Jacobian, IK, inverse dynamics), with the ratio
@@ -43,8 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from quadvmc.dynamics import LegDynamics
-from quadvmc.params import LEG_NAMES, RobotParams, paper_robot
+from quadvmc.model.dynamics import LegDynamics
+from quadvmc.model.params import LEG_NAMES, RobotParams, paper_robot
 
 try:
     import modern_robotics as mr

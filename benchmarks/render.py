@@ -3,7 +3,7 @@
 Usage: python benchmarks/render.py [--duration S] [--run-dir DIR] [--json]
 
 Simulates a ``paper-vmc`` run with a push (or uses ``--run-dir``), then times
-:func:`quadvmc.render.render_run` at the default 640x360, 30 fps: the GL backend
+:func:`quadvmc.viz.render.render_run` at the default 640x360, 30 fps: the GL backend
 choice, the model build, the log replay, rendering, overlay and H.264 encoding.
 """
 
@@ -31,8 +31,8 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
 
     from quadvmc.config import ExperimentConfig, PushParams, SimParams
     from quadvmc.experiments import run
-    from quadvmc.logs import read_csv
-    from quadvmc.render import VideoOptions, frame_times, render_run, select_gl_backend
+    from quadvmc.outputs.logs import read_csv
+    from quadvmc.viz.render import VideoOptions, frame_times, render_run, select_gl_backend
 
     with tempfile.TemporaryDirectory() as tmp:
         if args.run_dir:

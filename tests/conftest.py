@@ -7,7 +7,7 @@ import signal
 import numpy as np
 import pytest
 
-from quadvmc.params import LEG_NAMES, LinkInertia, RobotParams, paper_robot, small_robot
+from quadvmc.model.params import LEG_NAMES, LinkInertia, RobotParams, paper_robot, small_robot
 
 
 @pytest.fixture
@@ -55,7 +55,7 @@ def any_robot(request: pytest.FixtureRequest) -> RobotParams:
 
 @pytest.fixture
 def leg_dynamics_cls() -> type:
-    from quadvmc.dynamics import LegDynamics
+    from quadvmc.model.dynamics import LegDynamics
 
     return LegDynamics
 
@@ -80,7 +80,7 @@ def random_wrench(rng: np.random.Generator) -> np.ndarray:
 @pytest.fixture(scope="session")
 def gl_backend() -> str:
     """The headless OpenGL backend; skips, saying why, where none works."""
-    from quadvmc.render import RenderBackendError, select_gl_backend
+    from quadvmc.viz.render import RenderBackendError, select_gl_backend
 
     try:
         return select_gl_backend()

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from quadvmc.params import LEG_NAMES, LinkInertia, RobotParams, leg_signs
+from quadvmc.model.params import LEG_NAMES, LinkInertia, RobotParams, leg_signs
 
 
 def _inertia(link: LinkInertia) -> pin.Inertia:

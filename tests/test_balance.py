@@ -40,9 +40,9 @@ from quadvmc.controllers.force_qp import (
 from quadvmc.errors import ParameterError, ShapeError
 from quadvmc.interface import JointCommand
 from quadvmc.jit import python_version
-from quadvmc.kinematics import LegKinematics
-from quadvmc.params import LEG_NAMES, RobotParams
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.kinematics import LegKinematics
+from quadvmc.model.params import LEG_NAMES, RobotParams
+from quadvmc.model.quadruped import Quadruped
 
 CONE_TOL = 1e-6  # [N] slack allowed on a friction or bound constraint
 

@@ -16,7 +16,6 @@ import pytest
 from conftest import default_signals
 
 from quadvmc import cli
-from quadvmc.bench_report import holm, write_summary
 from quadvmc.errors import ParameterError
 from quadvmc.experiments.bench import (
     PARTS_DIR,
@@ -29,7 +28,8 @@ from quadvmc.experiments.bench import (
     run_bench,
     suite_episodes,
 )
-from quadvmc.metrics import wilson_interval
+from quadvmc.outputs.bench_report import holm, write_summary
+from quadvmc.outputs.metrics import wilson_interval
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 

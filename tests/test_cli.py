@@ -10,9 +10,9 @@ import pytest
 
 from quadvmc import cli
 from quadvmc.config import ExperimentConfig
-from quadvmc.logs import read_csv
-from quadvmc.params import LEG_NAMES, paper_robot
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.params import LEG_NAMES, paper_robot
+from quadvmc.model.quadruped import Quadruped
+from quadvmc.outputs.logs import read_csv
 
 
 def test_info_prints_parameters_and_standing_torques(capsys: pytest.CaptureFixture) -> None:

@@ -15,7 +15,7 @@ from quadvmc.controllers.paper_vmc import PaperVmcParams, VmcGains
 from quadvmc.errors import ParameterError
 from quadvmc.estimation import EstimatorParams
 from quadvmc.gait import GaitParams
-from quadvmc.params import small_robot
+from quadvmc.model.params import small_robot
 from quadvmc.sim.env import SensorNoise
 from quadvmc.sim.mjcf import MjcfOptions
 

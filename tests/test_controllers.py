@@ -22,9 +22,9 @@ from quadvmc.controllers.position import PositionController, PositionParams
 from quadvmc.errors import ParameterError
 from quadvmc.gait import GaitParams
 from quadvmc.interface import BodyState, Controller, Observation
-from quadvmc.kinematics import LegKinematics
-from quadvmc.params import LEG_NAMES, RobotParams
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.kinematics import LegKinematics
+from quadvmc.model.params import LEG_NAMES, RobotParams
+from quadvmc.model.quadruped import Quadruped
 
 STANCE_HEIGHT = 0.62  # [m] the default gait's S0
 TAU_TOL = 1e-9  # [N m] agreement of two computations of the same torques

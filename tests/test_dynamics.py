@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from conftest import random_configs
 
-from quadvmc.dynamics import LegDynamics
 from quadvmc.errors import ShapeError
-from quadvmc.params import LEG_NAMES, RobotParams
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.dynamics import LegDynamics
+from quadvmc.model.params import LEG_NAMES, RobotParams
+from quadvmc.model.quadruped import Quadruped
 
 mr = pytest.importorskip("modern_robotics")
 G = np.array([0.0, 0.0, -9.81])
@@ -58,7 +58,7 @@ def test_energy_balance_of_a_free_swing(robot: RobotParams) -> None:
         for i, link in enumerate((robot.hip_link, robot.thigh, robot.calf)):
             T = np.eye(4)
             for k in range(i + 1):
-                from quadvmc import screws
+                from quadvmc.model import screws
 
                 T = T @ screws.exp6(leg.S_s[:, k] * th[k])
             z = (T @ leg.M_links[i])[2, 3]
@@ -110,7 +110,7 @@ def test_base_wrench_balances_a_static_leg(robot: RobotParams) -> None:
     m_leg = robot.hip_link.mass + robot.thigh.mass + robot.calf.mass
     assert np.allclose(W[3:], [0, 0, -m_leg * 9.81], atol=1e-9)
     # moment about {s} = sum c_i x (m_i g), with c_i the link CoMs in {s}
-    from quadvmc import screws
+    from quadvmc.model import screws
 
     moment = np.zeros(3)
     T = np.eye(4)

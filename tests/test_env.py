@@ -11,8 +11,8 @@ from scipy.spatial.transform import Rotation
 
 from quadvmc.errors import ParameterError, SimulationError
 from quadvmc.interface import READINGS_LAYOUT, JointCommand
-from quadvmc.params import RobotParams
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.params import RobotParams
+from quadvmc.model.quadruped import Quadruped
 from quadvmc.sim.env import MujocoSim, SensorNoise
 from quadvmc.sim.mjcf import MjcfOptions
 
@@ -501,8 +501,8 @@ def test_simulators_built_from_one_cached_model_do_not_share_state(robot: RobotP
 _ADVANCE_SCRIPT = """
 import numpy as np
 from quadvmc.interface import JointCommand
-from quadvmc.params import RobotParams
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.params import RobotParams
+from quadvmc.model.quadruped import Quadruped
 from quadvmc.sim.env import MujocoSim
 robot = RobotParams()
 quad = Quadruped(robot)

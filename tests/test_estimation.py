@@ -17,9 +17,9 @@ from quadvmc.estimation import (
     quat_to_matrix,
     rpy_from_matrix,
 )
-from quadvmc.kinematics import LegKinematics
-from quadvmc.params import LEG_NAMES, RobotParams
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.kinematics import LegKinematics
+from quadvmc.model.params import LEG_NAMES, RobotParams
+from quadvmc.model.quadruped import Quadruped
 
 GRAVITY = 9.81  # [m/s^2]
 FD_H = 1e-6  # [s] central-difference step for the synthetic joint velocities

@@ -31,8 +31,8 @@ from quadvmc.experiments import (
     run,
     variant_config,
 )
-from quadvmc.logs import log_columns, read_csv
-from quadvmc.rundir import open_run_dir, read_status
+from quadvmc.outputs.logs import log_columns, read_csv
+from quadvmc.outputs.rundir import open_run_dir, read_status
 from quadvmc.sim.env import SensorNoise
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -48,7 +48,7 @@ REQUIRED_METRICS = (
     "fall_time_s",
     "fall_reason",
 )
-HAS_PLOTTING = importlib.util.find_spec("quadvmc.plotting") is not None
+HAS_PLOTTING = importlib.util.find_spec("quadvmc.outputs.plotting") is not None
 
 
 def short(base: ExperimentConfig | None = None, **sim: object) -> ExperimentConfig:

@@ -31,10 +31,10 @@ from quadvmc.errors import (
     SimulationError,
 )
 from quadvmc.experiments import run
-from quadvmc.logs import CsvLogWriter, read_csv, write_csv
-from quadvmc.params import LinkInertia
-from quadvmc.quadruped import Quadruped
-from quadvmc.rundir import MANIFEST_NAME, read_status
+from quadvmc.model.params import LinkInertia
+from quadvmc.model.quadruped import Quadruped
+from quadvmc.outputs.logs import CsvLogWriter, read_csv, write_csv
+from quadvmc.outputs.rundir import MANIFEST_NAME, read_status
 
 QUADVMC = [sys.executable, "-m", "quadvmc.cli"]
 
@@ -255,7 +255,7 @@ def test_force_refuses_before_removing_anything_it_cannot_remove(
     manifest["files"].append("sub/x.txt")  # a file quadvmc wrote in a read-only subdirectory
     (sub / "x.txt").write_text("x")
     before = sorted(str(p) for p in out.rglob("*"))
-    from quadvmc import rundir
+    from quadvmc.outputs import rundir
 
     real = os.access
     # read-only (chmod does not stop root, so the check is told so)
@@ -301,7 +301,7 @@ def test_an_error_of_the_log_writer_thread_is_raised_not_lost(
 ) -> None:
     """The rows are formatted and written by a thread: its failure (here a full disk)
     comes out of the next flush or of close, and the file is closed all the same."""
-    import quadvmc.logs as logs
+    import quadvmc.outputs.logs as logs
 
     def full_disk(rows: np.ndarray) -> str:
         raise OSError(28, "No space left on device")
@@ -326,7 +326,7 @@ def test_an_error_of_the_log_writer_thread_is_raised_not_lost(
 def test_the_log_reads_back_every_number_bit_for_bit(tmp_path: Path) -> None:
     """csv_lines writes each float so that it reads back the same (numpy's reader and
     Python's float() alike), the awkward ones included."""
-    from quadvmc.logs import csv_lines
+    from quadvmc.outputs.logs import csv_lines
 
     rng = np.random.default_rng(1)
     rows = rng.normal(size=(40, 6)) * 10.0 ** rng.integers(-300, 300, size=(40, 6))
@@ -376,7 +376,7 @@ def test_a_read_only_out_is_an_error(
 ) -> None:
     out = tmp_path / "ro"
     out.mkdir()
-    from quadvmc import rundir
+    from quadvmc.outputs import rundir
 
     real = os.access
     monkeypatch.setattr(rundir.os, "access", lambda p, m: False if Path(p) == out else real(p, m))

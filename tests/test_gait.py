@@ -19,7 +19,7 @@ from quadvmc.gait import (
     rotation_axis_angle,
     world_to_body,
 )
-from quadvmc.params import LEG_NAMES, RobotParams, small_robot
+from quadvmc.model.params import LEG_NAMES, RobotParams, small_robot
 
 ROBOT = RobotParams()
 T_HALF = 0.5

@@ -14,10 +14,9 @@ import math
 import numpy as np
 import pytest
 
-from quadvmc import jit, screws
+from quadvmc import jit
 from quadvmc.controllers.common import legs_ik_or_hold, swing_to_ground_into
 from quadvmc.controllers.paper_vmc import vmc_leg_torques_into
-from quadvmc.dynamics import LegDynamics, rne_into
 from quadvmc.estimation import (
     ESTIMATOR_STATE_SIZE,
     LegOdometryEstimator,
@@ -25,8 +24,10 @@ from quadvmc.estimation import (
     quat_to_matrix_into,
 )
 from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift, trot_body, trot_targets
-from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj, leg_pose_jacobian
-from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.model import screws
+from quadvmc.model.dynamics import LegDynamics, rne_into
+from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj, leg_pose_jacobian
+from quadvmc.model.params import LEG_NAMES, RobotParams
 from quadvmc.sim.env import servo_ctrl_into
 from quadvmc.sim.mjcf import servo_ctrl
 
@@ -220,7 +221,7 @@ def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, o
     from quadvmc.controllers import make_controller
     from quadvmc.controllers.registry import ControllerConfig, controller_spec
     from quadvmc.gait import GaitParams
-    from quadvmc.quadruped import Quadruped
+    from quadvmc.model.quadruped import Quadruped
     from quadvmc.sim.env import MujocoSim, SensorNoise
 
     params = dataclasses.replace(controller_spec(name).params_type(), **settings)
@@ -270,7 +271,7 @@ def test_bound_ticks_equal_the_ticks_called_with_every_argument(
     from quadvmc.controllers import make_controller
     from quadvmc.controllers.registry import ControllerConfig
     from quadvmc.gait import GaitParams
-    from quadvmc.quadruped import Quadruped
+    from quadvmc.model.quadruped import Quadruped
     from quadvmc.sim.env import MujocoSim, SensorNoise
 
     if not jit.ENABLED:

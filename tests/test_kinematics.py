@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from conftest import random_configs
 
-from quadvmc import screws
 from quadvmc.errors import FootUnreachable, JointLimitError, ShapeError
-from quadvmc.kinematics import LegKinematics, jacobian_statics
-from quadvmc.params import LEG_NAMES, LEGS, RobotParams, small_robot
+from quadvmc.model import screws
+from quadvmc.model.kinematics import LegKinematics, jacobian_statics
+from quadvmc.model.params import LEG_NAMES, LEGS, RobotParams, small_robot
 
 FD_STEP = 1e-6  # [rad] central-difference step
 FD_TOL = 1e-8  # absolute tolerance of a central difference with that step

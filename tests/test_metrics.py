@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from quadvmc.metrics import compute_metrics, moving_mean, recovery_time
+from quadvmc.outputs.metrics import compute_metrics, moving_mean, recovery_time
 
 DT = 0.001  # [s] sample period (the control period)
 CYCLE = 1.0  # [s] gait cycle

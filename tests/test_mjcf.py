@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from quadvmc.errors import ParameterError
-from quadvmc.params import JOINT_NAMES, LEG_NAMES, RobotParams, leg_signs, paper_robot, small_robot
+from quadvmc.model.params import (
+    JOINT_NAMES,
+    LEG_NAMES,
+    RobotParams,
+    leg_signs,
+    paper_robot,
+    small_robot,
+)
 from quadvmc.sim.mjcf import (
     IMU_SENSORS,
     MjcfOptions,

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadvmc import logs as qlogs
-from quadvmc import plotting
 from quadvmc.errors import ParameterError, ShapeError
+from quadvmc.outputs import logs as qlogs
+from quadvmc.outputs import plotting
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 DT = 0.01  # [s] sample period of the synthetic logs
@@ -20,7 +20,7 @@ PUSH = (4.0, 4.1)  # [s] push interval of the synthetic logs
 
 
 def synthetic_log(t_end: float = 8.0, amp: float = 1.0, phase: float = 0.0) -> dict:
-    """A log with every column of quadvmc.logs.COLUMNS: a walk at 0.5 m/s with sways."""
+    """A log with every column of quadvmc.outputs.logs.COLUMNS: a walk at 0.5 m/s with sways."""
     t = np.arange(0.0, t_end + DT / 2, DT)
     n = t.size
     log = {name: np.zeros(n) for name in qlogs.COLUMNS}
@@ -256,7 +256,7 @@ def test_plotting_is_headless_and_pyplot_free(tmp_path):
     code = f"""
 import sys
 import numpy as np
-from quadvmc import plotting
+from quadvmc.outputs import plotting
 assert "matplotlib" not in sys.modules
 t = np.linspace(0.0, 2.0, 201)
 log = {{c: np.zeros_like(t) for c in plotting.COM_COLUMNS + plotting.ATTITUDE_COLUMNS}}
@@ -280,7 +280,7 @@ assert "matplotlib.pyplot" not in sys.modules, "pyplot was imported"
 
 def test_every_compared_controller_gets_its_own_colour() -> None:
     from quadvmc.experiments import VARIANTS
-    from quadvmc.plotting import _colors
+    from quadvmc.outputs.plotting import _colors
 
     keys = [*VARIANTS, "mine", "yours"]
     colours = _colors(keys)

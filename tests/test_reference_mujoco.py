@@ -32,7 +32,7 @@ import numpy as np
 import pytest
 from conftest import random_gravity, random_theta, random_wrench
 
-from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.model.params import LEG_NAMES, RobotParams
 from quadvmc.sim.mjcf import MjcfOptions, ModelIndex, load_model
 
 TOL = 1e-9

@@ -27,7 +27,7 @@ pin = pytest.importorskip("pinocchio")
 import pinocchio_model as pm  # noqa: E402
 from conftest import random_gravity, random_theta, random_wrench  # noqa: E402
 
-from quadvmc.params import LEG_NAMES, RobotParams  # noqa: E402
+from quadvmc.model.params import LEG_NAMES, RobotParams  # noqa: E402
 
 TOL = 1e-9
 N_SAMPLES = 15

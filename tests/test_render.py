@@ -13,13 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadvmc import cli, render
+from quadvmc import cli
 from quadvmc.config import ExperimentConfig, PushParams, SimParams
 from quadvmc.experiments import run
-from quadvmc.logs import read_csv
-from quadvmc.params import LEG_NAMES
+from quadvmc.model.params import LEG_NAMES
+from quadvmc.outputs.logs import read_csv
 from quadvmc.sim.env import MujocoSim
 from quadvmc.sim.mjcf import foot_name
+from quadvmc.viz import render
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ import copy
 
 import pytest
 
-from quadvmc import report
-from quadvmc.report import DASH, PAPER_NUMBERS, build_report, range_reduction_pct
+from quadvmc.outputs import report
+from quadvmc.outputs.report import DASH, PAPER_NUMBERS, build_report, range_reduction_pct
 
 PUSH = {
     "force_N": 100.0,

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from quadvmc.errors import ParameterError, RunInterrupted, SimulationError
-from quadvmc.logs import RowBuffer
-from quadvmc.rundir import MANIFEST_NAME, STATUS_NAME, SignalStop, open_run_dir, read_status
+from quadvmc.outputs.logs import RowBuffer
+from quadvmc.outputs.rundir import MANIFEST_NAME, STATUS_NAME, SignalStop, open_run_dir, read_status
 
 
 def test_files_are_recorded_before_they_are_written(tmp_path: Path) -> None:

@@ -24,7 +24,7 @@ from quadvmc.experiments.scenarios import (
     trot_start,
 )
 from quadvmc.interface import JointCommand, Observation
-from quadvmc.params import paper_robot
+from quadvmc.model.params import paper_robot
 from quadvmc.sim.disturbance import (
     Payload,
     SensorLatency,

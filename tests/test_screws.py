@@ -7,8 +7,8 @@ import pytest
 from scipy.linalg import expm, logm
 from scipy.spatial.transform import Rotation
 
-from quadvmc import screws
 from quadvmc.errors import ShapeError
+from quadvmc.model import screws
 
 
 def random_transform(rng: np.random.Generator) -> np.ndarray:

@@ -8,8 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from quadvmc import cli, viewer
-from quadvmc.viewer import KEYS, Action, InteractiveSim, KeyMap
+from quadvmc import cli
+from quadvmc.viz import viewer
+from quadvmc.viz.viewer import KEYS, Action, InteractiveSim, KeyMap
 
 
 @pytest.fixture(scope="module")

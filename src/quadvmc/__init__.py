@@ -10,7 +10,6 @@ Quick start::
     theta = leg.ik(T_sb[:3, 3])            # back to joint angles
 """
 
-from quadvmc.dynamics import LegDynamics
 from quadvmc.errors import (
     FootUnreachable,
     JointLimitError,
@@ -20,9 +19,10 @@ from quadvmc.errors import (
     ShapeError,
     SimulationError,
 )
-from quadvmc.kinematics import LegKinematics
-from quadvmc.params import LEG_NAMES, LinkInertia, RobotParams, paper_robot, small_robot
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.dynamics import LegDynamics
+from quadvmc.model.kinematics import LegKinematics
+from quadvmc.model.params import LEG_NAMES, LinkInertia, RobotParams, paper_robot, small_robot
+from quadvmc.model.quadruped import Quadruped
 
 __version__ = "0.1.0"
 

@@ -12,12 +12,12 @@ from typing import TYPE_CHECKING
 from quadvmc.errors import ParameterError, QuadvmcError, RunInterrupted
 
 if TYPE_CHECKING:
-    from quadvmc.render import VideoOptions
+    from quadvmc.viz.render import VideoOptions
 
 
 def _info(args: argparse.Namespace) -> int:
     from quadvmc.config import ExperimentConfig
-    from quadvmc.info import robot_info
+    from quadvmc.outputs.info import robot_info
 
     cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
     print(robot_info(cfg.robot, cfg.gait.stance_height))
@@ -62,7 +62,7 @@ def _simulate(args: argparse.Namespace) -> int:
     name = cfg.controller.name
     out = Path(args.out) if args.out else Path("runs") / name
     if args.video:  # fail before simulating: the size and the GL backend
-        from quadvmc.render import select_gl_backend
+        from quadvmc.viz.render import select_gl_backend
 
         _video_options(args)
         select_gl_backend()
@@ -97,13 +97,13 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _video_options(args: argparse.Namespace) -> VideoOptions:
-    from quadvmc.render import VideoOptions
+    from quadvmc.viz.render import VideoOptions
 
     return VideoOptions(width=args.width, height=args.height, fps=args.fps)
 
 
 def _film(run_dir: Path, args: argparse.Namespace) -> Path:
-    from quadvmc.render import render_run
+    from quadvmc.viz.render import render_run
 
     opt = _video_options(args)
     out = Path(args.video_out) if getattr(args, "video_out", None) else None
@@ -126,7 +126,7 @@ def _render(args: argparse.Namespace) -> int:
 
 def _view(args: argparse.Namespace) -> int:
     from quadvmc.config import ExperimentConfig
-    from quadvmc.viewer import run_viewer
+    from quadvmc.viz.viewer import run_viewer
 
     cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
     run_viewer(cfg, args.controller, force=args.push_force)
@@ -153,7 +153,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     print(f"figures: {out / 'figures'}")
     print(f"runs:    {out}/<experiment>/<controller>/")
     if args.video:
-        from quadvmc.render import film_reproduction
+        from quadvmc.viz.render import film_reproduction
 
         paths = film_reproduction(
             out, _video_options(args), progress=lambda m: print("  " + m, flush=True)
@@ -184,8 +184,8 @@ def _bench(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from quadvmc.bench_report import write_summary
     from quadvmc.experiments.bench import builtin_suite, run_bench
+    from quadvmc.outputs.bench_report import write_summary
 
     suite = builtin_suite(args.suite)
     controllers = _parse_controllers(args.controllers)

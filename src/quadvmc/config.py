@@ -17,7 +17,7 @@ from quadvmc.controllers import ControllerConfig, controller_names, controller_s
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
 from quadvmc.estimation import EstimatorParams
 from quadvmc.gait import GaitParams, TrotGait
-from quadvmc.params import RobotParams, paper_robot
+from quadvmc.model.params import RobotParams, paper_robot
 from quadvmc.sim.env import SensorNoise
 from quadvmc.sim.ground import FrictionPatch, TerrainParams
 from quadvmc.sim.mjcf import MjcfOptions

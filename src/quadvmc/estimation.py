@@ -25,8 +25,8 @@ import numpy as np
 from quadvmc.errors import ParameterError
 from quadvmc.interface import BodyState, Observation, rpy_from_matrix
 from quadvmc.jit import kernel
-from quadvmc.kinematics import LegKinematics, leg_pj
-from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.model.kinematics import LegKinematics, leg_pj
+from quadvmc.model.params import LEG_NAMES, RobotParams
 
 __all__ = [
     "BodyState",

@@ -67,8 +67,8 @@ from quadvmc.jit import (
     block_i64,
     kernel,
 )
-from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
-from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
+from quadvmc.model.params import LEG_NAMES, RobotParams
 
 
 @dataclass(frozen=True)

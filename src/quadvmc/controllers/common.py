@@ -14,8 +14,8 @@ from quadvmc.estimation import EstimatorParams, LegOdometryEstimator
 from quadvmc.gait import TrotGait, homogeneous_transform, trot_half, world_to_body
 from quadvmc.interface import BodyState, Observation, split_readings
 from quadvmc.jit import kernel
-from quadvmc.kinematics import LegKinematics, leg_ik, leg_pj
-from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
+from quadvmc.model.params import LEG_NAMES, RobotParams
 
 FOOT_FRAMES = ("planned", "measured-attitude")
 """How planned feet in {h} become targets in {s} (see :class:`PlannedTrot`)."""

@@ -18,9 +18,9 @@ from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import check_nonnegative
 from quadvmc.gait import GaitParams
 from quadvmc.interface import JointCommand, Observation
-from quadvmc.kinematics import LegKinematics
-from quadvmc.params import LEG_NAMES, RobotParams
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.kinematics import LegKinematics
+from quadvmc.model.params import LEG_NAMES, RobotParams
+from quadvmc.model.quadruped import Quadruped
 
 
 @dataclass(frozen=True)

@@ -50,8 +50,8 @@ from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
 from quadvmc.interface import JointCommand, Observation, heading, split_readings
 from quadvmc.jit import bind_arguments, block_bool_2d, block_f64, block_f64_2d, kernel
-from quadvmc.kinematics import LegKinematics, leg_pj
-from quadvmc.params import RobotParams
+from quadvmc.model.kinematics import LegKinematics, leg_pj
+from quadvmc.model.params import RobotParams
 
 LATE_SWING = 0.8
 """Swing progress after which a foot sensed on the ground counts as landed."""

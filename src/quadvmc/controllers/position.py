@@ -41,7 +41,7 @@ from quadvmc.errors import ParameterError
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
 from quadvmc.interface import JointCommand, Observation, split_readings
 from quadvmc.jit import bind_arguments, block_bool_2d, block_f64, block_f64_2d, kernel
-from quadvmc.params import RobotParams
+from quadvmc.model.params import RobotParams
 
 
 @dataclass(frozen=True)

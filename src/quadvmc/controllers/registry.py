@@ -17,7 +17,7 @@ from quadvmc.errors import ParameterError
 from quadvmc.estimation import EstimatorParams
 from quadvmc.gait import GaitParams
 from quadvmc.interface import Controller
-from quadvmc.params import RobotParams
+from quadvmc.model.params import RobotParams
 
 Factory = Callable[[RobotParams, GaitParams, Any, "ControllerConfig"], Controller]
 

@@ -41,9 +41,8 @@ from gymnasium import spaces
 from quadvmc.config import ExperimentConfig
 from quadvmc.errors import ParameterError, SimulationError, check_positive
 from quadvmc.estimation import Observation
+from quadvmc.experiments.reproduce import PushScenario, bench_push_scenarios
 from quadvmc.experiments.scenarios import (
-    PushScenario,
-    bench_push_scenarios,
     build_controller,
     start_pose,
 )
@@ -299,7 +298,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         import mujoco
 
-        from quadvmc.render import FrameRenderer, SceneMarks, VideoOptions, overlay_text
+        from quadvmc.viz.render import FrameRenderer, SceneMarks, VideoOptions, overlay_text
 
         sim = self._sim
         if self._renderer is None:

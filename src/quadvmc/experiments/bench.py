@@ -40,8 +40,8 @@ import numpy as np
 from quadvmc.config import ExperimentConfig, dumps_toml
 from quadvmc.errors import ParameterError, RunInterrupted
 from quadvmc.experiments.scenarios import make_scenario, run_scenario, scenario_type
-from quadvmc.metrics import BAND_MIN_LATERAL_VELOCITY, recovery_time
-from quadvmc.rundir import RunDir, SignalStop, open_run_dir
+from quadvmc.outputs.metrics import BAND_MIN_LATERAL_VELOCITY, recovery_time
+from quadvmc.outputs.rundir import RunDir, SignalStop, open_run_dir
 
 __all__ = [
     "BENCH_BASE",
@@ -742,7 +742,7 @@ def run_bench(
                     if on_round is not None:
                         on_round(len(todo))
 
-                    eng.run(todo, _collect(store, rows, count, progress), stop)
+                    eng.run(run_episodes, todo, _collect(store, rows, count, progress), stop)
                     if stop.signum is not None:
                         raise RunInterrupted(stop.signum, None, str(rd.path))
             finally:

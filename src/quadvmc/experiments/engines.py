@@ -126,28 +126,34 @@ class LocalEngine:
             )
         return self._pool
 
-    def run(self, episodes: Sequence[Any], done: Callable[[Rows], None], stop: Any) -> None:
-        """Run ``episodes``, calling ``done(rows)`` per finished batch, until finished or
-        ``stop.signum`` is set."""
+    def run(
+        self,
+        work: Callable[[list[Any]], Rows],
+        episodes: Sequence[Any],
+        done: Callable[[Rows], None],
+        stop: Any,
+    ) -> None:
+        """Run ``work`` on batches of ``episodes`` (a module-level function, so that it
+        reaches the workers), calling ``done(rows)`` per finished batch, until finished
+        or ``stop.signum`` is set."""
         from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
 
         from quadvmc.errors import SimulationError
-        from quadvmc.experiments.bench import run_episodes
 
         batches = _batches(episodes, self.batch_size)
         if self.workers == 1:
             for b in batches:
                 if stop.signum is not None:
                     return
-                done(run_episodes(b))
+                done(work(b))
             return
         todo = list(batches)
         breaks = 0
         try:
             while todo and stop.signum is None:
                 pool = self._ensure_pool()
-                futs = {pool.submit(run_episodes, b): i for i, b in enumerate(todo)}
+                futs = {pool.submit(work, b): i for i, b in enumerate(todo)}
                 pending, lost = set(futs), []
                 while pending and stop.signum is None:
                     finished, pending = wait(
@@ -242,15 +248,17 @@ class RayEngine:
             ray.init(address=self.address, **kwargs)
             self._started = True
 
-    def run(self, episodes: Sequence[Any], done: Callable[[Rows], None], stop: Any) -> None:
+    def run(
+        self,
+        work: Callable[[list[Any]], Rows],
+        episodes: Sequence[Any],
+        done: Callable[[Rows], None],
+        stop: Any,
+    ) -> None:
         """As :meth:`LocalEngine.run`, on Ray."""
-        from quadvmc.experiments.bench import run_episodes
-
         self._init()
         ray = self._ray
-        task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES, retry_exceptions=False)(
-            run_episodes
-        )
+        task = ray.remote(num_cpus=1, max_retries=RAY_MAX_RETRIES, retry_exceptions=False)(work)
         pending = [task.remote(b) for b in _batches(episodes, self.batch_size)]
         self._refs = pending
         while pending and stop.signum is None:

@@ -8,6 +8,7 @@ import dataclasses
 import json
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,7 @@ import numpy as np
 from quadvmc.config import ExperimentConfig, PushParams
 from quadvmc.errors import ParameterError, RunInterrupted
 from quadvmc.experiments.engines import PARENT_POLL_S, stop_pool, worker_init
-from quadvmc.experiments.runner import Progress, jsonable, run
+from quadvmc.experiments.runner import Progress, jsonable, push_direction, run
 from quadvmc.experiments.scenarios import (
     REALISTIC_NOISE,
     Composite,
@@ -24,10 +25,12 @@ from quadvmc.experiments.scenarios import (
     Scenario,
     TrotCase,
 )
-from quadvmc.quadruped import Quadruped
-from quadvmc.rundir import FINAL_STATES, RunDir, SignalStop, open_run_dir, read_status
+from quadvmc.model.quadruped import Quadruped
+from quadvmc.outputs.rundir import FINAL_STATES, RunDir, SignalStop, open_run_dir, read_status
 
 __all__ = [
+    "PushScenario",
+    "bench_push_scenarios",
     "BASELINE",
     "FRICTION_SPREAD",
     "LATERAL_DIRECTION_DEG",
@@ -394,9 +397,9 @@ REPRODUCE_FIGURES = tuple(
 
 
 def _figures_and_report(root: Path, summary: dict[str, Any]) -> None:
-    from quadvmc.logs import read_csv
-    from quadvmc.plotting import save_figure_5, save_figure_6, save_figure_7, save_figure_8
-    from quadvmc.report import build_report
+    from quadvmc.outputs.logs import read_csv
+    from quadvmc.outputs.plotting import save_figure_5, save_figure_6, save_figure_7, save_figure_8
+    from quadvmc.outputs.report import build_report
 
     figs = root / "figures"
     figs.mkdir(exist_ok=True)
@@ -430,7 +433,7 @@ def _servo_sag_text(summary: dict[str, Any]) -> str:
 
 
 def _total_mass(summary: dict[str, Any]) -> float:
-    from quadvmc.params import RobotParams
+    from quadvmc.model.params import RobotParams
 
     robot = summary.get("config", {}).get("robot")
     return (RobotParams.from_dict(robot) if robot else RobotParams()).total_mass
@@ -622,3 +625,30 @@ def report_notes(summary: dict[str, Any]) -> list[str]:
             )
         notes.append(text)
     return notes
+
+
+@dataclass(frozen=True)
+class PushScenario:
+    """One push of an episode.
+
+    Attributes:
+        name: Label (the bench experiment's name).
+        push: The push (direction resolved, in [deg]).
+        duration: Episode length [s].
+    """
+
+    name: str
+    push: PushParams
+    duration: float
+
+
+def bench_push_scenarios(base: ExperimentConfig) -> tuple[PushScenario, ...]:
+    """The push runs of ``quadvmc reproduce`` as scenarios: seeded, lateral, 8 phases."""
+    out = []
+    for exp, by_ctrl in experiment_configs(base).items():
+        cfg = next(iter(by_ctrl.values()))
+        if cfg.push is None:
+            continue
+        push = dataclasses.replace(cfg.push, direction_deg=push_direction(cfg))
+        out.append(PushScenario(exp, push, cfg.sim.duration))
+    return tuple(out)

@@ -21,10 +21,10 @@ from quadvmc.controllers import make_controller
 from quadvmc.errors import ParameterError, RunInterrupted, SimulationError
 from quadvmc.gait import TrotGait
 from quadvmc.interface import Controller, Observation
-from quadvmc.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
-from quadvmc.metrics import compute_metrics
-from quadvmc.quadruped import Quadruped
-from quadvmc.rundir import RunDir, SignalStop, open_run_dir
+from quadvmc.model.quadruped import Quadruped
+from quadvmc.outputs.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
+from quadvmc.outputs.metrics import compute_metrics
+from quadvmc.outputs.rundir import RunDir, SignalStop, open_run_dir
 from quadvmc.sim.disturbance import Disturbance, Push
 from quadvmc.sim.env import MujocoSim
 
@@ -52,7 +52,7 @@ STATUS_PERIOD_S = 0.2
 simulated-second boundaries, with the log's flush)."""
 
 RUN_FIGURES = ("attitude.png", "com.png")
-"""The figures of a run directory (written by :func:`quadvmc.plotting.save_run_figures`)."""
+"""The figures of a run directory (written by :func:`quadvmc.outputs.plotting.save_run_figures`)."""
 
 
 @dataclass
@@ -149,7 +149,7 @@ def push_direction(config: ExperimentConfig) -> float:
 
 
 def prepare_out_dir(out_dir: str | Path, force: bool) -> Path:
-    """Create a run directory (see :mod:`quadvmc.rundir`) and release it.
+    """Create a run directory (see :mod:`quadvmc.outputs.rundir`) and release it.
 
     An empty or new directory is used; an earlier quadvmc run needs ``force``
     (only the files quadvmc wrote are removed); any other non-empty directory is
@@ -176,7 +176,7 @@ def run(
 
     The directory is locked while the run goes (a second run into it is
     refused), ``log.csv`` grows as the run goes (flushed every simulated second),
-    and ``status.json`` says how far it got (:mod:`quadvmc.rundir`; rewritten at those
+    and ``status.json`` says how far it got (:mod:`quadvmc.outputs.rundir`; rewritten at those
     flushes, at most every :data:`STATUS_PERIOD_S` of wall time). SIGINT and
     SIGTERM stop the run cleanly at the next control tick: the log and metrics up
     to then (``"interrupted": true``) are written (no figures, so that it stops
@@ -378,7 +378,7 @@ def _run_body(
         rd.write_text("metrics.json", json.dumps(jsonable(metrics), indent=2) + "\n")
         if figures and len(log) > 1 and not interrupted:  # a stopped run stops quickly
             try:
-                from quadvmc.plotting import save_run_figures
+                from quadvmc.outputs.plotting import save_run_figures
 
                 cols = {name: log[:, i] for i, name in enumerate(columns)}
                 for name in RUN_FIGURES:
@@ -428,7 +428,7 @@ def log_row(
     rpy: tuple[float, float, float],
     z_plan: float,
 ) -> list[float]:
-    """One row of a run's log (:func:`quadvmc.logs.log_columns`): the simulator's state
+    """One row of a run's log (:func:`quadvmc.outputs.logs.log_columns`): the simulator's state
     now (:meth:`MujocoSim.log_state`), the truth's roll, pitch, yaw [rad], the plan
     (its x now, z_plan [m]), the push, and the controller's channels."""
     s = sim.log_state()

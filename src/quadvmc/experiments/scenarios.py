@@ -45,7 +45,6 @@ __all__ = [
     "FrictionPatchCase",
     "PayloadCase",
     "PushCase",
-    "PushScenario",
     "RoughCase",
     "Scenario",
     "SensorsCase",
@@ -53,7 +52,6 @@ __all__ = [
     "StepCase",
     "TrotCase",
     "WeakActuatorsCase",
-    "bench_push_scenarios",
     "build_controller",
     "make_scenario",
     "register_scenario",
@@ -75,36 +73,6 @@ def build_controller(config: ExperimentConfig, name: str | None = None) -> Contr
 
     chosen = name if name is not None else config.controller.name
     return make_controller(chosen, config.robot, config.gait, config.controller)
-
-
-@dataclass(frozen=True)
-class PushScenario:
-    """One push of an episode.
-
-    Attributes:
-        name: Label (the bench experiment's name).
-        push: The push (direction resolved, in [deg]).
-        duration: Episode length [s].
-    """
-
-    name: str
-    push: PushParams
-    duration: float
-
-
-def bench_push_scenarios(base: ExperimentConfig) -> tuple[PushScenario, ...]:
-    """The push runs of ``quadvmc reproduce`` as scenarios: seeded, lateral, 8 phases."""
-    from quadvmc.experiments.reproduce import experiment_configs
-    from quadvmc.experiments.runner import push_direction
-
-    out = []
-    for exp, by_ctrl in experiment_configs(base).items():
-        cfg = next(iter(by_ctrl.values()))
-        if cfg.push is None:
-            continue
-        push = dataclasses.replace(cfg.push, direction_deg=push_direction(cfg))
-        out.append(PushScenario(exp, push, cfg.sim.duration))
-    return tuple(out)
 
 
 # ------------------------------------------------------------------ the registry

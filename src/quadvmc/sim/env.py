@@ -22,7 +22,7 @@ from quadvmc.interface import (
     matrix_rpy,
 )
 from quadvmc.jit import float_array_at, int32_array_at, kernel
-from quadvmc.params import RobotParams
+from quadvmc.model.params import RobotParams
 from quadvmc.sim import mujoco_c
 from quadvmc.sim.mjcf import (
     MjcfOptions,

@@ -1,4 +1,4 @@
-"""MuJoCo model of the quadruped, generated from :class:`~quadvmc.params.RobotParams`.
+"""MuJoCo model of the quadruped, generated from :class:`~quadvmc.model.params.RobotParams`.
 
 The MJCF text is built from the parameters alone (one source of truth), so another
 robot needs no new XML. Names, never positions or indices, are the interface to the
@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
-from quadvmc.params import JOINT_NAMES, LEG_NAMES, LinkInertia, RobotParams, leg_signs
+from quadvmc.model.params import JOINT_NAMES, LEG_NAMES, LinkInertia, RobotParams, leg_signs
 from quadvmc.sim.ground import (
     FRICTION_PATCH_GEOM,
     PATCH_THICKNESS,
@@ -242,7 +242,7 @@ class MjcfOptions:
 
 # ----------------------------------------------------------------------------- names
 def joint_names(leg: str) -> tuple[str, str, str]:
-    """MuJoCo joint names of one leg, in :data:`~quadvmc.params.JOINT_NAMES` order.
+    """MuJoCo joint names of one leg, in :data:`~quadvmc.model.params.JOINT_NAMES` order.
 
     Raises:
         ParameterError: For an unknown leg name.
@@ -258,7 +258,7 @@ def body_names(leg: str) -> tuple[str, str, str]:
 
 
 def all_joint_names() -> tuple[str, ...]:
-    """The 12 leg joint names, legs in :data:`~quadvmc.params.LEG_NAMES` order."""
+    """The 12 leg joint names, legs in :data:`~quadvmc.model.params.LEG_NAMES` order."""
     return tuple(name for leg in LEG_NAMES for name in joint_names(leg))
 
 

@@ -4,7 +4,7 @@
 and writes ``summary.md`` and ``figures/`` beside it:
 
 * survival per entry and controller: k of n, with its 95 % Wilson interval
-  (:func:`quadvmc.metrics.wilson_interval`);
+  (:func:`quadvmc.outputs.metrics.wilson_interval`);
 * per entry, each controller against the baseline (``none`` if it ran, else the first
   controller): Fisher's exact test (two-sided, :func:`scipy.stats.fisher_exact`) on
   the 2x2 table survived / fell, with Holm's correction over the controllers of the
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from quadvmc.experiments.bench import STUDIES, Suite, envelope_results
-from quadvmc.metrics import wilson_interval
+from quadvmc.outputs.metrics import wilson_interval
 
 __all__ = ["ALPHA", "BASELINE", "holm", "survival_table", "write_summary"]
 
@@ -86,7 +86,7 @@ def write_summary(
     """Write ``summary.md`` and its figures into a bench directory; returns its path."""
     from scipy.stats import fisher_exact
 
-    from quadvmc.plotting import save_bench_envelope, save_bench_heatmaps
+    from quadvmc.outputs.plotting import save_bench_envelope, save_bench_heatmaps
 
     root = Path(out_dir)
     figs = root / "figures"

@@ -77,7 +77,7 @@ import numpy.typing as npt
 
 from quadvmc.errors import ParameterError, as_array, check_nonnegative, check_positive
 from quadvmc.jit import kernel
-from quadvmc.params import LEG_NAMES, RobotParams
+from quadvmc.model.params import LEG_NAMES, RobotParams
 
 STANCE_PROFILES: tuple[str, ...] = ("cycloid", "linear", "blend")
 """Known stance profiles of :class:`GaitParams`."""

@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadvmc import screws
 from quadvmc.errors import as_array
 from quadvmc.jit import kernel
-from quadvmc.kinematics import LegKinematics
-from quadvmc.params import RobotParams
-from quadvmc.screws import adjoint_into, exp6_scalars
+from quadvmc.model import screws
+from quadvmc.model.kinematics import LegKinematics
+from quadvmc.model.params import RobotParams
+from quadvmc.model.screws import adjoint_into, exp6_scalars
 
 STANDARD_GRAVITY = 9.81
 """Gravitational acceleration [m/s^2] used by default."""

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from quadvmc.errors import ParameterError, QuadvmcError, check_positive
-from quadvmc.params import JOINT_NAMES, LEG_NAMES
+from quadvmc.model.params import JOINT_NAMES, LEG_NAMES
 
 if TYPE_CHECKING:
     import mujoco
@@ -438,7 +438,7 @@ class LogReplay:
 
     Args:
         config: The run's configuration (robot and model options).
-        log: The run's log columns (:func:`quadvmc.logs.read_csv`).
+        log: The run's log columns (:func:`quadvmc.outputs.logs.read_csv`).
         label: Name written on the frame (default: the controller's name).
     """
 
@@ -582,7 +582,7 @@ def render_log(
     *,
     progress: Callable[[int, int], None] | None = None,
 ) -> Path:
-    """Render a logged run (columns as read by :func:`quadvmc.logs.read_csv`) to ``out``.
+    """Render a logged run (columns as read by :func:`quadvmc.outputs.logs.read_csv`) to ``out``.
 
     Returns:
         The path written.
@@ -613,7 +613,7 @@ def render_run(
     Returns:
         The path of the video.
     """
-    from quadvmc.rundir import MANIFEST_NAME, open_run_dir
+    from quadvmc.outputs.rundir import MANIFEST_NAME, open_run_dir
 
     d = Path(run_dir)
     replay = _load(d)
@@ -631,7 +631,7 @@ def _load(run_dir: Path, label_by_dir: bool = False) -> LogReplay:
     """A run directory's replay; ``label_by_dir``: named after the directory when its
     name is not the controller's (a variant of a controller, in ``reproduce``)."""
     from quadvmc.config import ExperimentConfig
-    from quadvmc.logs import read_csv
+    from quadvmc.outputs.logs import read_csv
 
     for name in ("config.toml", "log.csv"):
         if not (run_dir / name).is_file():
@@ -716,7 +716,7 @@ def film_reproduction(
     ``root/<experiment>/``, ``none`` (the baseline) first, then by name.
     """
     from quadvmc.config import ExperimentConfig
-    from quadvmc.rundir import MANIFEST_NAME, open_run_dir
+    from quadvmc.outputs.rundir import MANIFEST_NAME, open_run_dir
 
     base = Path(root)
     if (base / MANIFEST_NAME).is_file():  # recorded, so that --force replaces them

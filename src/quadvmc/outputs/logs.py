@@ -25,7 +25,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from quadvmc.params import JOINT_NAMES, LEG_NAMES
+from quadvmc.model.params import JOINT_NAMES, LEG_NAMES
 
 
 def _joint_columns() -> list[str]:

@@ -40,9 +40,8 @@ import numpy as np
 
 from quadvmc.config import ExperimentConfig
 from quadvmc.errors import ParameterError, QuadvmcError, SimulationError, check_positive
+from quadvmc.experiments.reproduce import PushScenario, bench_push_scenarios
 from quadvmc.experiments.scenarios import (
-    PushScenario,
-    bench_push_scenarios,
     build_controller,
     start_pose,
 )

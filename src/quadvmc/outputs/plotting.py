@@ -1,6 +1,6 @@
 """Figures of the paper's experiments (figs. 5-8), drawn from run logs.
 
-A run log is a dict of numpy columns (see :mod:`quadvmc.logs`; SI units, angles in
+A run log is a dict of numpy columns (see :mod:`quadvmc.outputs.logs`; SI units, angles in
 [rad]). The plot functions take a mapping ``label -> log`` (labels such as ``"none"``
 and ``"paper-vmc"``), draw one line per label, convert to the paper's units (degrees,
 millimetres) and return the axes; they never show a window. The ``save_*`` functions
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 Log = Mapping[str, np.ndarray]
-"""One run log: column name -> 1-D array (see :data:`quadvmc.logs.COLUMNS`)."""
+"""One run log: column name -> 1-D array (see :data:`quadvmc.outputs.logs.COLUMNS`)."""
 
 CONTROLLER_LABELS: dict[str, str] = {
     "none": "position control",

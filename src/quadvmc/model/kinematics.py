@@ -16,8 +16,8 @@ Two code paths compute the same quantities:
 
 * the general PoE path (:meth:`LegKinematics.fk`, :meth:`jacobian_space`),
   literally eq. (7), (13) and the Jacobian columns Ad(e^{[S1]t1}...) S_i, for any
-  screw axes (the kernels :func:`quadvmc.screws.poe_fk_into` and
-  :func:`quadvmc.screws.poe_jacobian_space_into`), and
+  screw axes (the kernels :func:`quadvmc.model.screws.poe_fk_into` and
+  :func:`quadvmc.model.screws.poe_jacobian_space_into`), and
 * the closed form of the same products for this leg, written once as kernels
   (:func:`leg_pj`, :func:`leg_ik`, :func:`leg_pose_jacobian`) that every per-tick
   user calls (:meth:`foot_position_and_jacobian`, :meth:`fk_and_jacobian`, the batched
@@ -34,10 +34,10 @@ import math
 
 import numpy as np
 
-from quadvmc import screws
 from quadvmc.errors import FootUnreachable, JointLimitError, ShapeError, as_array
 from quadvmc.jit import hypot, kernel
-from quadvmc.params import JOINT_NAMES, RobotParams, leg_signs
+from quadvmc.model import screws
+from quadvmc.model.params import JOINT_NAMES, RobotParams, leg_signs
 
 SINGULAR_TOL = 1e-9
 """Distance [m] from the hip axis below which the hip angle is undetermined (taken as 0)."""
@@ -232,7 +232,7 @@ def _theta3(theta: object) -> tuple[float, float, float]:
 
 
 class LegKinematics:
-    """Kinematics of one leg of a :class:`~quadvmc.params.RobotParams` robot.
+    """Kinematics of one leg of a :class:`~quadvmc.model.params.RobotParams` robot.
 
     Args:
         robot: Robot parameters.

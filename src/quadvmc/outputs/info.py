@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadvmc.params import JOINT_NAMES, LEG_NAMES, RobotParams
-from quadvmc.quadruped import Quadruped
+from quadvmc.model.params import JOINT_NAMES, LEG_NAMES, RobotParams
+from quadvmc.model.quadruped import Quadruped
 
 
 def robot_info(robot: RobotParams, stance_height: float) -> str:

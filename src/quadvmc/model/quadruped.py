@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadvmc.dynamics import STANDARD_GRAVITY, LegDynamics
 from quadvmc.errors import as_array, check_positive
-from quadvmc.params import LEG_NAMES, RobotParams, paper_robot
+from quadvmc.model.dynamics import STANDARD_GRAVITY, LegDynamics
+from quadvmc.model.params import LEG_NAMES, RobotParams, paper_robot
 
 
 class Quadruped:
@@ -25,7 +25,7 @@ class Quadruped:
 
     def leg(self, name: str) -> LegDynamics:
         """The model of one leg by name (RF, LF, LH, RH)."""
-        from quadvmc.params import leg_signs
+        from quadvmc.model.params import leg_signs
 
         return self.legs[leg_signs(name).name]
 

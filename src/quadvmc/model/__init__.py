@@ -1,0 +1,1 @@
+"""The robot model: screws, parameters, kinematics, dynamics, the quadruped."""

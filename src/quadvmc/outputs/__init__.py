@@ -1,0 +1,1 @@
+"""What a run leaves behind: logs, run directories, metrics, report, plots, bench summary."""

@@ -1,0 +1,1 @@
+"""Visualisation on MuJoCo: offscreen video (render) and the interactive viewer."""
