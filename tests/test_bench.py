@@ -27,8 +27,9 @@ from quadvmc.experiments.bench import (
     read_table,
     run_bench,
     suite_episodes,
+    write_summary,
 )
-from quadvmc.outputs.bench_report import holm, write_summary
+from quadvmc.outputs.bench_report import holm
 from quadvmc.outputs.metrics import wilson_interval
 
 SRC = Path(__file__).resolve().parents[1] / "src"

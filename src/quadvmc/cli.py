@@ -184,8 +184,7 @@ def _bench(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from quadvmc.experiments.bench import builtin_suite, run_bench
-    from quadvmc.outputs.bench_report import write_summary
+    from quadvmc.experiments.bench import builtin_suite, run_bench, write_summary
 
     suite = builtin_suite(args.suite)
     controllers = _parse_controllers(args.controllers)

@@ -66,6 +66,7 @@ __all__ = [
     "run_bench",
     "run_episode",
     "run_episodes",
+    "write_summary",
     "suite_episodes",
     "suite_from_dict",
 ]
@@ -807,3 +808,23 @@ def envelope_results(suite: Suite, rows: Mapping[str, Mapping[str, Any]]) -> lis
                     }
                 )
     return out
+
+
+def write_summary(
+    out_dir: str | Path,
+    suite: Suite,
+    rows: Mapping[str, Mapping[str, Any]],
+    wall_s: float | None = None,
+) -> Path:
+    """Write the bench directory's ``summary.md`` and figures
+    (:func:`quadvmc.outputs.bench_report.write_summary`); returns its path."""
+    from quadvmc.outputs.bench_report import write_summary as write
+
+    return write(
+        out_dir,
+        suite,
+        rows,
+        envelope=envelope_results(suite, rows),
+        study_kinds=tuple(STUDIES),
+        wall_s=wall_s,
+    )

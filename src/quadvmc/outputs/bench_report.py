@@ -21,13 +21,12 @@ from __future__ import annotations
 import json
 import math
 from collections import defaultdict
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from quadvmc.experiments.bench import STUDIES, Suite, envelope_results
 from quadvmc.outputs.metrics import wilson_interval
 
 __all__ = ["ALPHA", "BASELINE", "holm", "survival_table", "write_summary"]
@@ -39,6 +38,10 @@ BASELINE = "none"
 """The controller the others are compared with, when it ran."""
 
 Row = Mapping[str, Any]
+Suite = Any
+"""A bench suite (:class:`quadvmc.experiments.bench.Suite`: ``name``, ``entries`` with
+``label``, ``kind`` and ``grid``, ``controller_list()``); passed in, so that outputs do
+not import the experiments that use them."""
 
 
 def holm(p_values: Sequence[float]) -> list[float]:
@@ -53,11 +56,13 @@ def holm(p_values: Sequence[float]) -> list[float]:
     return adjusted
 
 
-def survival_table(rows: Sequence[Row]) -> dict[tuple[str, str], tuple[int, int]]:
-    """(entry, controller) -> (survived, episodes), envelopes excluded."""
+def survival_table(
+    rows: Sequence[Row], study_kinds: Collection[str]
+) -> dict[tuple[str, str], tuple[int, int]]:
+    """(entry, controller) -> (survived, episodes), searches (``study_kinds``) excluded."""
     out: dict[tuple[str, str], list[int]] = defaultdict(lambda: [0, 0])
     for r in rows:
-        if r["kind"] in STUDIES or r["round"]:
+        if r["kind"] in study_kinds or r["round"]:
             continue
         cell = out[(r["entry"], r["controller"])]
         cell[0] += int(bool(r["survived"]))
@@ -75,15 +80,31 @@ def _median(values: Sequence[float | None]) -> str:
     return f"{float(np.median(v)):.2f}" if v else "-"
 
 
-def _entries(suite: Suite, rows: Sequence[Row]) -> list[str]:
+def _entries(suite: Suite, rows: Sequence[Row], study_kinds: Collection[str]) -> list[str]:
     seen = {r["entry"] for r in rows}
-    return [e.label for e in suite.entries if e.label in seen and e.kind not in STUDIES]
+    return [e.label for e in suite.entries if e.label in seen and e.kind not in study_kinds]
 
 
 def write_summary(
-    out_dir: str | Path, suite: Suite, rows: Mapping[str, Row], wall_s: float | None = None
+    out_dir: str | Path,
+    suite: Suite,
+    rows: Mapping[str, Row],
+    *,
+    envelope: Sequence[Row],
+    study_kinds: Collection[str],
+    wall_s: float | None = None,
 ) -> Path:
-    """Write ``summary.md`` and its figures into a bench directory; returns its path."""
+    """Write ``summary.md`` and its figures into a bench directory; returns its path.
+
+    Args:
+        out_dir: The bench directory.
+        suite: The suite that ran.
+        rows: The episodes' rows by key.
+        envelope: The envelope searches' bounds
+            (:func:`quadvmc.experiments.bench.envelope_results`).
+        study_kinds: Entry kinds that are searches, not grids (left out of the tables).
+        wall_s: The bench's wall time [s].
+    """
     from scipy.stats import fisher_exact
 
     from quadvmc.outputs.plotting import save_bench_envelope, save_bench_heatmaps
@@ -94,8 +115,8 @@ def write_summary(
     all_rows = list(rows.values())
     ctrls = list(suite.controller_list())
     base = BASELINE if BASELINE in ctrls else ctrls[0]
-    table = survival_table(all_rows)
-    entries = _entries(suite, all_rows)
+    table = survival_table(all_rows, study_kinds)
+    entries = _entries(suite, all_rows, study_kinds)
     lines = [f"# Bench `{suite.name}`", ""]
     n_ep = len(all_rows)
     sim_s = sum(float(r["sim_time_s"] or 0.0) for r in all_rows)
@@ -177,7 +198,7 @@ def write_summary(
             lines.append(f"| {e} | `{c}` | " + " | ".join(cells) + " |")
     lines.append("")
     figures = _heatmaps(suite, all_rows, figs, save_bench_heatmaps)
-    env = envelope_results(suite, rows)
+    env = list(envelope)
     if env:
         lines += _envelope_section(env, figs, save_bench_envelope, figures)
     if figures:
@@ -215,7 +236,7 @@ def _heatmaps(suite: Suite, rows: Sequence[Row], figs: Path, save: Any) -> list[
 
 
 def _envelope_section(
-    env: list[dict[str, Any]], figs: Path, save: Any, figures: list[str]
+    env: Sequence[Row], figs: Path, save: Any, figures: list[str]
 ) -> list[str]:
     lines = [
         "## Impulse envelope",
@@ -224,7 +245,7 @@ def _envelope_section(
         "largest force tried was survived, `<` where none was), as impulse [N s].",
         "",
     ]
-    by_entry: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    by_entry: dict[str, list[Row]] = defaultdict(list)
     for r in env:
         by_entry[r["entry"]].append(r)
     for entry, rs in by_entry.items():
