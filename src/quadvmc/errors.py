@@ -30,7 +30,7 @@ class ParameterError(QuadvmcError, ValueError):
         super().__init__(f"{field} = {value!r}: {reason}")
 
     def __reduce__(self) -> tuple[object, ...]:
-        # [reliability] rebuilt from its fields in a parent process (a pool's worker)
+        # rebuilt from its fields in a parent process (a pool's worker)
         return (type(self), (self.field, self.value, self.reason))
 
 
@@ -44,7 +44,7 @@ class ShapeError(QuadvmcError, ValueError):
         super().__init__(f"{name}: expected {expected}, received {received}")
 
     def __reduce__(self) -> tuple[object, ...]:
-        # [reliability] rebuilt from its fields in a parent process (a pool's worker)
+        # rebuilt from its fields in a parent process (a pool's worker)
         return (type(self), (self.name, self.expected, self.received))
 
 
@@ -67,7 +67,7 @@ class FootUnreachable(QuadvmcError, ValueError):
         )
 
     def __reduce__(self) -> tuple[object, ...]:
-        # [reliability] rebuilt from its fields in a parent process (a pool's worker)
+        # rebuilt from its fields in a parent process (a pool's worker)
         return (type(self), (self.leg, self.distance, self.reach))
 
 
@@ -85,7 +85,7 @@ class JointLimitError(QuadvmcError, ValueError):
         )
 
     def __reduce__(self) -> tuple[object, ...]:
-        # [reliability] rebuilt from its fields in a parent process (a pool's worker)
+        # rebuilt from its fields in a parent process (a pool's worker)
         return (type(self), (self.leg, self.joint, self.angle, self.limits))
 
 

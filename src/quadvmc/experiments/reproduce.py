@@ -76,9 +76,9 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
 """The controllers ``reproduce`` compares: label -> (registered controller, parameter
 changes). ``paper-vmc`` is the paper's model as we read section 3.3 (the commanded
 walking speed, the feet on the ground, on ``none``'s position control with its
-acceleration feedforward); ``paper-vmc-planned`` is 0.1.0's reading (the planned
+acceleration feedforward); ``paper-vmc-planned`` is the other reading (the planned
 instantaneous speed, the feet the clock plans, no feedforward beside the wrench),
-kept as a variant."""
+kept as a variant (``docs/controllers.md`` compares them)."""
 
 BASELINE = "none"
 """The variant the others are compared with ("before optimization")."""
