@@ -56,8 +56,14 @@ def worker_init(parent_pid: int) -> None:
 
 
 def stop_pool(pool: Any, grace: float = STOP_GRACE_S) -> None:
-    """Cancel pending runs and stop the workers (SIGTERM, then SIGKILL after ``grace``)."""
-    procs = list((getattr(pool, "_processes", None) or {}).values())
+    """Cancel pending runs and stop the workers (SIGTERM, then SIGKILL after ``grace``).
+
+    The workers are this process's multiprocessing children (``active_children``, the
+    public way to reach them): quadvmc runs one pool at a time.
+    """
+    import multiprocessing
+
+    procs = multiprocessing.active_children()
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         with contextlib.suppress(Exception):
