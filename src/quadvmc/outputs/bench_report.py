@@ -235,9 +235,7 @@ def _heatmaps(suite: Suite, rows: Sequence[Row], figs: Path, save: Any) -> list[
     return names
 
 
-def _envelope_section(
-    env: Sequence[Row], figs: Path, save: Any, figures: list[str]
-) -> list[str]:
+def _envelope_section(env: Sequence[Row], figs: Path, save: Any, figures: list[str]) -> list[str]:
     lines = [
         "## Impulse envelope",
         "",
