@@ -14,16 +14,19 @@ $(BIN)/python:
 
 $(VENV)/.installed: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e .
+	$(BIN)/quadvmc clear-cache
 	touch $@
 
 $(VENV)/.dev-installed: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e ".[dev]"
+	$(BIN)/quadvmc clear-cache
 	touch $@ $(VENV)/.installed
 
 demo: $(VENV)/.installed
 	$(BIN)/quadvmc reproduce --out $(OUT) --force
 
 test: $(VENV)/.dev-installed
+	$(BIN)/quadvmc clear-cache
 	$(BIN)/python -m pytest
 
 lint: $(VENV)/.dev-installed

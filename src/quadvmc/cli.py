@@ -24,6 +24,13 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _clear_cache(args: argparse.Namespace) -> int:
+    from quadvmc.jit import clear_caches
+
+    print("dropped stale kernel caches" if clear_caches() else "kernel caches are current")
+    return 0
+
+
 def _parse_push(text: str) -> tuple[float, float]:
     try:
         force, start = text.split("@")
@@ -249,6 +256,10 @@ def build_parser() -> argparse.ArgumentParser:
     pi = sub.add_parser("info", help="robot parameters, nominal stance, standing torques")
     pi.add_argument("--config", help="TOML configuration file")
     pi.set_defaults(func=_info)
+    pc = sub.add_parser(
+        "clear-cache", help="drop the compiled kernels' caches if any source changed"
+    )
+    pc.set_defaults(func=_clear_cache)
     ps = sub.add_parser("simulate", help="one closed-loop run")
     ps.add_argument(
         "--controller",

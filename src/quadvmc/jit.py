@@ -80,9 +80,13 @@ def drop_stale_caches(package_dir: Path) -> bool:
     return True
 
 
+def clear_caches() -> bool:
+    """:func:`drop_stale_caches` of the quadvmc package (``quadvmc clear-cache``, run by
+    the Makefile's install targets); whether caches were dropped."""
+    return drop_stale_caches(Path(__file__).resolve().parent)
+
+
 _numba = _load_numba()
-if _numba is not None:
-    drop_stale_caches(Path(__file__).resolve().parent)
 
 ENABLED: bool = _numba is not None
 """Whether kernels are compiled (numba importable and not switched off)."""
