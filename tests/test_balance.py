@@ -270,48 +270,6 @@ def test_balance_sets_soft_stance_and_stiff_swing_gains() -> None:
     assert kp == pytest.approx(cmd.kp) and kd == pytest.approx(cmd.kd)
 
 
-BALANCE_KERNELS = ("legs_pj", "leg_phases", "body_wrench", "swing_target", "reachable_ik")
-QP_KERNELS = ("fill_wrench_matrix", "qp_terms", "accept_forces")
-
-
-def _balance_commands(ticks: int) -> list[JointCommand]:
-    """Commands of ``balance`` over a trot's first steps (estimator, sensor noise)."""
-    from quadvmc.experiments.runner import set_up_episode
-    from quadvmc.sim.env import SensorNoise
-
-    noise = SensorNoise(gyro=0.01, acc=0.05, orientation=0.001, joint_pos=1e-4, joint_vel=0.01)
-    cfg = ExperimentConfig(
-        seed=3, controller=ControllerConfig(name="balance"), sim=SimParams(noise=noise)
-    )
-    ep = set_up_episode(cfg)  # as run() starts it
-    sim, ctrl = ep.sim, ep.ctrl
-    out = []
-    for _ in range(ticks):
-        cmd = ctrl.step(sim.observe())
-        out.append(cmd)
-        sim.apply(cmd)
-        sim.step(1)
-    return out
-
-
-def test_balance_kernels_compiled_and_interpreted_agree(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The controller's kernels run as numba compiles them and as plain Python (the
-    reference path, QUADVMC_NO_JIT=1): the same commands through stand, lift-off,
-    swings and touchdowns (1.75 s; the walk starts at 1 s)."""
-    import quadvmc.controllers.balance as bal
-    import quadvmc.controllers.force_qp as fqp
-
-    ticks = 875
-    compiled = _balance_commands(ticks)
-    for mod, names in ((bal, BALANCE_KERNELS + ("leg_commands",)), (fqp, QP_KERNELS)):
-        for name in names:
-            monkeypatch.setattr(mod, name, python_version(getattr(mod, name)))
-    interpreted = _balance_commands(ticks)
-    for a, b in zip(compiled, interpreted, strict=True):
-        for field in ("q_des", "qd_des", "tau_ff", "kp", "kd"):
-            assert getattr(a, field) == pytest.approx(getattr(b, field), rel=1e-9, abs=1e-9)
-
-
 @pytest.mark.parametrize("compiled", [True, False])
 def test_the_position_placement_terms(compiled: bool) -> None:
     """foot_offsets: k (v - v_cmd), plus with the position placement the saturated

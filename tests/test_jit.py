@@ -252,68 +252,25 @@ def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, o
     assert fused.statistics() == parts.statistics()
 
 
-_BOUND_TICKS = {
-    "none": ("quadvmc.controllers.position", "position_tick_bound"),
-    "paper-vmc": ("quadvmc.controllers.paper_vmc", "paper_vmc_tick_bound"),
-    "balance": ("quadvmc.controllers.balance", "balance_step_bound"),
-}
+def test_index_names_are_constants_in_compiled_code() -> None:
+    """jit.index_names: named positions of a parameters array, read by compiled and
+    interpreted code alike; from a dataclass, in the order of its fields."""
+    import dataclasses
 
+    @dataclasses.dataclass(frozen=True)
+    class Params:
+        a: float = 1.0
+        b: float = 2.0
 
-@pytest.mark.parametrize("name", sorted(_BOUND_TICKS))
-def test_bound_ticks_equal_the_ticks_called_with_every_argument(
-    name: str, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """The one-call ticks with their arguments bound in one block (jit.arg_block) give
-    the commands of the same kernel called with every argument, bit for bit; so does
-    the block's interpreted reading (ctypes views of the same memory)."""
-    import importlib
+    Ix = jit.index_names("Ix", Params)
+    assert [(m.name, int(m)) for m in Ix] == [("a", 0), ("b", 1)]
 
-    from quadvmc.controllers import make_controller
-    from quadvmc.controllers.registry import ControllerConfig
-    from quadvmc.gait import GaitParams
-    from quadvmc.model.quadruped import Quadruped
-    from quadvmc.sim.env import MujocoSim, SensorNoise
+    @jit.kernel
+    def weighted(x: np.ndarray) -> float:
+        return x[Ix.a] + 10.0 * x[Ix.b]
 
-    if not jit.ENABLED:
-        pytest.skip("the block is used by compiled ticks only")
-    module, tick = _BOUND_TICKS[name]
-    mod = importlib.import_module(module)
-    gait = GaitParams(stand_time=0.2, ramp_time=0.5)
-    cfg = ControllerConfig(name=name)
-    ctrls = [make_controller(None, ROBOT, gait, cfg) for _ in range(3)]
-    noise = SensorNoise(gyro=0.01, acc=0.05, joint_pos=0.001, joint_vel=0.01, foot_force=2.0)
-    sim = MujocoSim(ROBOT, noise=noise, seed=2)
-    quad = Quadruped(ROBOT)
-    z0 = gait.nominal_com_height(ROBOT)
-    sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
-    for c in ctrls:
-        c.reset(np.array([0.0, 0.0, z0]))
-    bound = getattr(mod, tick)
-    for k in range(400):
-        obs = sim.observe()
-        cmds = [ctrls[0].step(obs)]
-        with monkeypatch.context() as mp:
-            mp.setattr(jit, "ENABLED", False)  # every argument, to the compiled kernel
-            cmds.append(ctrls[1].step(obs))
-        with monkeypatch.context() as mp:
-            mp.setattr(mod, tick, jit.python_version(bound))
-            cmds.append(ctrls[2].step(obs))
-        for other in cmds[1:]:
-            for f in ("q_des", "qd_des", "tau_ff", "kp", "kd"):
-                x, y = getattr(cmds[0], f), getattr(other, f)
-                assert (x is None and y is None) or np.array_equal(x, y), (k, f)
-        sim.apply(cmds[0])
-        sim.step(1)
-
-
-def test_arg_block_refuses_what_it_cannot_bind() -> None:
-    with pytest.raises(TypeError, match="argument 1"):
-        jit.arg_block([np.zeros(3), np.zeros(3, dtype=np.float32)])
-    with pytest.raises(TypeError, match="argument 0"):
-        jit.arg_block([np.zeros((4, 3))[:, 0]])  # not contiguous
-    block = jit.arg_block([np.zeros(3)])
-    with pytest.raises(TypeError, match="not of the type"):
-        jit.block_bool(block, 0)
+    for fn in (weighted, jit.python_version(weighted)):
+        assert fn(np.array([1.0, 2.0])) == 21.0
 
 
 def test_matrix_rpy_compiled_equals_interpreted_and_the_python_formula(

@@ -17,6 +17,8 @@ carries data); the public methods around them check inputs and raise quadvmc's e
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import enum
 import hashlib
 import math
 import os
@@ -103,6 +105,18 @@ def kernel(fn: F) -> F:
     return compiled
 
 
+def index_names(name: str, names: Any) -> Any:
+    """An ``IntEnum`` ``name`` of ``names`` numbered 0, 1, ...: the positions of the
+    values of a float array that compiled code reads by name (``params[Qp.mu]``);
+    numba takes each member as a constant, so reading by name costs nothing.
+
+    ``names`` is a sequence of strings or a dataclass (its fields, in order).
+    """
+    if dataclasses.is_dataclass(names):
+        names = [f.name for f in dataclasses.fields(names)]
+    return enum.IntEnum(name, list(names), start=0)
+
+
 def python_version(fn: Callable[..., Any]) -> Callable[..., Any]:
     """The interpreted function behind a kernel (the kernel itself without numba)."""
     return getattr(fn, "py_func", fn)
@@ -161,8 +175,8 @@ def _array_at(address: int, n: int, ctype: Any, dtype: Any) -> Any:
 
 def float_array_at(address: int, n: int) -> Any:
     """The float64 array of ``n`` values at memory ``address`` (no copy): a C
-    library's buffer, or a bound argument (:func:`arg_block`), seen from a kernel
-    without passing it as an argument. The memory must outlive the array's use."""
+    library's buffer, seen from a kernel without passing it as an argument. The
+    memory must outlive the array's use."""
     import ctypes
 
     return _array_at(address, n, ctypes.c_double, "f8")
@@ -173,20 +187,6 @@ def int32_array_at(address: int, n: int) -> Any:
     import ctypes
 
     return _array_at(address, n, ctypes.c_int32, "i4")
-
-
-def int64_array_at(address: int, n: int) -> Any:
-    """:func:`float_array_at` for int64 values."""
-    import ctypes
-
-    return _array_at(address, n, ctypes.c_int64, "i8")
-
-
-def bool_array_at(address: int, n: int) -> Any:
-    """:func:`float_array_at` for numpy's one-byte booleans."""
-    import ctypes
-
-    return _array_at(address, n, ctypes.c_uint8, "?")
 
 
 def _register_array_at() -> None:
@@ -220,127 +220,9 @@ def _register_array_at() -> None:
 
     register(float_array_at, types.float64)
     register(int32_array_at, types.int32)
-    register(int64_array_at, types.int64)
-    register(bool_array_at, types.boolean)
 
 
 _register_array_at()
-
-
-# ------------------------------------------------------------ bound arguments
-ARG_FIELDS = 5
-"""Entries per array of :func:`arg_block`: address, type code, three dimensions."""
-
-_ARG_CODES = {"float64": 0, "bool": 1, "int64": 2, "int32": 3}
-
-
-def arg_block(arrays: Any) -> Any:
-    """The int64 array that passes ``arrays`` to a kernel as one argument.
-
-    A kernel call costs about 0.1 us per array argument in numba's dispatch (the
-    argument's type found and its array structure made), which is most of a tick
-    with fifty of them. The arrays that a kernel takes every tick and that stay the
-    same objects (settings, state changed in place) are bound once: their addresses,
-    types and shapes go into this block, and the kernel's twin that takes the block
-    (written beside it) gets each array back with :func:`block_f64` and its
-    siblings. The arrays must be C-contiguous, float64, bool, int64 or int32, of one
-    to three dimensions, and must stay alive (and unreplaced) while the block is
-    used: keep them with it, and make the block again where one is replaced.
-    """
-    import numpy as np
-
-    out = np.zeros(len(arrays) * ARG_FIELDS, dtype=np.int64)
-    for i, a in enumerate(arrays):
-        if not (
-            isinstance(a, np.ndarray)
-            and a.flags.c_contiguous
-            and a.dtype.name in _ARG_CODES
-            and 1 <= a.ndim <= 3
-        ):
-            raise TypeError(f"arg_block: argument {i} cannot be bound: {a!r}")
-        shape = (*a.shape, 1, 1)[:3]
-        out[i * ARG_FIELDS : (i + 1) * ARG_FIELDS] = (
-            a.ctypes.data, _ARG_CODES[a.dtype.name], *shape,
-        )  # fmt: skip
-    return out
-
-
-def bind_arguments(args: Any) -> tuple[Any, tuple[Any, ...]]:
-    """:func:`arg_block` of a kernel's leading arguments as they would be passed: the
-    arrays in order, then one float64 array of the others in order (numbers, bools as
-    1.0 / 0.0, tuples of numbers flattened) as the last bound array. Returns the
-    block and what it points into (keep that as long as the block)."""
-    import numpy as np
-
-    arrays: list[Any] = []
-    scalars: list[float] = []
-    for a in args:
-        if isinstance(a, np.ndarray):
-            arrays.append(a)
-        elif isinstance(a, tuple):
-            scalars.extend(float(v) for v in a)
-        else:
-            scalars.append(float(a))
-    keep = (*arrays, np.array(scalars, dtype=np.float64))
-    return arg_block(keep), keep
-
-
-@kernel
-def _block_entry(block: Any, i: int, code: int) -> tuple[int, int, int, int]:
-    """The address and dimensions of bound array i, checked to be of type ``code``."""
-    k = i * ARG_FIELDS
-    if block[k + 1] != code:
-        raise TypeError("a bound argument is not of the type its kernel reads")
-    return block[k], block[k + 2], block[k + 3], block[k + 4]
-
-
-@kernel
-def block_f64(block: Any, i: int) -> Any:
-    """Bound array i (:func:`arg_block`): float64, one dimension."""
-    a, n, _, _ = _block_entry(block, i, 0)
-    return float_array_at(a, n)
-
-
-@kernel
-def block_f64_2d(block: Any, i: int) -> Any:
-    """Bound array i: float64, two dimensions."""
-    a, n, m, _ = _block_entry(block, i, 0)
-    return float_array_at(a, n * m).reshape((n, m))
-
-
-@kernel
-def block_f64_3d(block: Any, i: int) -> Any:
-    """Bound array i: float64, three dimensions."""
-    a, n, m, r = _block_entry(block, i, 0)
-    return float_array_at(a, n * m * r).reshape((n, m, r))
-
-
-@kernel
-def block_bool(block: Any, i: int) -> Any:
-    """Bound array i: bool, one dimension."""
-    a, n, _, _ = _block_entry(block, i, 1)
-    return bool_array_at(a, n)
-
-
-@kernel
-def block_bool_2d(block: Any, i: int) -> Any:
-    """Bound array i: bool, two dimensions."""
-    a, n, m, _ = _block_entry(block, i, 1)
-    return bool_array_at(a, n * m).reshape((n, m))
-
-
-@kernel
-def block_i64(block: Any, i: int) -> Any:
-    """Bound array i: int64, one dimension."""
-    a, n, _, _ = _block_entry(block, i, 2)
-    return int64_array_at(a, n)
-
-
-@kernel
-def block_i32_2d(block: Any, i: int) -> Any:
-    """Bound array i: int32, two dimensions."""
-    a, n, m, _ = _block_entry(block, i, 3)
-    return int32_array_at(a, n * m).reshape((n, m))
 
 
 # ----------------------------------------------------------------- math helpers

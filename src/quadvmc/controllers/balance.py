@@ -35,7 +35,6 @@ from typing import Any
 
 import numpy as np
 
-from quadvmc import jit
 from quadvmc.controllers.common import (
     STATE_CHANNELS,
     ContactDetector,
@@ -48,25 +47,18 @@ from quadvmc.controllers.force_qp import (
     FALLBACK,
     ForceDistributionQP,
     ForceQpParams,
+    Qp,
     fallback_forces,
     fallback_forces_into,
-    qp_step,
+    qp_finish,
+    qp_prepare,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift, trot_body, trot_half
 from quadvmc.interface import JointCommand, Observation, heading, matrix_rpy, split_readings
-from quadvmc.jit import (
-    bind_arguments,
-    block_bool,
-    block_bool_2d,
-    block_f64,
-    block_f64_2d,
-    block_i32_2d,
-    block_i64,
-    kernel,
-)
+from quadvmc.jit import kernel
 from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
 
@@ -823,7 +815,7 @@ def balance_commands(
 
 
 @kernel
-def balance_step(
+def balance_before_qp(
     g: np.ndarray, table: np.ndarray, masks: np.ndarray, contact: np.ndarray,
     thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
     planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
@@ -833,124 +825,76 @@ def balance_step(
     R: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
     inertia: np.ndarray, two_foot_lateral_scale: float, use_drift_correction: bool,
     use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, use_qp: bool, S: np.ndarray,
-    S_many: np.ndarray, f_prev: np.ndarray, qp_buf: np.ndarray, qp_ints: np.ndarray,
-    qp_results: np.ndarray, qp_params: np.ndarray, f: np.ndarray, anchor: np.ndarray,
-    has_anchor: np.ndarray, speeds: np.ndarray, placement: np.ndarray,
-    reach_down: tuple[float, float], lift_height: float, shrink: np.ndarray,
-    gains: tuple[float, float, float, float], readings: np.ndarray, t: float,
-    q_prev: np.ndarray, cmd: np.ndarray,
-) -> tuple[int, int, int, int, int, float, float, float, float, float, int, int]:  # fmt: skip
-    """A whole :meth:`BalanceController.step_by_parts` tick in one call: :func:`balance_tick`,
-    the foot forces (:func:`~quadvmc.controllers.force_qp.qp_step` or, without the QP,
-    the fallback rule) into ``f``, :func:`balance_commands` into ``cmd``.
+    S_many: np.ndarray, f_prev: np.ndarray, qp_buf: np.ndarray, qp_params: np.ndarray,
+    readings: np.ndarray, t: float,
+) -> tuple[int, int, int, int, int, float, float, float, float, float]:  # fmt: skip
+    """A tick up to the force QP: :func:`balance_tick`, then the QP's problem over the
+    loaded feet (:func:`~quadvmc.controllers.force_qp.qp_prepare`, with the row weights
+    S on fewer than three feet, S_many on more) where the QP is used.
 
     Args:
         g ... wrench: As :func:`balance_tick`.
         use_qp: The QP (else the fallback rule every tick).
-        S, S_many: The QP's row weights on fewer than three and on three or more feet.
-        f_prev ... qp_params: The QP's (:attr:`ForceDistributionQP.kernel_args`).
-        f: (4, 3) out: the foot forces [N].
-        anchor ... gains: As :func:`balance_commands` (speeds written here).
+        S, S_many, f_prev, qp_buf, qp_params: The QP's
+            (:class:`~quadvmc.controllers.force_qp.ForceDistributionQP`).
         readings, t: The observation.
-        q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
-        cmd: (5, 4, 3) out, as :func:`balance_commands`.
 
     Returns:
-        (status: 0; -1 for a bad quaternion with nothing changed; 1 where the QP's
-        workspace for this many feet is to be set up first, with :func:`balance_tick`
-        done and the rest left to the caller), then :func:`balance_tick`'s nine values,
-        the QP's status code (0 without the QP), the targets out of reach.
+        :func:`balance_tick`'s values.
     """
-    status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt = balance_tick(
+    out = balance_tick(
         g, table, masks, contact, thresholds, P, fk, phase, planned_prev, lift_due, t_event,
         swing_time, lift, bounced, use_contact_events, timing, stance, loaded, still, est_state,
         est_params, est_legs, R, prev, G, setpoint, inertia, two_foot_lateral_scale,
         use_drift_correction, use_attitude, r_w, wrench, readings, t,
     )  # fmt: skip
-    if status < 0:
-        return status, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0
-    code = 0
-    if use_qp:
-        code = qp_step(
+    n_loaded = out[4]
+    if out[0] == 0 and use_qp and n_loaded > 0:
+        qp_prepare(
             r_w, loaded, n_loaded, S_many if n_loaded >= 3 else S, wrench, f_prev, qp_buf,
-            qp_ints, qp_results, qp_params, f,
+            qp_params,
         )  # fmt: skip
-        if code < 0:
-            return 1, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt, code, 0
+    return out
+
+
+@kernel
+def balance_after_qp(
+    flag: int, n_loaded: int, use_qp: bool, qp_buf: np.ndarray, qp_counts: np.ndarray,
+    qp_params: np.ndarray, f_prev: np.ndarray, P: np.ndarray, fk: np.ndarray, R: np.ndarray,
+    est_state: np.ndarray, stance: np.ndarray, loaded: np.ndarray, anchor: np.ndarray,
+    has_anchor: np.ndarray, t_event: np.ndarray, swing_time: np.ndarray, lift: np.ndarray,
+    speeds: np.ndarray, placement: np.ndarray, reach_down: tuple[float, float],
+    lift_height: float, shrink: np.ndarray, gains: tuple[float, float, float, float],
+    wrench: np.ndarray, f: np.ndarray, t: float, yaw: float, q_prev: np.ndarray, dt: float,
+    cmd: np.ndarray,
+) -> tuple[int, int]:  # fmt: skip
+    """A tick after the force QP: the foot forces into ``f`` (the QP's solution, checked,
+    :func:`~quadvmc.controllers.force_qp.qp_finish`, with DAQP's exit ``flag``; without
+    the QP, the fallback rule), then :func:`balance_commands` into ``cmd``.
+
+    Args:
+        flag, n_loaded: DAQP's exit flag, the loaded feet.
+        use_qp ... f_prev: The QP's.
+        P ... gains, t, yaw, q_prev, dt, cmd: As :func:`balance_commands` (``speeds``
+            already written).
+        wrench: The desired wrench; f: (4, 3) out, the foot forces [N].
+
+    Returns:
+        (the QP's status code, 0 without the QP; the targets out of reach).
+    """
+    code = 0
+    lo, hi = qp_params[Qp.fz_min], qp_params[Qp.fz_max]
+    if use_qp:
+        code = qp_finish(flag, n_loaded, loaded, wrench, qp_buf, qp_counts, qp_params, lo, hi,
+                         f_prev, f)  # fmt: skip
     else:
-        fallback_forces_into(wrench[3:], loaded, qp_params[3], qp_params[4], qp_params[5], f)
-    speeds[0], speeds[1], speeds[2], speeds[3] = setpoint[0], v_fwd, v_lat, v_lat_cmd
+        fallback_forces_into(wrench[3:], loaded, qp_params[Qp.mu], lo, hi, f)
     unreachable = balance_commands(
         P, fk, R, est_state[0:3], stance, loaded, anchor, has_anchor, t_event, swing_time,
         lift, speeds, placement, reach_down, lift_height, shrink, gains, f, t, yaw, q_prev,
         dt, cmd,
     )  # fmt: skip
-    return 0, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt, code, unreachable
-
-
-@kernel
-def balance_step_bound(
-    b: np.ndarray, readings: np.ndarray, t: float, q_prev: np.ndarray, cmd: np.ndarray
-) -> tuple[int, int, int, int, int, float, float, float, float, float, int, int]:
-    """:func:`balance_step` with its leading arguments bound in one block ``b``
-    (:func:`~quadvmc.jit.bind_arguments` of :attr:`BalanceController`'s step arguments:
-    its 40 arrays, then its numbers): the same call, for a fraction of numba's
-    per-argument dispatch. The arrays are numbered in balance_step's order, the numbers
-    after them in ``s``; tests/test_jit.py requires the same commands as balance_step
-    called with every argument."""
-    s = block_f64(b, 40)
-    return balance_step(
-        block_f64(b, 0),
-        block_f64_2d(b, 1),
-        block_bool_2d(b, 2),
-        block_f64(b, 3),
-        block_f64(b, 4),
-        block_f64_2d(b, 5),
-        block_f64_2d(b, 6),
-        block_i64(b, 7),
-        block_bool(b, 8),
-        block_f64(b, 9),
-        block_f64(b, 10),
-        block_f64(b, 11),
-        block_f64_2d(b, 12),
-        block_bool(b, 13),
-        s[0] != 0.0,
-        (s[1], s[2], s[3], s[4]),
-        block_bool(b, 14),
-        block_bool(b, 15),
-        block_bool(b, 16),
-        block_f64(b, 17),
-        block_f64(b, 18),
-        block_f64_2d(b, 19),
-        block_f64_2d(b, 20),
-        block_f64(b, 21),
-        block_f64(b, 22),
-        block_f64(b, 23),
-        block_f64(b, 24),
-        s[5],
-        s[6] != 0.0,
-        s[7] != 0.0,
-        block_f64_2d(b, 25),
-        block_f64(b, 26),
-        s[8] != 0.0,
-        block_f64(b, 27),
-        block_f64(b, 28),
-        block_f64_2d(b, 29),
-        block_f64(b, 30),
-        block_i64(b, 31),
-        block_i32_2d(b, 32),
-        block_f64(b, 33),
-        block_f64_2d(b, 34),
-        block_f64_2d(b, 35),
-        block_bool(b, 36),
-        block_f64(b, 37),
-        block_f64(b, 38),
-        (s[9], s[10]),
-        s[11],
-        block_f64(b, 39),
-        (s[12], s[13], s[14], s[15]),
-        readings, t, q_prev, cmd,
-    )  # fmt: skip
+    return code, unreachable
 
 
 class BalanceController:
@@ -1089,33 +1033,25 @@ class BalanceController:
         self._bind_kernel_args()
 
     def _bind_kernel_args(self) -> None:
-        """The one-call tick's arguments that stay from tick to tick (arrays changed in
+        """The two kernels' arguments that stay from tick to tick (arrays changed in
         place), as tuples; made again when :meth:`reset` replaces arrays."""
-        p, est = self.params, self.state.estimator
-        tick = (  # balance_tick's
+        p, est, qp = self.params, self.state.estimator, self.qp
+        self._before_args = (
             *self._gait_k, self._masks, self.contacts.state, self._thresholds, self._P,
             self._fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
             self.swing_time, self._lift, self._bounced, p.use_contact_events, self._timing,
-            self._stance,
-            self._loaded, self._still, est.state, est.kernel_params, est.kernel_legs, self._R,
-            self._prev, self._G, self._setpoint, self._inertia, p.gains.two_foot_lateral_scale,
-            p.use_drift_correction, p.use_attitude, self._r_w, self._wrench,
+            self._stance, self._loaded, self._still, est.state, est.kernel_params,
+            est.kernel_legs, self._R, self._prev, self._G, self._setpoint, self._inertia,
+            p.gains.two_foot_lateral_scale, p.use_drift_correction, p.use_attitude, self._r_w,
+            self._wrench, p.use_qp, qp.S, self._S_many, qp.f_prev, qp.buf, qp.kernel_params,
         )  # fmt: skip
+        self._qp_args = (p.use_qp, qp.buf, qp.counts, qp.kernel_params, qp.f_prev)
         self._commands_args = (
-            self._P, self._fk, self._R, est.state[0:3], self._stance, self._loaded,
+            self._P, self._fk, self._R, est.state, self._stance, self._loaded,
             self._anchor, self._has_anchor, self.t_event, self.swing_time, self._lift,
             self._speeds, self._placement, self._reach_down, self.H, self._shrink, self._gains,
+            self._wrench, self._f,
         )  # fmt: skip
-        qp_S, f_prev, qp_buf, qp_ints, qp_results, qp_params = self.qp.kernel_args
-        self._step_args = (
-            *tick, p.use_qp, qp_S, self._S_many, f_prev, qp_buf, qp_ints,
-            qp_results, qp_params, self._f, self._anchor,
-            self._has_anchor, self._speeds, self._placement, self._reach_down, self.H,
-            self._shrink, self._gains,
-        )  # fmt: skip
-        # compiled, the tick takes them bound in one block (balance_step_bound)
-        self._step_block, self._step_bound = bind_arguments(self._step_args)
-        assert len(self._step_bound) == 41  # balance_step_bound's 40 arrays and numbers
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation) -> JointCommand:
@@ -1123,29 +1059,28 @@ class BalanceController:
             return self.step_by_parts(obs)
         t = float(obs.t)
         readings = obs.readings
-        est = self.state.estimator
-        cmd = np.empty((5, 4, 3))
-        q_prev = obs.q if self.q_prev is None else self.q_prev
-        (status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt, code,
-         unreachable) = (
-            balance_step_bound(self._step_block, readings, t, q_prev, cmd)
-            if jit.ENABLED
-            else balance_step(*self._step_args, readings, t, q_prev, cmd)
-        )  # fmt: skip
+        (status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt) = (
+            balance_before_qp(*self._before_args, readings, t)
+        )
         if status < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
         self._delayed += delayed
         self._early += early
         self._late += late
-        self.state.defer(est.state, self._R, readings)
+        self.state.defer(self.state.estimator.state, self._R, readings)
         self.last_wrench = self._wrench.copy()
-        if status == 1:  # the QP's workspace for this many feet is set up first
-            f = self._forces(self._loaded, self.last_wrench, n_loaded)
-            sp = self._speeds
-            sp[0], sp[1], sp[2], sp[3] = self._setpoint[0], v_fwd, v_lat, v_lat_cmd
-            unreachable = balance_commands(*self._commands_args, f, t, yaw, q_prev, dt, cmd)
-        else:
-            self.last_fallback = 1.0 if code == FALLBACK else 0.0
+        use_qp = self.params.use_qp
+        flag = self.qp.solve_prepared(n_loaded) if use_qp and n_loaded > 0 else 0
+        sp = self._speeds
+        sp[0], sp[1], sp[2], sp[3] = self._setpoint[0], v_fwd, v_lat, v_lat_cmd
+        cmd = np.empty((5, 4, 3))
+        q_prev = obs.q if self.q_prev is None else self.q_prev
+        code, unreachable = balance_after_qp(
+            flag, n_loaded, *self._qp_args, *self._commands_args, t, yaw, q_prev, dt, cmd
+        )
+        if use_qp:
+            self.qp.finished(n_loaded, code)
+        self.last_fallback = 1.0 if code == FALLBACK else 0.0
         self._unreachable += unreachable
         self.q_prev = q_des = cmd[0]
         prev = self._prev

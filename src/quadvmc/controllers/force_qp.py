@@ -15,14 +15,14 @@ A solve that does not end optimal, returns non-finite values or violates the
 constraints falls back to :func:`fallback_forces` and is counted.
 
 DAQP (``daqp``, MIT, a dual active-set solver) was chosen for speed with a reused
-workspace, its licence, and
-because it is deterministic: ProxQP (BSD-2) was tried first and its results
-differed by ~1e-8 N between two solver objects fed the same problems, which the
-chaotic trot turns into different runs for the same seed. quadprog is GPL. A set-up
-workspace is updated and solved through DAQP's C interface from compiled code
-(:mod:`quadvmc.controllers.daqp_c`, the same functions ``daqp.Model`` calls, the same
-solutions bit for bit): its Python interface took about 5 us a tick around 1-3 us of
-solving.
+workspace, its licence, and because it is deterministic: ProxQP (BSD-2) was tried
+first and its results differed by ~1e-8 N between two solver objects fed the same
+problems, which the chaotic trot turns into different runs for the same seed.
+quadprog is GPL. DAQP is called through its public Python interface (``daqp.Model``:
+``setup`` once per number of feet, then ``update`` and ``solve``); the problem's
+terms before it and the check of its solution after it are compiled
+(:func:`qp_prepare`, :func:`qp_finish`), so that a controller's tick is two kernels
+around the solver's call.
 """
 
 from __future__ import annotations
@@ -33,17 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from quadvmc.controllers import daqp_c
-from quadvmc.controllers.daqp_c import (
-    EXITFLAG_INT32,
-    UPDATE_RINV,
-    UPDATE_SENSE,
-    UPDATE_V,
-    solve,
-    update_ldp,
-)
 from quadvmc.errors import ParameterError, ShapeError, check_nonnegative, check_positive
-from quadvmc.jit import kernel
+from quadvmc.jit import index_names, kernel
 
 N_FEET = 4
 _INF = 1e20
@@ -307,11 +298,16 @@ QP_PARTS = ("rs", "A", "H", "g", "C", "lower", "upper", "x")
 g (3 n,), the constraint rows C (5 n, 3 n), their default bounds (5 n,) each, and the
 solution x (3 n,)."""
 
+Qp = index_names("Qp", ("damping", "smoothing", "scale", "mu", "fz_min", "fz_max"))
+"""The QP's settings array read by compiled code: alpha + beta [1/N^2], beta [1/N^2],
+the force scale [N], mu [-], fz_min [N], fz_max [N]."""
+
+Count = index_names("Count", ("solves", "fallbacks", "status"))
+"""The QP's counters array: solves, fallbacks, the last status code."""
+
 STATUS_NAMES = ("none", "no stance", "solved", "fallback")
-""":attr:`ForceDistributionQP.last_status` by its code (the counters' third entry)."""
+""":attr:`ForceDistributionQP.last_status` by its code (``counts[Count.status]``)."""
 NO_STANCE, SOLVED, FALLBACK = 1, 2, 3
-_SLOT0, _SLOT = 3, 4  # ints: solves, fallbacks, status; then per n: work, problem, result, ready
-NEEDS_SETUP = -1
 
 
 @kernel
@@ -333,7 +329,7 @@ def qp_block(n: int) -> tuple[int, int, int, int, int, int, int, int, int]:
 
 
 @kernel
-def qp_step(
+def qp_prepare(
     r: np.ndarray,
     stance: np.ndarray,
     n: int,
@@ -341,65 +337,70 @@ def qp_step(
     wrench: np.ndarray,
     f_prev: np.ndarray,
     buf: np.ndarray,
-    ints: np.ndarray,
-    results: np.ndarray,
     params: np.ndarray,
-    out: np.ndarray,
-) -> int:
-    """One solve of :meth:`ForceDistributionQP.solve` with the default bounds, where
-    n feet's workspace is set up (DAQP's C interface, :mod:`quadvmc.controllers.daqp_c`).
+) -> None:
+    """The problem of n >= 1 stance feet (:func:`qp_terms`) into their block of ``buf``
+    (:func:`qp_block`), before the solver's call.
 
     Args:
-        r, stance, S, wrench, f_prev: As :func:`qp_terms` (f_prev updated).
+        r, stance, S, wrench, f_prev: As :func:`qp_terms`.
         n: Number of stance feet.
-        buf: The QP's float array (:func:`qp_block`).
-        ints: Counters (solves, fallbacks, status code), then per n (work, problem,
-            result addresses, state: 1 ready, 0 not, -1 to be set up afresh after a
-            failed solve).
-        results: (5, 16) int32: each n's DAQP result.
-        params: (alpha + beta, beta, force scale [N], mu, fz_min [N], fz_max [N]).
-        out: (4, 3) out: the forces [N].
+        buf: The QP's float array.
+        params: The QP's settings (:data:`Qp`).
+    """
+    o_rs, o_A, o_H, o_g, o_C, _, _, _, _ = qp_block(n)
+    m = 3 * n
+    qp_terms(
+        r, stance, S, wrench, f_prev, params[Qp.damping], params[Qp.smoothing],
+        params[Qp.scale], buf[o_rs:o_A].reshape(n, 3), buf[o_A:o_H].reshape(6, m),
+        buf[o_H:o_g].reshape(m, m), buf[o_g:o_C],
+    )  # fmt: skip
 
-    Returns:
-        The status code (:data:`STATUS_NAMES`), or -1 (:data:`NEEDS_SETUP`) with
-        nothing changed but the work arrays when n feet's workspace is not ready.
+
+@kernel
+def qp_finish(
+    flag: int,
+    n: int,
+    stance: np.ndarray,
+    wrench: np.ndarray,
+    buf: np.ndarray,
+    counts: np.ndarray,
+    params: np.ndarray,
+    lo: float,
+    hi: float,
+    f_prev: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """After the solver's call: the forces (4, 3) [N] of the solution in n feet's block
+    of ``buf`` into ``out`` and ``f_prev`` if DAQP's exit flag is positive and the
+    solution keeps the constraints (:func:`accept_forces`), else
+    :func:`fallback_forces_into` with fz in [lo, hi] [N]; zero forces for n = 0.
+    ``counts`` (:data:`Count`) is updated. Returns the status code (:data:`STATUS_NAMES`).
     """
     if n == 0:
         for i in range(4):
             for k in range(3):
-                f_prev[i, k] = out[i, k] = 0.0
-        ints[0] += 1
-        ints[2] = NO_STANCE
-        return NO_STANCE
-    o_rs, o_A, o_H, o_g, o_C, o_l, o_u, o_x, end = qp_block(n)
-    m = 3 * n
-    rs = buf[o_rs:o_A].reshape(n, 3)
-    A = buf[o_A:o_H].reshape(6, m)
-    H = buf[o_H:o_g].reshape(m, m)
-    g = buf[o_g:o_C]
-    scale = params[2]
-    qp_terms(r, stance, S, wrench, f_prev, params[0], params[1], scale, rs, A, H, g)
-    slot = _SLOT0 + _SLOT * (n - 1)
-    if ints[slot + 3] != 1:
-        return NEEDS_SETUP
-    update_ldp(UPDATE_RINV | UPDATE_V | UPDATE_SENSE, ints[slot], ints[slot + 1])
-    solve(ints[slot + 2], ints[slot])
-    ok = results[n, EXITFLAG_INT32] > 0 and accept_forces(
-        buf[o_x:end], buf[o_C:o_l].reshape(5 * n, m), buf[o_l:o_u], buf[o_u:o_x], stance,
-        scale, out,
-    )  # fmt: skip
-    ints[0] += 1
-    if ok:
-        ints[2] = SOLVED
+                out[i, k] = 0.0
+        status = NO_STANCE
     else:
-        fallback_forces_into(wrench[3:], stance, params[3], params[4], params[5], out)
-        ints[1] += 1
-        ints[2] = FALLBACK
-        ints[slot + 3] = -1  # set up afresh: the failed active set is not reused
+        _, _, _, _, o_C, o_l, o_u, o_x, end = qp_block(n)
+        scale = params[Qp.scale]
+        ok = flag > 0 and accept_forces(
+            buf[o_x:end], buf[o_C:o_l].reshape(5 * n, 3 * n), buf[o_l:o_u], buf[o_u:o_x],
+            stance, scale, out,
+        )  # fmt: skip
+        if ok:
+            status = SOLVED
+        else:
+            fallback_forces_into(wrench[3:], stance, params[Qp.mu], lo, hi, out)
+            counts[Count.fallbacks] += 1
+            status = FALLBACK
+    counts[Count.solves] += 1
+    counts[Count.status] = status
     for i in range(4):
         for k in range(3):
             f_prev[i, k] = out[i, k]
-    return ints[2]
+    return status
 
 
 class ForceDistributionQP:
@@ -407,25 +408,22 @@ class ForceDistributionQP:
 
     The variables are the forces of the stance feet only (3 n for n feet): swing
     feet are left out rather than bounded to zero, which would make the friction
-    rows degenerate. One DAQP workspace per n (1-4) is set up on first use and
-    then updated and warm-started every tick. With DAQP's C binding
-    (:func:`quadvmc.controllers.daqp_c.available`) the solves of a set-up workspace
-    run in the compiled :func:`qp_step`, which a controller's compiled tick can also
-    call (:attr:`kernel_args`); otherwise through ``daqp.Model``.
+    rows degenerate. One ``daqp.Model`` per n (1-4) is set up on first use and then
+    updated and warm-started every tick (set up afresh after a failed solve: the
+    failed active set is not reused). :meth:`solve` is the whole solve; a compiled
+    tick calls :func:`qp_prepare`, then :meth:`solve_prepared`, then :func:`qp_finish`
+    and :meth:`finished` itself.
     """
 
     def __init__(self, params: ForceQpParams) -> None:
         self.params = params
-        self._c = daqp_c.available()
-        self._S = np.array((*params.moment_weights, *params.force_weights))
-        self._solvers: dict[int, Any] = {}
+        self.S = np.array((*params.moment_weights, *params.force_weights))
+        self._models: dict[int, Any] = {}
         self._ready: dict[int, bool] = {}
         self._bounds: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}
         self._set_bounds: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.buf = np.zeros(qp_block(N_FEET + 1)[0])
-        self.ints = np.zeros(_SLOT0 + _SLOT * N_FEET, dtype=np.int64)
-        self._results = np.zeros((N_FEET + 1, daqp_c.RESULT_WORDS), dtype=np.int64)
-        self.results = self._results.view(np.int32)
+        self.counts = np.zeros(len(Count), dtype=np.int64)
         self._blocks: dict[int, dict[str, np.ndarray]] = {}
         for n in range(1, N_FEET + 1):
             o = qp_block(n)
@@ -440,45 +438,31 @@ class ForceDistributionQP:
             lo, hi = self._bounds_for(n, params.fz_min, params.fz_max)
             b["lower"][:], b["upper"][:] = lo, hi
             self._bounds[(n, params.fz_min, params.fz_max)] = (b["lower"], b["upper"])
-        # per n: the work arrays of qp_terms (rs, A, H, g), C and the default bounds
-        self._work = {
-            n: tuple(b[k] for k in ("rs", "A", "H", "g")) for n, b in self._blocks.items()
-        }
-        self._C = {n: b["C"] for n, b in self._blocks.items()}
-        self._default_bounds = {
-            n: self._bounds[(n, params.fz_min, params.fz_max)] for n in self._blocks
-        }
-        self._damping = params.regularization + params.smoothing
+        self._sense = {n: np.zeros(5 * n, dtype=np.int32) for n in self._blocks}
         self.f_prev = np.zeros((N_FEET, 3))
-        self._params = np.array(
-            (self._damping, params.smoothing, FORCE_SCALE, params.mu, params.fz_min,
-             params.fz_max)
-        )  # fmt: skip
+        self.kernel_params = np.zeros(len(Qp))
+        """The settings array of :func:`qp_prepare` and :func:`qp_finish` (:data:`Qp`)."""
+        kp = self.kernel_params
+        kp[Qp.damping] = params.regularization + params.smoothing
+        kp[Qp.smoothing] = params.smoothing
+        kp[Qp.scale] = FORCE_SCALE
+        kp[Qp.mu], kp[Qp.fz_min], kp[Qp.fz_max] = params.mu, params.fz_min, params.fz_max
 
     @property
     def solves(self) -> int:
         """Solves so far (fallbacks and feet-less ticks included)."""
-        return int(self.ints[0])
+        return int(self.counts[Count.solves])
 
     @property
     def fallbacks(self) -> int:
         """Solves that fell back to :func:`fallback_forces`."""
-        return int(self.ints[1])
+        return int(self.counts[Count.fallbacks])
 
     @property
     def last_status(self) -> str:
         """How the last solve ended: "none" (no solve yet), "no stance", "solved",
         "fallback"."""
-        return STATUS_NAMES[int(self.ints[2])]
-
-    @property
-    def kernel_args(
-        self,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(S, f_prev, buf, ints, results, params): :func:`qp_step`'s arguments after
-        n but for the wrench, with the default weights S (the arrays are changed in
-        place, so the tuple stays valid)."""
-        return self._S, self.f_prev, self.buf, self.ints, self.results, self._params
+        return STATUS_NAMES[int(self.counts[Count.status])]
 
     def _bounds_for(self, n: int, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
         """The constraint bounds (lower, upper) (5 n,) for n feet, fz in [lo, hi] [N]
@@ -493,23 +477,46 @@ class ForceDistributionQP:
             bounds = self._bounds[(n, lo, hi)] = (l_, u_)
         return bounds
 
-    def _solver(self, n: int) -> Any:
-        qp = self._solvers.get(n)
-        if qp is None:
-            if self._c:
-                slot = _SLOT0 + _SLOT * (n - 1)
-                qp = daqp_c.Solver(self._results[n])
-                self.ints[slot : slot + 3] = (*qp.addresses, qp.result_address)
-            else:
-                qp = daqp_c.ModelSolver()
-            self._solvers[n] = qp
-            self._ready[n] = False
-        return qp
-
     def reset(self) -> None:
         """Forget the last solution (the counters too)."""
         self.f_prev[:] = 0.0
-        self.ints[0:3] = 0
+        self.counts[:] = 0
+
+    def solve_prepared(self, n: int, lo: float | None = None, hi: float | None = None) -> int:
+        """DAQP's solve of n >= 1 feet's problem that :func:`qp_prepare` wrote, fz in
+        [lo, hi] [N] (None: the parameters' bounds); the solution goes into the block's
+        x. Returns DAQP's exit flag (> 0: solved; a failed set-up's flag otherwise)."""
+        p = self.params
+        bounds = self._bounds_for(n, p.fz_min if lo is None else lo, p.fz_max if hi is None else hi)
+        l_, u_ = bounds
+        b = self._blocks[n]
+        model = self._models.get(n)
+        if model is None:
+            import daqp
+
+            model = self._models[n] = daqp.Model()
+            self._ready[n] = False
+        if not self._ready[n]:
+            flag = int(model.setup(b["H"], b["g"], b["C"], u_, l_, self._sense[n])[0])
+            if flag <= 0:  # bounds that admit no solution fail here
+                return flag
+            model.settings = {"iter_limit": p.max_iter}
+            self._ready[n] = True
+            self._set_bounds[n] = bounds
+        elif self._set_bounds.get(n) is bounds:
+            model.update(H=b["H"], f=b["g"])
+        else:
+            model.update(H=b["H"], f=b["g"], bupper=u_, blower=l_)
+            self._set_bounds[n] = bounds
+        x, _, flag, _ = model.solve()
+        b["x"][:] = x
+        return int(flag)
+
+    def finished(self, n: int, status: int) -> None:
+        """Note :func:`qp_finish`'s status: after a fallback n feet's model is set up
+        afresh."""
+        if status == FALLBACK:
+            self._ready[n] = False
 
     def solve(
         self,
@@ -528,7 +535,7 @@ class ForceDistributionQP:
             r: Foot positions (4, 3) [m] relative to the CoM, world axes.
             stance: (4,) bool, feet that may push.
             wrench: Desired body wrench [m; f] (6,) [N m, N] in world axes.
-            fz_min, fz_max: Override the normal force bounds for this solve.
+            fz_min, fz_max: Override the normal force bounds for this solve [N].
             weights: Override S (6,), moment rows then force rows.
             n_stance: How many of ``stance`` are True, where the caller knows it
                 (checked).
@@ -537,7 +544,7 @@ class ForceDistributionQP:
         mask = np.asarray(stance, dtype=np.bool_)
         r = np.ascontiguousarray(r, dtype=float)
         wrench = np.ascontiguousarray(wrench, dtype=float)
-        S = self._S if weights is None else np.ascontiguousarray(weights, dtype=float)
+        S = self.S if weights is None else np.ascontiguousarray(weights, dtype=float)
         # the compiled code reads these as given: wrong shapes are refused here
         for name, a, shape in (
             ("stance", mask, (N_FEET,)),
@@ -550,68 +557,14 @@ class ForceDistributionQP:
         n = int(np.count_nonzero(mask))
         if n_stance is not None and n_stance != n:
             raise ParameterError("n_stance", n_stance, f"the stance has {n} feet")
+        lo = p.fz_min if fz_min is None else fz_min
+        hi = p.fz_max if fz_max is None else fz_max
         out = np.empty((N_FEET, 3))
-        if n == 0 or (fz_min is None and fz_max is None):
-            code = qp_step(r, mask, n, S, wrench, self.f_prev, self.buf, self.ints,
-                           self.results, self._params, out)  # fmt: skip
-            if code != NEEDS_SETUP:
-                return out.copy()
-            lo, hi = p.fz_min, p.fz_max
-        else:
-            lo = p.fz_min if fz_min is None else fz_min
-            hi = p.fz_max if fz_max is None else fz_max
-        return self.solve_set_up(r, mask, n, S, wrench, lo, hi, out)
-
-    def solve_set_up(
-        self,
-        r: np.ndarray,
-        mask: np.ndarray,
-        n: int,
-        S: np.ndarray,
-        wrench: np.ndarray,
-        lo: float,
-        hi: float,
-        out: np.ndarray,
-    ) -> np.ndarray:
-        """The solve :func:`qp_step` leaves to Python: a workspace to set up, or normal
-        force bounds [lo, hi] [N] other than the defaults (n >= 1 feet of ``mask``);
-        the forces (4, 3) [N] in ``out`` and a copy of them."""
-        p, s = self.params, FORCE_SCALE
-        rs, A, H, g = self._work[n]
-        qp_terms(r, mask, S, wrench, self.f_prev, self._damping, p.smoothing, s, rs, A, H, g)
-        C = self._C[n]
-        bounds = self._bounds_for(n, lo, hi)
-        l_, u_ = bounds
-        qp = self._solver(n)
-        slot = _SLOT0 + _SLOT * (n - 1)
-        if self.ints[slot + 3] == -1:  # a compiled solve failed: set up afresh
-            self._ready[n] = False
-        ok = True
-        if not self._ready[n]:
-            sense = np.zeros(5 * n, dtype=np.int32)
-            ok = qp.setup(H, g, C, u_, l_, sense, self._blocks[n]["x"]) > 0
-            if ok:  # bounds that admit no solution fail here
-                qp.set_iter_limit(p.max_iter)
-                self._ready[n] = True
-                self._set_bounds[n] = bounds
-        elif self._set_bounds.get(n) is bounds:
-            qp.update()
-        else:
-            qp.update(u_, l_)
-            self._set_bounds[n] = bounds
-        if ok:
-            xs, flag = qp.solve()
-            ok = flag > 0 and accept_forces(xs, C, l_, u_, mask, s, out)
-        self.ints[0] += 1
-        if not ok:
-            self.ints[1] += 1
-            self.ints[2] = FALLBACK
-            fallback_forces_into(wrench[3:], mask, p.mu, lo, hi, out)
-            self._ready[n] = False  # set up afresh: the failed active set is not reused
-        else:
-            self.ints[2] = SOLVED
-        # compiled solves only where the workspace is set up with the default bounds
-        default = self._set_bounds.get(n) is self._default_bounds[n]
-        self.ints[slot + 3] = 1 if self._c and self._ready[n] and default else 0
-        self.f_prev[:] = out
-        return out.copy()
+        flag = 0
+        if n > 0:
+            qp_prepare(r, mask, n, S, wrench, self.f_prev, self.buf, self.kernel_params)
+            flag = self.solve_prepared(n, lo, hi)
+        status = qp_finish(flag, n, mask, wrench, self.buf, self.counts, self.kernel_params,
+                           lo, hi, self.f_prev, out)  # fmt: skip
+        self.finished(n, status)
+        return out

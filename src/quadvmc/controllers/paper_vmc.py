@@ -28,7 +28,6 @@ from typing import Any
 
 import numpy as np
 
-from quadvmc import jit
 from quadvmc.controllers.common import (
     FOOT_FRAMES,
     STATE_CHANNELS,
@@ -49,7 +48,7 @@ from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
 from quadvmc.interface import JointCommand, Observation, heading, split_readings
-from quadvmc.jit import bind_arguments, block_bool_2d, block_f64, block_f64_2d, kernel
+from quadvmc.jit import kernel
 from quadvmc.model.kinematics import LegKinematics, leg_pj
 from quadvmc.model.params import RobotParams
 
@@ -368,21 +367,6 @@ def paper_vmc_tick(
     return n
 
 
-@kernel
-def paper_vmc_tick_bound(
-    b: np.ndarray, q_prev: np.ndarray, readings: np.ndarray, t: float, cmd: np.ndarray
-) -> int:
-    """:func:`paper_vmc_tick` with its other arguments bound in one block ``b``
-    (:func:`~quadvmc.jit.bind_arguments` of g ... est_params, prev and misc): the same
-    call, for a fraction of numba's per-argument dispatch."""
-    return paper_vmc_tick(
-        block_f64(b, 0), block_f64_2d(b, 1), block_f64_2d(b, 2), block_bool_2d(b, 3),
-        block_f64_2d(b, 4), block_f64(b, 5), block_f64(b, 6), block_f64(b, 7),
-        block_f64(b, 8), block_f64(b, 9), q_prev, block_f64(b, 10), readings, t, cmd,
-        block_f64(b, 11),
-    )  # fmt: skip
-
-
 @dataclass(frozen=True)
 class PaperVmcParams:
     """Settings of ``paper-vmc`` (module docstring).
@@ -470,10 +454,6 @@ class PaperVmcController:
         self._est_state = est.state
         self._t_tick = math.nan  # the time of the last one-call tick (prev then (1, it))
         self._tick_args = (*self._consts, self.contacts.state, est.state, est.kernel_params)
-        # compiled, the tick takes them, prev and misc bound in one block
-        self._tick_block, self._tick_bound = bind_arguments(
-            (*self._tick_args, self._prev, self._misc)
-        )
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
@@ -505,10 +485,7 @@ class PaperVmcController:
         cmd = np.empty((3, 4, 3))
         readings = obs.readings
         q_from = obs.q if q_prev is None else q_prev
-        if jit.ENABLED:
-            n = paper_vmc_tick_bound(self._tick_block, q_from, readings, t, cmd)
-        else:
-            n = paper_vmc_tick(*self._tick_args, q_from, self._prev, readings, t, cmd, self._misc)
+        n = paper_vmc_tick(*self._tick_args, q_from, self._prev, readings, t, cmd, self._misc)
         if n < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
         q_des = cmd[0]

@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 
-from quadvmc import jit
 from quadvmc.controllers.common import (
     FOOT_FRAMES,
     SAG_LIMIT,
@@ -40,7 +39,7 @@ from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
 from quadvmc.interface import JointCommand, Observation, split_readings
-from quadvmc.jit import bind_arguments, block_bool_2d, block_f64, block_f64_2d, kernel
+from quadvmc.jit import kernel
 from quadvmc.model.params import RobotParams
 
 
@@ -122,19 +121,6 @@ def position_tick(
     stance_force_torques_into(legs, q, stance, f_x, 0.0, f_up, cmd[2])
 
 
-@kernel
-def position_tick_bound(
-    b: np.ndarray, q_prev: np.ndarray, readings: np.ndarray, t: float, cmd: np.ndarray
-) -> None:
-    """:func:`position_tick` with its other arguments bound in one block ``b``
-    (:func:`~quadvmc.jit.bind_arguments` of g ... params and prev): the same call, for
-    a fraction of numba's per-argument dispatch."""
-    position_tick(
-        block_f64(b, 0), block_f64_2d(b, 1), block_f64_2d(b, 2), block_bool_2d(b, 3),
-        block_f64_2d(b, 4), block_f64(b, 5), q_prev, block_f64(b, 6), readings, t, cmd,
-    )  # fmt: skip
-
-
 class PositionController:
     """Tracks the planned trot with the joint servos (default gains, the feedforward
     of :class:`PositionParams`)."""
@@ -172,8 +158,6 @@ class PositionController:
             self._tick_params,
         )  # fmt: skip
         self._prev = np.zeros(2)
-        # compiled, the tick takes the constants and prev bound in one block
-        self._tick_block, self._tick_bound = bind_arguments((*self._consts, self._prev))
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
@@ -189,10 +173,7 @@ class PositionController:
         prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
         q_from = obs.q if q_prev is None else q_prev
-        if jit.ENABLED:
-            position_tick_bound(self._tick_block, q_from, obs.readings, t, cmd)
-        else:
-            position_tick(*self._consts, q_from, prev, obs.readings, t, cmd)
+        position_tick(*self._consts, q_from, prev, obs.readings, t, cmd)
         q_des = cmd[0]
         trot.q_prev, trot.t_prev = q_des, t
         return JointCommand(q_des, cmd[1], cmd[2])
