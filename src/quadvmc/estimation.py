@@ -24,7 +24,7 @@ import numpy as np
 
 from quadvmc.errors import ParameterError
 from quadvmc.interface import BodyState, Observation, rpy_from_matrix
-from quadvmc.jit import kernel
+from quadvmc.jit import index_names, kernel
 from quadvmc.model.kinematics import LegKinematics, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
 
@@ -132,10 +132,16 @@ ESTIMATOR_STATE_SIZE = 11
 """Length of the estimator's state vector: p (3) [m], v (3) [m/s], accelerometer bias
 (3) [m/s^2], time of the last update [s], 1.0 once updated."""
 
-ESTIMATOR_PARAM_SIZE = 8
-"""Length of the estimator's kernel parameters: velocity time constant [s], gravity
-[m/s^2], rolling feet (1/0), foot radius [m], height observer on (1/0), its bandwidth
-[rad/s], bias estimate on (1/0), its time constant [s]."""
+EstParam = index_names(
+    "EstParam",
+    (
+        "velocity_time_constant", "gravity", "rolling_feet", "foot_radius",
+        "use_height_observer", "height_bandwidth", "use_bias", "bias_time_constant",
+    ),
+)  # fmt: skip
+"""The settings array of :func:`estimator_update`: the velocity filter's time constant
+[s], gravity [m/s^2], rolling feet (1/0), foot radius [m], the height observer on
+(1/0) and its bandwidth [rad/s], the bias estimate on (1/0) and its time constant [s]."""
 
 
 @kernel
@@ -160,7 +166,7 @@ def estimator_update(
 
     Args:
         state: (ESTIMATOR_STATE_SIZE,) state, updated.
-        params: (ESTIMATOR_PARAM_SIZE,) settings.
+        params: The settings (:data:`EstParam`).
         legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
         R: Body orientation R_ws (3, 3).
         gyro: Angular velocity (3,) in {s} [rad/s].
@@ -178,7 +184,7 @@ def estimator_update(
     dt = 0.0 if first else t - state[9]
     state[9] = t
     state[10] = 1.0
-    radius = params[3]
+    radius = params[EstParam.foot_radius]
     vx = vy = vz = 0.0
     z_sum = 0.0
     n = 0
@@ -198,7 +204,7 @@ def estimator_update(
         vx -= r00 * ux + r01 * uy + r02 * uz
         vy -= r10 * ux + r11 * uy + r12 * uz
         vz -= r20 * ux + r21 * uy + r22 * uz
-        if params[2] != 0.0:
+        if params[EstParam.rolling_feet] != 0.0:
             # ... or rather its contact point is: the centre moves with the
             # calf's angular velocity, omega_calf x (0, 0, r) in {w}
             t1 = q[i, 0]
@@ -215,7 +221,7 @@ def estimator_update(
     ax, ay, az = acc[0], acc[1], acc[2]
     aw0 = r00 * ax + r01 * ay + r02 * az
     aw1 = r10 * ax + r11 * ay + r12 * az
-    aw2 = r20 * ax + r21 * ay + r22 * az - params[1]
+    aw2 = r20 * ax + r21 * ay + r22 * az - params[EstParam.gravity]
     v0, v1, v2 = state[3], state[4], state[5]
     vz_prev = v2
     b0, b1, b2 = state[6], state[7], state[8]
@@ -224,20 +230,20 @@ def estimator_update(
     if n > 0:
         k = 1.0 / n
         if dt > 0:
-            alpha = min(1.0, dt / params[0])
+            alpha = min(1.0, dt / params[EstParam.velocity_time_constant])
             e0, e1, e2 = vx * k - p0, vy * k - p1, vz * k - p2
             v0, v1, v2 = p0 + alpha * e0, p1 + alpha * e1, p2 + alpha * e2
-            if params[6] != 0.0:
-                g = alpha / params[7]
+            if params[EstParam.use_bias] != 0.0:
+                g = alpha / params[EstParam.bias_time_constant]
                 state[6], state[7], state[8] = b0 - g * e0, b1 - g * e1, b2 - g * e2
         else:
             v0, v1, v2 = vx * k, vy * k, vz * k
     elif dt > 0:
         v0, v1, v2 = p0, p1, p2
     x, y, z = state[0], state[1], state[2]
-    if params[4] != 0.0 and not first:
+    if params[EstParam.use_height_observer] != 0.0 and not first:
         # height observer: z, vz from the accelerometer, corrected by kinematics
-        w = params[5]
+        w = params[EstParam.height_bandwidth]
         z_pred = z + vz_prev * dt + 0.5 * (aw2 - b2) * dt * dt
         vz_pred = vz_prev + (aw2 - b2) * dt
         if n > 0:
@@ -276,19 +282,15 @@ class LegOdometryEstimator:
         self.kernel_legs = np.array([leg.kernel_params for leg in self.legs])
         pp = self.params
         hb, tb = pp.height_bandwidth, pp.bias_time_constant
-        self.kernel_params = np.array(
-            (
-                pp.velocity_time_constant,
-                pp.gravity,
-                1.0 if pp.rolling_feet else 0.0,
-                robot.foot_radius,
-                0.0 if hb is None else 1.0,
-                0.0 if hb is None else hb,
-                0.0 if tb is None else 1.0,
-                1.0 if tb is None else tb,
-            ),
-            dtype=float,
-        )
+        kp = self.kernel_params = np.zeros(len(EstParam))
+        kp[EstParam.velocity_time_constant] = pp.velocity_time_constant
+        kp[EstParam.gravity] = pp.gravity
+        kp[EstParam.rolling_feet] = 1.0 if pp.rolling_feet else 0.0
+        kp[EstParam.foot_radius] = robot.foot_radius
+        kp[EstParam.use_height_observer] = 0.0 if hb is None else 1.0
+        kp[EstParam.height_bandwidth] = 0.0 if hb is None else hb
+        kp[EstParam.use_bias] = 0.0 if tb is None else 1.0
+        kp[EstParam.bias_time_constant] = 1.0 if tb is None else tb
         self.state = np.zeros(ESTIMATOR_STATE_SIZE)
         if p0 is not None:
             self.state[:3] = [float(v) for v in p0]

@@ -58,7 +58,7 @@ from quadvmc.errors import ParameterError, check_nonnegative, check_positive
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift, trot_body, trot_half
 from quadvmc.interface import JointCommand, Observation, heading, matrix_rpy, split_readings
-from quadvmc.jit import kernel
+from quadvmc.jit import index_names, kernel
 from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
 
@@ -128,6 +128,29 @@ GAIN_FIELDS: tuple[str, ...] = (
     "max_attitude_error",
 )
 """The gains :func:`body_wrench` takes, in its order (the rest are used outside it)."""
+
+Gain = index_names("Gain", GAIN_FIELDS)
+"""Positions of :data:`GAIN_FIELDS` in the gains array of :func:`body_wrench`."""
+
+Setpoint = index_names(
+    "Setpoint", ("v_cmd", "x_cmd", "z_des", "g", "mass", "path_gain", "max_path_speed")
+)
+"""The set-point array of :func:`body_wrench`: commanded speed [m/s] and forward
+position [m], desired height [m], gravity [m/s^2], mass [kg], path gain [1/s], its
+largest lateral speed [m/s]."""
+
+Placement = index_names(
+    "Placement",
+    (
+        "T_st", "k", "clip_x", "clip_y", "use_feedback", "foot_radius", "touchdown_depth",
+        "use_position", "lateral_position_gain", "lateral_position_clip",
+        "lateral_speed_gain_change", "lateral_speed_change_clip",
+    ),
+)  # fmt: skip
+"""The foot placement array of :func:`foot_offsets`: stance time [s], gain k [s], the
+fore-aft and lateral clips [m], the velocity feedback on (1/0), foot radius [m],
+touchdown depth [m], the position placement on (1/0), its gain [m/m] and clip [m],
+the lateral speed gain's change [s] and its clip [m]."""
 
 
 ABLATION_SWITCHES: tuple[str, ...] = (
@@ -324,9 +347,8 @@ def body_wrench(
         R: Body orientation (3, 3); p, v: CoM position [m] and velocity [m/s] (3,);
             omega: angular velocity (3,) [rad/s] in {s}; roll, pitch [rad].
         fk: Per leg (4, 12) the foot position in {s} and its Jacobian (:func:`leg_pj`).
-        G: The gains, :data:`GAIN_FIELDS` in order.
-        setpoint: (v_cmd [m/s], x_cmd [m], z_des [m], g [m/s^2], mass [kg],
-            path_gain [1/s], max_path_speed [m/s]).
+        G: The gains (:data:`Gain`).
+        setpoint: The set-points (:data:`Setpoint`).
         inertia: Diagonal body inertia (3,) [kg m^2].
         lateral_share: Share of the lateral terms (1 on three or four feet).
         use_drift_correction, use_attitude: The switches of :class:`BalanceParams`.
@@ -345,15 +367,21 @@ def body_wrench(
     px, py, pz = p[0], p[1], p[2]
     vx, vy, vz = v[0], v[1], v[2]
     v_fwd, v_lat = cy * vx + sy * vy, -sy * vx + cy * vy
-    v_cmd, x_cmd, z_des, g, m = setpoint[0], setpoint[1], setpoint[2], setpoint[3], setpoint[4]
-    path_gain, max_path_speed = setpoint[5], setpoint[6]
+    v_cmd, x_cmd, z_des = (
+        setpoint[Setpoint.v_cmd],
+        setpoint[Setpoint.x_cmd],
+        setpoint[Setpoint.z_des],
+    )
+    g, m = setpoint[Setpoint.g], setpoint[Setpoint.mass]
+    path_gain, max_path_speed = setpoint[Setpoint.path_gain], setpoint[Setpoint.max_path_speed]
     y_lat = -sy * px + cy * py  # the path is the x axis of {w}
     v_lat_cmd = 0.0
     if use_drift_correction:
         v_lat_cmd = max(-max_path_speed, min(max_path_speed, -path_gain * y_lat))
-    (kd_x, kp_x, max_x, kp_y, kd_y, max_y, kp_z, kd_z, kp_rp, kd_rp, kp_yaw, kd_yaw, lim) = (
-        G[0], G[1], G[2], G[3], G[4], G[5], G[6], G[7], G[8], G[9], G[10], G[11], G[12]
-    )  # fmt: skip
+    kd_x, kp_x, max_x = G[Gain.kd_x], G[Gain.kp_x], G[Gain.max_x_error]
+    kp_y, kd_y, max_y = G[Gain.kp_y], G[Gain.kd_y], G[Gain.max_y_error]
+    kp_z, kd_z, kp_rp, kd_rp = G[Gain.kp_z], G[Gain.kd_z], G[Gain.kp_rp], G[Gain.kd_rp]
+    kp_yaw, kd_yaw, lim = G[Gain.kp_yaw], G[Gain.kd_yaw], G[Gain.max_attitude_error]
     x_fwd = cy * px + sy * py
     e_x = max(-max_x, min(max_x, x_cmd - x_fwd))
     a_x = kd_x * (v_cmd - v_fwd) + kp_x * e_x
@@ -730,7 +758,7 @@ def balance_tick(
     dt = t - prev[1] if prev[0] != 0.0 else 0.0
     v_cmd = trot_body(g, table, t)[3]
     prev[2] += v_cmd * dt
-    setpoint[0], setpoint[1] = v_cmd, prev[2]
+    setpoint[Setpoint.v_cmd], setpoint[Setpoint.x_cmd] = v_cmd, prev[2]
     n_loaded = 0
     for i in range(4):
         n_loaded += 1 if loaded[i] else 0
@@ -749,7 +777,7 @@ def foot_offsets(
 ) -> tuple[float, float]:
     """Step 4's foot placement: the touchdown's (fore-aft, lateral) offset [m] from
     the hip, heading frame: v_cmd T_st / 2 + k (v - v_cmd), each feedback term
-    clipped; with the position placement (``placement[7]`` 1) the lateral one adds
+    clipped; with the position placement (``use_position`` 1) the lateral one adds
     ``lateral_speed_gain_change`` times v_y (up to its clip, then fading back to 0 at
     twice the clip) and ``lateral_position_gain`` times the lateral error y
     (saturated), then is clipped again.
@@ -760,20 +788,20 @@ def foot_offsets(
         speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s].
     """
     v_cmd, v_fwd, v_lat, v_lat_cmd = speeds[0], speeds[1], speeds[2], speeds[3]
-    T_st, k = placement[0], placement[1]
+    T_st, k = placement[Placement.T_st], placement[Placement.k]
     off_x, off_y = v_cmd * T_st / 2.0, v_lat_cmd * T_st / 2.0
-    if placement[4] != 0.0:
-        cx, cyl = placement[2], placement[3]
+    if placement[Placement.use_feedback] != 0.0:
+        cx, cyl = placement[Placement.clip_x], placement[Placement.clip_y]
         off_x += max(-cx, min(cx, k * (v_fwd - v_cmd)))
         off_y += max(-cyl, min(cyl, k * (v_lat - v_lat_cmd)))
-        if placement[7] != 0.0:
+        if placement[Placement.use_position] != 0.0:
             y_lat = -math.sin(yaw) * p[0] + math.cos(yaw) * p[1]  # as in body_wrench
-            lim = placement[9]
-            dy = max(-lim, min(lim, placement[8] * y_lat))
+            lim = placement[Placement.lateral_position_clip]
+            dy = max(-lim, min(lim, placement[Placement.lateral_position_gain] * y_lat))
             # the softer speed capture for the trot's own sway only: up to lim_v it
             # is the gain's, then it fades back to 0 at 2 lim_v (a push: k's capture)
-            lim_v = placement[11]
-            dv = placement[10] * v_lat
+            lim_v = placement[Placement.lateral_speed_change_clip]
+            dv = placement[Placement.lateral_speed_gain_change] * v_lat
             if abs(dv) > lim_v:
                 dv = math.copysign(max(0.0, 2.0 * lim_v - abs(dv)), dv)
             off_y = max(-cyl, min(cyl, off_y + dy + dv))
@@ -796,17 +824,14 @@ def balance_commands(
 
     Args:
         speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s].
-        placement: (T_st [s], k [s], clip fore-aft [m], clip lateral [m], use the
-            velocity feedback 1/0, foot radius [m], touchdown depth [m], use the
-            position placement 1/0, its gain [m/m], its clip [m], the lateral
-            speed gain's change [s], its clip [m]) (:func:`foot_offsets`).
+        placement: The foot placement settings (:data:`Placement`).
         The rest: as :func:`leg_commands`.
 
     Returns:
         The number of targets that were out of reach as asked.
     """
     off_x, off_y = foot_offsets(placement, p, yaw, speeds)
-    drop = placement[5] - p[2] - placement[6]
+    drop = placement[Placement.foot_radius] - p[2] - placement[Placement.touchdown_depth]
     return leg_commands(
         P, fk, R, p, stance, loaded, f, anchor, has_anchor, t, t_event, swing_time, lift,
         (off_x, off_y), yaw, drop, reach_down, lift_height, shrink, q_prev, dt, gains,
@@ -947,11 +972,13 @@ class BalanceController:
         self.foot_radius = robot.foot_radius
         # the kernels' inputs and work arrays, made once
         self._P = np.array([leg.kernel_params for leg in self.legs])
-        self._G = np.array([getattr(params.gains, f) for f in GAIN_FIELDS], dtype=float)
+        self._G = np.array([getattr(params.gains, g.name) for g in Gain], dtype=float)
         self._inertia = np.array(self.inertia, dtype=float)
-        self._setpoint = np.array(
-            (0.0, 0.0, self.z_des, self.g, self.mass, params.path_gain, params.max_path_speed)
-        )
+        self._setpoint = np.zeros(len(Setpoint))
+        sp = self._setpoint
+        sp[Setpoint.z_des], sp[Setpoint.g], sp[Setpoint.mass] = self.z_des, self.g, self.mass
+        sp[Setpoint.path_gain] = params.path_gain
+        sp[Setpoint.max_path_speed] = params.max_path_speed
         self._shrink = np.array(REACH_SHRINK)
         self._fk = np.zeros((4, 12))
         self._r_w = np.zeros((4, 3))
@@ -985,15 +1012,17 @@ class BalanceController:
             if params.use_compliant_stance
             else (kp_sw, kd_sw, kp_sw, kd_sw)
         )
-        self._placement = np.array(
-            (
-                self.T_st, self.k_place, *params.placement_clip,
-                1.0 if params.use_foot_placement else 0.0, self.foot_radius,
-                params.touchdown_depth, 1.0 if params.use_position_placement else 0.0,
-                params.lateral_position_gain, params.lateral_position_clip,
-                params.lateral_speed_gain_change, params.lateral_speed_change_clip,
-            )
-        )  # fmt: skip
+        pl = self._placement = np.zeros(len(Placement))
+        pl[Placement.T_st], pl[Placement.k] = self.T_st, self.k_place
+        pl[Placement.clip_x], pl[Placement.clip_y] = params.placement_clip
+        pl[Placement.use_feedback] = 1.0 if params.use_foot_placement else 0.0
+        pl[Placement.foot_radius] = self.foot_radius
+        pl[Placement.touchdown_depth] = params.touchdown_depth
+        pl[Placement.use_position] = 1.0 if params.use_position_placement else 0.0
+        pl[Placement.lateral_position_gain] = params.lateral_position_gain
+        pl[Placement.lateral_position_clip] = params.lateral_position_clip
+        pl[Placement.lateral_speed_gain_change] = params.lateral_speed_gain_change
+        pl[Placement.lateral_speed_change_clip] = params.lateral_speed_change_clip
         self._reset_legs()
         self.last_wrench = np.zeros(6)
         self.last_fallback = 0.0
@@ -1072,7 +1101,7 @@ class BalanceController:
         use_qp = self.params.use_qp
         flag = self.qp.solve_prepared(n_loaded) if use_qp and n_loaded > 0 else 0
         sp = self._speeds
-        sp[0], sp[1], sp[2], sp[3] = self._setpoint[0], v_fwd, v_lat, v_lat_cmd
+        sp[0], sp[1], sp[2], sp[3] = self._setpoint[Setpoint.v_cmd], v_fwd, v_lat, v_lat_cmd
         cmd = np.empty((5, 4, 3))
         q_prev = obs.q if self.q_prev is None else self.q_prev
         code, unreachable = balance_after_qp(
@@ -1146,7 +1175,7 @@ class BalanceController:
         v_cmd = self.gait.commanded_speed(t)
         prev[2] += v_cmd * dt
         sp = self._setpoint
-        sp[0], sp[1] = v_cmd, prev[2]
+        sp[Setpoint.v_cmd], sp[Setpoint.x_cmd] = v_cmd, prev[2]
         n_loaded = int(np.count_nonzero(loaded_a))
         roll, pitch, _ = state.rpy
         yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(

@@ -48,7 +48,7 @@ from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
 from quadvmc.interface import JointCommand, Observation, heading, split_readings
-from quadvmc.jit import kernel
+from quadvmc.jit import index_names, kernel
 from quadvmc.model.kinematics import LegKinematics, leg_pj
 from quadvmc.model.params import RobotParams
 
@@ -126,6 +126,10 @@ class VmcGains:
         )
 
 
+VmcGain = index_names("VmcGain", ("kd_x", "kd_y", "kp_z", "kd_z", "max_force"))
+"""The gains array of :func:`vmc_wrench` (:class:`VmcGains`' fields of those names)."""
+
+
 @kernel
 def vmc_wrench(
     gains: np.ndarray, vx: float, vy: float, vz: float, z: float, vdx: float, vdy: float,
@@ -138,11 +142,11 @@ def vmc_wrench(
     against their desired values; each force component saturated at +-max_force;
     m = r x f with r = (0, 0, z - z_des).
     """
-    lim = gains[4]
-    fx = -gains[0] * (vx - vdx)
-    fy = -gains[1] * (vy - vdy)
+    lim = gains[VmcGain.max_force]
+    fx = -gains[VmcGain.kd_x] * (vx - vdx)
+    fy = -gains[VmcGain.kd_y] * (vy - vdy)
     dz = z - z_des
-    fz = -gains[2] * dz - gains[3] * (vz - vdz)
+    fz = -gains[VmcGain.kp_z] * dz - gains[VmcGain.kd_z] * (vz - vdz)
     fx = lim if fx > lim else (-lim if fx < -lim else fx)
     fy = lim if fy > lim else (-lim if fy < -lim else fy)
     fz = lim if fz > lim else (-lim if fz < -lim else fz)
@@ -175,7 +179,7 @@ class VirtualSpringDamper:
     def __init__(self, gains: VmcGains) -> None:
         self.gains = gains
         g = gains
-        self.kernel_gains = np.array((g.kd_x, g.kd_y, g.kp_z, g.kd_z, g.max_force), dtype=float)
+        self.kernel_gains = np.array([getattr(g, k.name) for k in VmcGain], dtype=float)
 
     def wrench(self, v: np.ndarray, z: float, v_des: np.ndarray, z_des: float) -> np.ndarray:
         """Control wrench F_control = [m; f] (6,) on the body, in the world frame (eq. 40).
@@ -280,10 +284,17 @@ def vmc_leg_torques_into(
         out[i, 2] = c - m_w2
 
 
-TICK_PARAM_SIZE = 10
-"""Length of :func:`paper_vmc_tick`'s settings: contact on/off force [N], late swing,
-trusted stance window (low, high), cycle time [s], desired height [m], force feet
-"planned" (1/0), desired speed "planned" (1/0), foot radius (unused, 0)."""
+VmcTick = index_names(
+    "VmcTick",
+    (
+        "on_force", "off_force", "late_swing", "trusted_lo", "trusted_hi", "cycle_time",
+        "z_des", "force_feet_planned", "desired_speed_planned", "acceleration_mass",
+    ),
+)  # fmt: skip
+"""The settings array of :func:`paper_vmc_tick`: contact on/off force [N], the late
+swing share [-], the trusted stance window (low, high) [-], cycle time [s], desired
+height [m], force feet "planned" (1/0), desired speed "planned" (1/0), the accelerated
+mass s m [kg] of the acceleration feedforward."""
 
 
 @kernel
@@ -301,7 +312,7 @@ def paper_vmc_tick(
         g, table, hips: The gait's kernel parameters (:class:`TrotGait`).
         masks: (2, 4) bool planned stance in even / odd half cycles.
         legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
-        params: (TICK_PARAM_SIZE,) settings (the last: the accelerated mass s m [kg] of
+        params: The settings (:data:`VmcTick`; the last: the accelerated mass s m [kg] of
             ``acceleration_feedforward``, 0 for none).
         gains: The virtual spring-damper's gains (:func:`vmc_wrench`).
         contact: (4,) contact state, updated (:func:`contact_update_into`).
@@ -327,13 +338,15 @@ def paper_vmc_tick(
         planned[:] = masks[k % 2]
     # the feet that carry the wrench
     stance = planned.copy()
-    if params[7] == 0.0:
-        contact_update_into(contact, foot_force, params[0], params[1])
+    if params[VmcTick.force_feet_planned] == 0.0:
+        on, off = params[VmcTick.on_force], params[VmcTick.off_force]
+        contact_update_into(contact, foot_force, on, off)
         for i in range(4):
-            late = k >= 0 and not planned[i] and u / T >= params[2]
+            late = k >= 0 and not planned[i] and u / T >= params[VmcTick.late_swing]
             stance[i] = contact[i] != 0.0 and (planned[i] or late)
     # the planned stance feet trusted to be still (PlannedTrot.trusted_stance)
-    trusted = trot_trusted(g, t, params[3], params[4], params[5])
+    lo, hi = params[VmcTick.trusted_lo], params[VmcTick.trusted_hi]
+    trusted = trot_trusted(g, t, lo, hi, params[VmcTick.cycle_time])
     still = np.empty(4, dtype=np.bool_)
     for i in range(4):
         still[i] = trusted and planned[i] and stance[i]
@@ -349,17 +362,18 @@ def paper_vmc_tick(
     cy, sy = math.cos(yaw), math.sin(yaw)
     vx, vy, vz = est_state[3], est_state[4], est_state[5]
     body = trot_body(g, table, t)
-    v_x_des = body[1] if params[8] != 0.0 else body[3]
+    v_x_des = body[1] if params[VmcTick.desired_speed_planned] != 0.0 else body[3]
     m0, m1, m2, f0, f1, f2 = vmc_wrench(
         gains, cy * vx + sy * vy, -sy * vx + cy * vy, vz, est_state[2], v_x_des, 0.0, 0.0,
-        params[6],
+        params[VmcTick.z_des],
     )  # fmt: skip
     F = misc[0:6]
     F[0], F[1], F[2] = cy * m0 - sy * m1, sy * m0 + cy * m1, m2
     F[3], F[4], F[5] = cy * f0 - sy * f1, sy * f0 + cy * f1, f2
     vmc_leg_torques_into(F, R, legs, q, stance, cmd[2])
-    if params[9] != 0.0:  # none's acceleration feedforward on the planned stance legs
-        add_acceleration_feedforward(legs, q, planned, params[9] * body[2], cmd[2])
+    s_m = params[VmcTick.acceleration_mass]
+    if s_m != 0.0:  # none's acceleration feedforward on the planned stance legs
+        add_acceleration_feedforward(legs, q, planned, s_m * body[2], cmd[2])
     n = 0
     for i in range(4):
         n += 1 if stance[i] else 0
@@ -428,15 +442,14 @@ class PaperVmcController:
         self.fused = cfg.state_source == "estimator" and params.foot_frame == "planned"
         lo, hi = self._window
         c = params.contact
-        self._tick_params = np.array(
-            (
-                c.on_force, c.off_force, LATE_SWING, lo, hi, gait.cycle_time, self.z_des,
-                1.0 if params.force_feet == "planned" else 0.0,
-                1.0 if params.desired_speed == "planned" else 0.0,
-                params.acceleration_feedforward * robot.total_mass,
-            ),
-            dtype=float,
-        )  # fmt: skip
+        tp = self._tick_params = np.zeros(len(VmcTick))
+        tp[VmcTick.on_force], tp[VmcTick.off_force] = c.on_force, c.off_force
+        tp[VmcTick.late_swing] = LATE_SWING
+        tp[VmcTick.trusted_lo], tp[VmcTick.trusted_hi] = lo, hi
+        tp[VmcTick.cycle_time], tp[VmcTick.z_des] = gait.cycle_time, self.z_des
+        tp[VmcTick.force_feet_planned] = 1.0 if params.force_feet == "planned" else 0.0
+        tp[VmcTick.desired_speed_planned] = 1.0 if params.desired_speed == "planned" else 0.0
+        tp[VmcTick.acceleration_mass] = params.acceleration_feedforward * robot.total_mass
         self._masks = np.array(self.gait.stance_masks)
         g = self.gait
         self._consts = (
@@ -526,7 +539,7 @@ class PaperVmcController:
         self.last_wrench = F
         tau = np.empty((4, 3))
         vmc_leg_torques_into(F, R, self.trot.kernel_legs, obs.q, stance, tau)
-        s_m = self._tick_params[9]
+        s_m = self._tick_params[VmcTick.acceleration_mass]
         if s_m != 0.0:  # none's acceleration feedforward
             add_acceleration_feedforward(
                 self.trot.kernel_legs, obs.q, planned, s_m * self.gait.body_acceleration(t), tau

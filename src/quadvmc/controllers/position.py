@@ -39,7 +39,7 @@ from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
 from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
 from quadvmc.interface import JointCommand, Observation, split_readings
-from quadvmc.jit import kernel
+from quadvmc.jit import index_names, kernel
 from quadvmc.model.params import RobotParams
 
 
@@ -73,6 +73,15 @@ class PositionParams:
             raise ParameterError("foot_frame", self.foot_frame, f"expected one of {FOOT_FRAMES}")
 
 
+PositionTick = index_names(
+    "PositionTick",
+    ("weight", "weight_feedforward", "swing_to_ground", "sag_limit", "acceleration_mass"),
+)
+"""The settings array of :func:`position_tick`: weight [N], the weight feedforward on
+(1/0), swing to ground on (1/0), the sag limit [m], the accelerated mass s m [kg] of
+the acceleration feedforward (0: none)."""
+
+
 @kernel
 def position_tick(
     g: np.ndarray, table: np.ndarray, hips: np.ndarray, masks: np.ndarray, legs: np.ndarray,
@@ -86,8 +95,7 @@ def position_tick(
         g, table, hips: The gait's kernel parameters (:class:`TrotGait`).
         masks: (2, 4) bool planned stance in even / odd half cycles.
         legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
-        params: (weight [N], weight feedforward 1/0, swing to ground 1/0, sag limit [m],
-            accelerated mass s m [kg] of the acceleration feedforward, 0 for none).
+        params: The settings (:data:`PositionTick`).
         q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
         prev: (has previous set-points 1/0, their time [s]).
         readings: The observation's readings (:attr:`Observation.readings`): the
@@ -103,12 +111,14 @@ def position_tick(
     feet = np.empty((3, 4, 3))
     trot_targets(g, table, hips, t, feet)
     p_h = feet[0]
-    if params[2] != 0.0:
-        swing_to_ground_into(p_h, stance, legs, q, params[3])
+    if params[PositionTick.swing_to_ground] != 0.0:
+        swing_to_ground_into(p_h, stance, legs, q, params[PositionTick.sag_limit])
     q_des = cmd[0]
     legs_ik_or_hold(legs, p_h, q_prev, q_des)
     set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
-    if params[1] == 0.0 and params[4] == 0.0:
+    weight_ff = params[PositionTick.weight_feedforward] != 0.0
+    s_m = params[PositionTick.acceleration_mass]
+    if not weight_ff and s_m == 0.0:
         cmd[2, :, :] = 0.0
         return
     n = 0
@@ -116,8 +126,8 @@ def position_tick(
         n += 1 if stance[i] else 0
     # the ground pushes each stance foot up with its share of the weight and forward
     # with its share of the planned body acceleration's force
-    f_up = params[0] / n if params[1] != 0.0 else 0.0
-    f_x = params[4] * trot_body(g, table, t)[2] / n if params[4] != 0.0 else 0.0
+    f_up = params[PositionTick.weight] / n if weight_ff else 0.0
+    f_x = s_m * trot_body(g, table, t)[2] / n if s_m != 0.0 else 0.0
     stance_force_torques_into(legs, q, stance, f_x, 0.0, f_up, cmd[2])
 
 
@@ -141,16 +151,12 @@ class PositionController:
         self._zero = np.zeros((4, 3))
         # the one-call tick (position_tick) covers the planned foot frame
         self.fused = params.foot_frame == "planned"
-        self._tick_params = np.array(
-            (
-                self.weight,
-                1.0 if params.weight_feedforward else 0.0,
-                1.0 if params.swing_to_ground else 0.0,
-                SAG_LIMIT,
-                self._acc_mass,
-            ),
-            dtype=float,
-        )
+        tp = self._tick_params = np.zeros(len(PositionTick))
+        tp[PositionTick.weight] = self.weight
+        tp[PositionTick.weight_feedforward] = 1.0 if params.weight_feedforward else 0.0
+        tp[PositionTick.swing_to_ground] = 1.0 if params.swing_to_ground else 0.0
+        tp[PositionTick.sag_limit] = SAG_LIMIT
+        tp[PositionTick.acceleration_mass] = self._acc_mass
         self._masks = np.array(self.gait.stance_masks)
         g = self.gait
         self._consts = (
