@@ -1074,9 +1074,9 @@ class BalanceController:
             p.gains.two_foot_lateral_scale, p.use_drift_correction, p.use_attitude, self._r_w,
             self._wrench, p.use_qp, qp.S, self._S_many, qp.f_prev, qp.buf, qp.kernel_params,
         )  # fmt: skip
-        self._qp_args = (p.use_qp, qp.buf, qp.counts, qp.kernel_params, qp.f_prev)
-        self._commands_args = (
-            self._P, self._fk, self._R, est.state, self._stance, self._loaded,
+        self._after_args = (
+            p.use_qp, qp.buf, qp.counts, qp.kernel_params, qp.f_prev, self._P, self._fk,
+            self._R, est.state, self._stance, self._loaded,
             self._anchor, self._has_anchor, self.t_event, self.swing_time, self._lift,
             self._speeds, self._placement, self._reach_down, self.H, self._shrink, self._gains,
             self._wrench, self._f,
@@ -1105,7 +1105,7 @@ class BalanceController:
         cmd = np.empty((5, 4, 3))
         q_prev = obs.q if self.q_prev is None else self.q_prev
         code, unreachable = balance_after_qp(
-            flag, n_loaded, *self._qp_args, *self._commands_args, t, yaw, q_prev, dt, cmd
+            flag, n_loaded, *self._after_args, t, yaw, q_prev, dt, cmd
         )
         if use_qp:
             self.qp.finished(n_loaded, code)
