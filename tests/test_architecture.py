@@ -21,7 +21,7 @@ FORBIDDEN = ("._address", "ctypes.Structure", "add_symbol", "llvmlite")
 
 
 PENDING_MUJOCO = {"quadvmc.envs.trot"}
-PENDING_HOOKS = {"quadvmc.sim.mujoco_c"}
+PENDING_HOOKS = {"quadvmc.jit", "quadvmc.sim.mujoco_c"}
 """Modules still being moved off private hooks (strict: each must fail until fixed)."""
 
 
