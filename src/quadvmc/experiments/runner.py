@@ -25,8 +25,9 @@ from quadvmc.model.quadruped import Quadruped
 from quadvmc.outputs.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
 from quadvmc.outputs.metrics import compute_metrics
 from quadvmc.outputs.rundir import RunDir, SignalStop, open_run_dir
+from quadvmc.sim.base import Simulator
 from quadvmc.sim.disturbance import Disturbance, Push
-from quadvmc.sim.env import MujocoSim
+from quadvmc.sim.env import LOG_STATE_LAYOUT, MujocoSim
 
 __all__ = [
     "BODY_FORCE_CHANNELS",
@@ -87,9 +88,9 @@ class Episode:
     """What :func:`run` builds before its loop (:func:`set_up_episode`): the
     simulator and controller reset to the start pose, the plan, the disturbances
     (reset; ``push`` the configuration's, first among them), the log's columns and
-    the loop's counts."""
+    the loop's counts; ``obs``: the simulator's observation of the start pose."""
 
-    sim: MujocoSim
+    sim: Simulator
     ctrl: Controller
     plan: TrotGait
     z0: float
@@ -99,6 +100,7 @@ class Episode:
     n_sub: int
     n_ticks: int
     log_every: int
+    obs: Observation
 
 
 def set_up_episode(config: ExperimentConfig, extra: tuple[Disturbance, ...] = ()) -> Episode:
@@ -106,11 +108,11 @@ def set_up_episode(config: ExperimentConfig, extra: tuple[Disturbance, ...] = ()
     configuration first, then ``extra``); shared by :func:`run` and the speed
     benchmark, which times the same loop."""
     robot, gait, sim_p = config.robot, config.gait, config.sim
-    sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, seed=config.seed)
+    sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, config.seed, sim_p.control_period)
     ctrl = make_controller(None, robot, gait, config.controller)
     plan = TrotGait(gait, robot)
     q0, z0 = start_pose(config)
-    sim.reset(q0, z0)
+    obs = sim.reset(q0, z0)
     push = config_push(config)
     disturbances = ((push,) if push is not None else ()) + extra
     for dist in disturbances:
@@ -124,9 +126,10 @@ def set_up_episode(config: ExperimentConfig, extra: tuple[Disturbance, ...] = ()
         disturbances,
         push,
         log_columns(ctrl.log_channels),
-        int(round(sim_p.control_period / sim.timestep)),
+        sim.steps_per_tick,
         int(round(sim_p.duration / sim_p.control_period)),
         int(round(sim_p.log_period / sim_p.control_period)),
+        obs,
     )
 
 
@@ -230,12 +233,12 @@ def _run_body(
     t_wall = time.perf_counter()
     gait, sim_p = config.gait, config.sim
     ep = set_up_episode(config, extra)
-    sim, ctrl, plan, z0, disturbances = ep.sim, ep.ctrl, ep.plan, ep.z0, ep.disturbances
-    push = ep.push
-    columns, n_sub, n_ticks, log_every = ep.columns, ep.n_sub, ep.n_ticks, ep.log_every
+    sim: Simulator = ep.sim
+    ctrl, plan, z0, disturbances, push = ep.ctrl, ep.plan, ep.z0, ep.disturbances, ep.push
+    columns, n_ticks, log_every = ep.columns, ep.n_ticks, ep.log_every
     ncol = len(columns)
-    # [reliability] rows grow as the run goes (nothing allocated from the duration);
-    # the log streams to disk
+    # rows grow as the run goes (nothing allocated from the duration); the log streams
+    # to disk
     log_rows = RowBuffer(ncol)
     series_rows = RowBuffer(7)  # t, x, y, z, roll, pitch, yaw (the plan from t afterwards)
     writer = CsvLogWriter(rd.file("log.csv"), columns) if rd is not None else None
@@ -245,30 +248,22 @@ def _run_body(
     fall_tilt = math.radians(sim_p.fall_tilt_deg)
     fell, fall_time, fall_reason = False, None, None
     next_report = 1.0
-    t_first = t_loop_end = None  # [speed] wall clock after the first tick and at the end
+    t_first = t_loop_end = None  # wall clock after the first tick and at the end
     t_status = -math.inf  # wall clock of the last "running" status
-    # [speed] the loop's per-tick lookups, bound once
-    observe, step_ctrl, apply, step = sim.observe, ctrl.step, sim.apply, sim.step
-    advance = sim.advance
+    # the loop's per-tick lookups, bound once
+    step_ctrl, step = ctrl.step, sim.step
     ground_height, flat = sim.ground_height, sim.flat_ground
     series = series_rows.append
     fall_height = sim_p.fall_height
+    obs = ep.obs
     try:
-        # without disturbances the observation comes with the step before it (one
-        # compiled call for the command, the step, its check and the observation)
-        obs: Observation | None = observe() if not disturbances else None
         for k in range(n_ticks + 1):
-            if disturbances:
-                t = sim.time
-                for dist in disturbances:
-                    dist.apply(sim, t)
-                obs = observe()
-                for dist in disturbances:
-                    obs = dist.observe(obs)
-            else:
-                assert obs is not None
-                t = obs.t
-            if t >= next_flush:  # [reliability] the log on disk at most 1 s behind
+            t = obs.t
+            for dist in disturbances:
+                dist.apply(sim, t)
+            for dist in disturbances:
+                obs = dist.observe(obs)
+            if t >= next_flush:  # the log on disk at most 1 s behind
                 if writer is not None and rd is not None:
                     writer.flush()
                     # the progress, at most every STATUS_PERIOD_S of wall time (a
@@ -301,16 +296,12 @@ def _run_body(
                     f"{math.degrees(pitch):.1f} deg beyond {sim_p.fall_tilt_deg} deg"
                 )
                 break
-            if stop.signum is not None:  # [reliability] SIGINT / SIGTERM: stop cleanly
+            if stop.signum is not None:  # SIGINT / SIGTERM: stop cleanly
                 interrupted = True
                 break
             if k == n_ticks:
                 break
-            if disturbances:
-                apply(cmd)
-                step(n_sub)
-            else:
-                obs = advance(cmd, n_sub)
+            obs = step(cmd)
             if k == 0:
                 t_first = time.perf_counter()
             if progress is not None and t >= next_report:
@@ -340,7 +331,7 @@ def _run_body(
         }
         if writer is not None:
             writer.close()
-    # [reliability] how much of the push the run reached: none when it ends first
+    # how much of the push the run reached: none when it ends first
     t_reached = float(s["t"][-1]) + sim_p.control_period if n_ser else 0.0
     push_info = push.summary(t_reached) if push is not None else None
     if push is not None and push_info is not None and not push_info["applied"] and progress:
@@ -366,7 +357,7 @@ def _run_body(
     wall = time.perf_counter() - t_wall
     metrics["wall_s"] = wall
     metrics["real_time_factor"] = (float(s["t"][-1]) / wall) if wall > 0 and n_ser else None
-    # [speed] start-up (model, controller, first tick: the kernels' load) apart from the loop
+    # start-up (model, controller, first tick: the kernels' load) apart from the loop
     if t_first is not None and t_loop_end is not None and t_loop_end > t_first:
         metrics["startup_s"] = t_first - t_wall
         metrics["loop_s"] = t_loop_end - t_first
@@ -422,7 +413,7 @@ def _log_statistics(
 
 
 def log_row(
-    sim: MujocoSim,
+    sim: Simulator,
     ctrl: Controller,
     plan: TrotGait,
     rpy: tuple[float, float, float],
@@ -436,18 +427,23 @@ def log_row(
     x_plan, v_plan, stance = plan.log_plan(t)
     return [
         t,
-        *s[0:7],
+        *s[_QPOS],
         *rpy,
-        *s[7:13],
+        *s[_QVEL],
         x_plan,
         0.0,
         z_plan,
         v_plan,
         *sim.external_force.tolist(),
-        *s[13:53],
+        *s[_JOINTS_CONTACTS],
         *stance,
         *ctrl.log_values(),
     ]
+
+
+_PART = {name: (start, stop) for name, start, stop in LOG_STATE_LAYOUT}
+_QPOS, _QVEL = slice(*_PART["qpos"]), slice(*_PART["qvel"])
+_JOINTS_CONTACTS = slice(_PART["q"][0], _PART["contact"][1])  # q, qd, tau, contact
 
 
 def jsonable(obj: Any) -> Any:

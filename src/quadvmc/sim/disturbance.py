@@ -4,9 +4,9 @@ The run loop (:func:`quadvmc.experiments.run`) calls every disturbance's hooks a
 knows nothing else about them:
 
 * ``reset(sim)`` once, after the simulation has been reset to the start pose;
-* ``apply(sim, t)`` at every control tick before the observation, ``t`` the
-  simulation time [s];
-* ``observe(obs)`` on the observation before the controller gets it;
+* ``apply(sim, t)`` at every control tick, before the controller and the step,
+  ``t`` the simulation time [s] of the tick's observation;
+* ``observe(obs)`` on every observation before the controller gets it;
 * ``summary(t_end)`` once at the end: what was applied (for the metrics).
 
 Disturbances that change the world's geometry (terrain, a friction patch) are model
@@ -23,7 +23,7 @@ import numpy as np
 
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
 from quadvmc.interface import Observation
-from quadvmc.sim.env import MujocoSim
+from quadvmc.sim.base import Simulator
 
 __all__ = [
     "Disturbance",
@@ -40,11 +40,11 @@ __all__ = [
 class Disturbance(Protocol):
     """The hooks the run loop calls (see the module docstring)."""
 
-    def reset(self, sim: MujocoSim) -> None:
+    def reset(self, sim: Simulator) -> None:
         """Called once after the simulation is reset to the start pose."""
 
-    def apply(self, sim: MujocoSim, t: float) -> None:
-        """Called at every control tick [s] before the observation."""
+    def apply(self, sim: Simulator, t: float) -> None:
+        """Called at every control tick [s] before the controller, before the step."""
 
     def observe(self, obs: Observation) -> Observation:
         """The observation the controller gets (identity unless sensors are disturbed)."""
@@ -72,13 +72,13 @@ class Push:
         self.t1 = self.t0 + self.duration
         self._on = False
 
-    def reset(self, sim: MujocoSim) -> None:
+    def reset(self, sim: Simulator) -> None:
         self._on = False
 
-    def apply(self, sim: MujocoSim, t: float) -> None:
+    def apply(self, sim: Simulator, t: float) -> None:
         want = self.t0 <= t < self.t1
         if want != self._on:
-            sim.set_external_force(self.force if want else np.zeros(3))
+            sim.set_external_wrench(self.force if want else np.zeros(3))
             self._on = want
 
     def observe(self, obs: Observation) -> Observation:
@@ -190,26 +190,15 @@ class Payload:
         self.size = np.asarray(size, dtype=float)
         self._dropped = False
         self._original: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._sameframe = 1
 
-    def reset(self, sim: MujocoSim) -> None:
-        b, m = sim.index.trunk_body_id, sim.model
+    def reset(self, sim: Simulator) -> None:
         if self._original is None:
-            self._original = (
-                float(m.body_mass[b]),
-                m.body_ipos[b].copy(),
-                m.body_inertia[b].copy(),
-                m.body_iquat[b].copy(),
-            )
-            self._sameframe = int(m.body_sameframe[b])
+            self._original = sim.trunk_inertia()
         else:  # a reused simulation: the trunk as built
-            mass, ipos, inertia, iquat = self._original
-            m.body_mass[b], m.body_ipos[b] = mass, ipos
-            m.body_inertia[b], m.body_iquat[b] = inertia, iquat
-            m.body_sameframe[b] = self._sameframe
+            sim.set_trunk_inertia(*self._original)
         self._dropped = False
 
-    def apply(self, sim: MujocoSim, t: float) -> None:
+    def apply(self, sim: Simulator, t: float) -> None:
         if self._dropped or t < self.t_drop:
             return
         assert self._original is not None, "reset() first"
@@ -219,12 +208,7 @@ class Payload:
         m_new, c_new, moments, q_new = composite_inertia(
             mass, ipos, inertia, iquat, self.mass, self.offset, box
         )
-        k, m = sim.index.trunk_body_id, sim.model
-        m.body_mass[k], m.body_ipos[k] = m_new, c_new
-        m.body_inertia[k], m.body_iquat[k] = moments, q_new
-        # the compiler marks a body whose inertial frame is its own frame "sameframe"
-        # and then ignores body_ipos / body_iquat: the moved CoM needs the general path
-        m.body_sameframe[k] = 0
+        sim.set_trunk_inertia(m_new, c_new, moments, q_new)
         self._dropped = True
 
     def observe(self, obs: Observation) -> Observation:
@@ -243,7 +227,7 @@ class SensorLatency:
     """The controller gets the sensor readings of ``latency`` seconds ago.
 
     On top of MuJoCo's own one-physics-step latency (see
-    :meth:`~quadvmc.sim.env.MujocoSim.observe`). The observation's time stays the
+    :meth:`~quadvmc.sim.env.MujocoSim.step`). The observation's time stays the
     present (the controller's clock is not delayed) and so does the ground truth
     (the metrics and the fall check use it); a controller that reads the ground truth
     as its state is therefore not delayed.
@@ -260,10 +244,10 @@ class SensorLatency:
         self.latency = self.ticks * control_period
         self._buf: deque[Observation] = deque(maxlen=self.ticks + 1)
 
-    def reset(self, sim: MujocoSim) -> None:
+    def reset(self, sim: Simulator) -> None:
         self._buf.clear()
 
-    def apply(self, sim: MujocoSim, t: float) -> None:
+    def apply(self, sim: Simulator, t: float) -> None:
         pass
 
     def observe(self, obs: Observation) -> Observation:
@@ -292,13 +276,11 @@ class WeakActuators:
             raise ParameterError("actuators.torque_scale", scale, "expected 0 < scale <= 1")
         self.scale = s
 
-    def reset(self, sim: MujocoSim) -> None:
-        aid = sim.index.actuator_id.reshape(-1)
+    def reset(self, sim: Simulator) -> None:
         limits = np.tile(np.asarray(sim.robot.torque_limits, dtype=float), 4)
-        sim.model.actuator_forcerange[aid, 0] = -self.scale * limits
-        sim.model.actuator_forcerange[aid, 1] = self.scale * limits
+        sim.set_torque_limits(self.scale * limits)
 
-    def apply(self, sim: MujocoSim, t: float) -> None:
+    def apply(self, sim: Simulator, t: float) -> None:
         pass
 
     def observe(self, obs: Observation) -> Observation:

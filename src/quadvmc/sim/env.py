@@ -1,6 +1,8 @@
-"""The simulator behind a small interface: reset, observe, command, step.
+"""MuJoCo behind the simulator interface (:class:`~quadvmc.sim.base.Simulator`).
 
-:class:`MujocoSim` owns the MuJoCo model and data; controllers never see it.
+:class:`MujocoSim` owns the MuJoCo model and data; controllers never see it. It is
+stepped through MuJoCo's public Python API (``mujoco.mj_step``); the compiled helpers
+here only read and write numpy views of MuJoCo's arrays.
 """
 
 from __future__ import annotations
@@ -15,15 +17,15 @@ from quadvmc.errors import ParameterError, SimulationError, check_nonnegative
 from quadvmc.estimation import quat_to_matrix_into
 from quadvmc.interface import (
     PACKED_STATE_SIZE,
+    READINGS_LAYOUT,
     READINGS_SIZE,
     BodyState,
     JointCommand,
     Observation,
     matrix_rpy,
 )
-from quadvmc.jit import float_array_at, int32_array_at, kernel
+from quadvmc.jit import kernel
 from quadvmc.model.params import RobotParams
-from quadvmc.sim import mujoco_c
 from quadvmc.sim.mjcf import (
     MjcfOptions,
     ModelIndex,
@@ -31,7 +33,6 @@ from quadvmc.sim.mjcf import (
     servo_ctrl,
     touch_sensor_names,
 )
-from quadvmc.sim.mujoco_c import mj_step
 
 
 @dataclass(frozen=True)
@@ -100,6 +101,10 @@ def compiled_model(xml: str) -> Any:
     return copy.copy(model)
 
 
+_READING = {name: slice(start, stop) for name, start, stop, _ in READINGS_LAYOUT}
+"""Each reading's slice of the readings (:data:`~quadvmc.interface.READINGS_LAYOUT`)."""
+
+
 class MujocoSim:
     """MuJoCo simulation of a robot built from its parameters.
 
@@ -108,6 +113,8 @@ class MujocoSim:
         options: Model options (time step, contact, servo gains).
         noise: Sensor noise.
         seed: Seed of the noise generator.
+        control_period: Time [s] one :meth:`step` simulates, a multiple of the physics
+            time step (default: one physics step).
     """
 
     def __init__(
@@ -116,6 +123,7 @@ class MujocoSim:
         options: MjcfOptions | None = None,
         noise: SensorNoise | None = None,
         seed: int = 0,
+        control_period: float | None = None,
     ) -> None:
         import mujoco
 
@@ -132,6 +140,14 @@ class MujocoSim:
         ix = self.index
         if ix.root_qpos_adr is None or ix.root_dof_adr is None:
             raise ParameterError("options.fixed_base", True, "the simulation needs a free base")
+        dt = float(self.model.opt.timestep)
+        period = dt if control_period is None else float(control_period)
+        ratio = period / dt
+        if not (abs(ratio - round(ratio)) <= 1e-9 and round(ratio) >= 1):
+            raise ParameterError(
+                "control_period", control_period, f"must be a multiple of the physics step {dt}"
+            )
+        self.steps_per_tick = int(round(ratio))
         self._qadr = ix.qpos_adr.reshape(-1)
         self._dadr = ix.dof_adr.reshape(-1)
         self._aid = ix.actuator_id.reshape(-1)
@@ -156,7 +172,15 @@ class MujocoSim:
         # per-joint servo gains, written into the actuators' bias (see build_mjcf)
         self._biasprm = self.model.actuator_biasprm
         self._gains_default = True
+        m, b = self.model, self._trunk
+        # the trunk as built, and the compiler's flag that skips body_ipos / body_iquat
+        self._trunk_built = (
+            float(m.body_mass[b]), m.body_ipos[b].copy(), m.body_inertia[b].copy(),
+            m.body_iquat[b].copy(),
+        )  # fmt: skip
+        self._sameframe_built = int(m.body_sameframe[b])
         self.external_force = np.zeros(3)
+        self.external_torque = np.zeros(3)
         # views of MuJoCo's arrays, taken once (the buffers live as long as the data)
         d = self.data
         self._sd = d.sensordata
@@ -166,8 +190,7 @@ class MujocoSim:
         self._xfrc = d.xfrc_applied
         self._warning_number = d.warning.number
         self._ctrl_buf = np.empty(12)
-        # observe's gather: quat (4), gyro (3), acc (3), joint angles (12), rates (12),
-        # foot forces (4); then the trunk's state (BodyState.from_packed: p, v, omega, R)
+        # the readings' sensor addresses in READINGS_LAYOUT's order
         self._obs_index = np.concatenate(
             [
                 np.arange(self._s_quat, self._s_quat + 4),
@@ -178,10 +201,8 @@ class MujocoSim:
                 self._s_touch,
             ]
         ).astype(np.int64)
-        assert len(self._obs_index) == READINGS_SIZE  # READINGS_LAYOUT's order
+        assert len(self._obs_index) == READINGS_SIZE
         self._obs_size = READINGS_SIZE + PACKED_STATE_SIZE  # readings, the truth
-        self._obs_args = (self._sd, self._obs_index, self._qpos, self._qvel, self._root_q,
-                          self._root_v)  # fmt: skip
         self._kp_all = np.full((4, 3), float(self._kp))
         self._kd_all = np.full((4, 3), float(self._kd))
         self._aid_list = np.ascontiguousarray(self._aid, dtype=np.int64)
@@ -207,24 +228,15 @@ class MujocoSim:
         ]
         self._warning_ids = np.array([k for k, _ in self._warnings], dtype=np.int64)
         self._nv_check = self._root_v + 6
-        # the arguments of state_check, in order (the speed benchmark calls it as step does)
-        self.check_arguments = (
+        self._check_args = (
             self._warning_number, self._warning_ids, self._qpos, self._root_q + 2, self._qvel,
             self._nv_check,
         )  # fmt: skip
+        self._obs_args = (self._sd, self._obs_index, self._qpos, self._qvel, self._root_q,
+                          self._root_v)  # fmt: skip
         self._check_obs_args = (
-            self._warning_number, self._warning_ids, self._root_q + 2, self._nv_check, self._sd,
-            self._obs_index, self._qpos, self._qvel, self._root_q, self._root_v,
-        )  # fmt: skip
-        # advance's one compiled call (advance_into) reaches MuJoCo's arrays and mj_step
-        # through the addresses of the model's and data's C memory (kept alive by them)
-        self._c_step = mujoco_c.available()
-        self._advance_ints = advance_layout(
-            mujoco_c.model_address(self.model) if self._c_step else 0,
-            mujoco_c.data_address(self.data) if self._c_step else 0,
-            self._qpos, self._qvel, self._ctrl, self._sd, self._warning_number, self._biasprm,
-            self._root_q + 2, self._nv_check, self._root_q, self._root_v, self._aid_list,
-            self._warning_ids, self._obs_index,
+            self._warning_number, self._warning_ids, self._root_q + 2, self._nv_check,
+            *self._obs_args,
         )  # fmt: skip
 
     @property
@@ -233,17 +245,13 @@ class MujocoSim:
         return float(self.data.time)
 
     @property
-    def one_call_step(self) -> bool:
-        """Whether :meth:`advance` takes a one-step tick in one compiled call."""
-        return self._c_step
-
-    @property
     def timestep(self) -> float:
         """Physics time step [s]."""
         return float(self.model.opt.timestep)
 
-    def reset(self, q: np.ndarray, trunk_height: float) -> None:
-        """Trunk level at (0, 0, trunk_height), joints at q (4, 3), everything at rest."""
+    def reset(self, q: np.ndarray, trunk_height: float) -> Observation:
+        """Trunk level at (0, 0, trunk_height) [m], joints at q (4, 3) [rad], everything
+        at rest, no external wrench; returns the observation there."""
         mj = self._mj
         mj.mj_resetData(self.model, self.data)
         self._set_gains(self._kp, self._kd)
@@ -253,21 +261,41 @@ class MujocoSim:
         d.qpos[self._qadr] = np.asarray(q, dtype=float).reshape(-1)
         d.ctrl[self._aid] = self._kp * d.qpos[self._qadr]
         self.external_force = np.zeros(3)
+        self.external_torque = np.zeros(3)
         mj.mj_forward(self.model, d)
+        buf = np.empty(self._obs_size)
+        ok, roll, pitch, yaw = observe_into(*self._obs_args, buf)
+        return self._observation(buf, ok, roll, pitch, yaw)
 
-    def set_external_force(self, force_in_world: np.ndarray) -> None:
-        """A force (3,) [N] on the trunk's CoM, in {w}, until changed."""
-        f = np.asarray(force_in_world, dtype=float)
-        self.external_force = f
-        self.data.xfrc_applied[self._trunk, :3] = f
+    def set_external_wrench(
+        self, force: np.ndarray, torque: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ) -> None:
+        """A force (3,) [N] at the trunk's CoM and a torque (3,) [N m], world axes, until
+        changed."""
+        f = np.asarray(force, dtype=float)
+        tq = np.asarray(torque, dtype=float)
+        if f.shape != (3,) or tq.shape != (3,):
+            raise ValueError(f"wrench: force and torque of shape (3,), got {f.shape}, {tq.shape}")
+        self.external_force, self.external_torque = f, tq
+        self._xfrc[self._trunk, :3] = f
+        self._xfrc[self._trunk, 3:] = tq
 
-    def apply(self, cmd: JointCommand) -> None:
-        """Write servo set-points ``ctrl = kp q_des + kd qd_des + tau_ff`` and the gains.
+    def step(self, command: JointCommand) -> Observation:
+        """One control period: ``command`` written (servo set-points ``ctrl = kp q_des +
+        kd qd_des + tau_ff``, and the gains), :attr:`steps_per_tick` physics steps, each
+        checked for divergence; returns the observation after them.
 
-        A command with ``kp``/``kd`` sets those gains per joint (zero included)
-        until a command without them restores the model's defaults.
+        A command with ``kp``/``kd`` sets those gains per joint (zero included) until a
+        command without them restores the model's defaults. MuJoCo computes sensors at
+        the start of a physics step, so the readings describe the state one physics step
+        before ``truth`` and ``t``: a one-step sensor latency, as on a real robot.
+
+        Raises:
+            SimulationError: A non-finite command or state, or a MuJoCo instability
+                warning, with the time [s] of the failing step.
+            ParameterError: A negative or non-finite gain.
         """
-        q_des, qd_des, tau_ff, kp, kd, mode = self._command(cmd)
+        q_des, qd_des, tau_ff, kp, kd, mode = self._command(command)
         if mode == 0:  # the model's gains in force: the set-points only
             status = 0 if servo_ctrl_into(q_des, qd_des, tau_ff, *self._servo_args) else 2
         else:
@@ -275,7 +303,26 @@ class MujocoSim:
                 q_des, qd_des, tau_ff, kp, kd, self._aid_list, self._ctrl_buf, self._ctrl,
                 self._biasprm,
             )  # fmt: skip
-        self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)
+        if status != 0 or mode != 0:
+            self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)
+        mj_step, m, d = self._mj.mj_step, self.model, self.data
+        # one mj_step per physics step: on a bad acceleration MuJoCo resets the data
+        # (time back to 0) inside the step, so the failing step's time is read before it
+        for _ in range(self.steps_per_tick - 1):
+            t_before = d.time
+            mj_step(m, d)
+            if state_check(*self._check_args):
+                raise self._divergence(t_before)
+        t_before = d.time
+        mj_step(m, d)
+        buf = np.empty(self._obs_size)
+        bad, ok, roll, pitch, yaw = check_observe_into(*self._check_obs_args, buf)
+        if bad:
+            raise self._divergence(t_before)
+        return self._observation(buf, ok, roll, pitch, yaw)
+
+    def close(self) -> None:
+        """Nothing to release: the model and data are freed with the simulator."""
 
     def _command(
         self, cmd: JointCommand
@@ -317,17 +364,19 @@ class MujocoSim:
         if mode != 0:
             self._gains_default = mode == 2
         if status == 2:
-            self._bad_command(q_des, qd_des, tau_ff, kp, kd)
+            ctrl = servo_ctrl(q_des, qd_des, tau_ff, kp, kd)
+            raise SimulationError(
+                f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
+                float(self.data.time),
+            )
 
-    def _bad_command(
-        self, q_des: np.ndarray, qd_des: np.ndarray, tau_ff: np.ndarray, kp: np.ndarray,
-        kd: np.ndarray,
-    ) -> None:  # fmt: skip
-        ctrl = servo_ctrl(q_des, qd_des, tau_ff, kp, kd)
-        raise SimulationError(
-            f"non-finite joint command at t = {self.data.time:.3f} s: {ctrl.tolist()}",
-            float(self.data.time),
-        )
+    def _divergence(self, t: float) -> SimulationError:
+        """The error for a failed :func:`state_check` of the step that started at t [s]
+        (the time MuJoCo's warning names), naming the cause."""
+        for kind, name in self._warnings:
+            if self._warning_number[kind] > 0:
+                return SimulationError(f"MuJoCo warning {name} at t = {t:.3f} s (divergence)", t)
+        return SimulationError(f"non-finite state at t = {t:.3f} s", t)
 
     def _set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float) -> None:
         kp_a, kd_a = _joint_array(kp), _joint_array(kd)
@@ -336,124 +385,9 @@ class MujocoSim:
             raise _bad_gains(kp_a, kd_a)
 
     def servo_gains(self) -> tuple[np.ndarray, np.ndarray]:
-        """The servo gains (kp, kd) in force now, (4, 3) each."""
+        """The servo gains (kp [N m/rad], kd [N m s/rad]) in force now, (4, 3) each."""
         b = self._biasprm[self._aid]
         return -b[:, 1].reshape(4, 3), -b[:, 2].reshape(4, 3)
-
-    def step(self, n: int = 1) -> None:
-        """Advance n physics steps; raise SimulationError on divergence.
-
-        One step at a time, each checked: on a bad acceleration MuJoCo resets the
-        data (time back to 0) inside the step, so the time of the failing step is
-        read before it.
-        """
-        mj_step, m, d = self._mj.mj_step, self.model, self.data
-        wn, wid, qpos, z, qvel, nv = self.check_arguments
-        for _ in range(n):
-            t_before = d.time
-            mj_step(m, d)
-            if state_check(wn, wid, qpos, z, qvel, nv):
-                self.check(t_before)  # raises, naming the cause
-
-    def check(self, t_step: float | None = None) -> None:
-        """Raise :class:`SimulationError` on NaN state or a MuJoCo instability warning.
-
-        Args:
-            t_step: Time [s] at the start of the step just taken (the time MuJoCo's
-                warning names); default the data's time now.
-        """
-        bad = state_check(
-            self._warning_number, self._warning_ids, self._qpos, self._root_q + 2, self._qvel,
-            self._nv_check,
-        )  # fmt: skip
-        if bad == 0:
-            return
-        t = float(self.data.time) if t_step is None else t_step
-        for kind, name in self._warnings:
-            if self._warning_number[kind] > 0:
-                raise SimulationError(f"MuJoCo warning {name} at t = {t:.3f} s (divergence)", t)
-        raise SimulationError(f"non-finite state at t = {t:.3f} s", t)
-
-    def observe(self) -> Observation:
-        """Sensor readings (with noise if configured) and the ground truth.
-
-        MuJoCo computes sensors at the start of a step, so after :meth:`step` the
-        readings describe the state one physics step (1 ms) before ``truth`` and
-        ``time``: a one-step sensor latency, as on a real robot. The ground truth
-        is the state now.
-        """
-        # one gather of the readings (READINGS_LAYOUT) and the trunk's state, and R; the
-        # observation's fields and the truth are views of it
-        buf = np.empty(self._obs_size)
-        ok, roll, pitch, yaw = observe_into(*self._obs_args, buf)
-        return self._observation(buf, ok, roll, pitch, yaw)
-
-    def step_observe(self, n: int = 1) -> Observation:
-        """:meth:`step` (n >= 1), then :meth:`observe`: the same, with the last step's
-        check and the observation's gather in one compiled call."""
-        if n > 1:
-            self.step(n - 1)
-        d = self.data
-        t_before = d.time
-        self._mj.mj_step(self.model, d)
-        return self.check_observe(t_before)
-
-    def check_observe(self, t_step: float) -> Observation:
-        """:meth:`check` (``t_step``: the time at the start of the step just taken),
-        then :meth:`observe`, in one compiled call."""
-        buf = np.empty(self._obs_size)
-        bad, ok, roll, pitch, yaw = check_observe_into(*self._check_obs_args, buf)
-        if bad:
-            self.check(t_step)  # raises, naming the cause
-        return self._observation(buf, ok, roll, pitch, yaw)
-
-    def advance(self, cmd: JointCommand, n: int = 1) -> Observation:
-        """:meth:`apply` ``cmd``, :meth:`step` n >= 1 times, then :meth:`observe`: the
-        same, and for one step (the default control period) in one compiled call
-        (:func:`advance_into`; see :mod:`quadvmc.sim.mujoco_c`) where it can be."""
-        if n != 1 or not self._c_step:
-            self.apply(cmd)
-            return self.step_observe(n)
-        q_des, qd_des, tau_ff, kp, kd = cmd.q_des, cmd.qd_des, cmd.tau_ff, cmd.kp, cmd.kd
-        # the kernels' mode (see _command) where the arrays need no conversion: _command's
-        # checks, written out here since this runs every tick (a call and a tuple fewer)
-        mode = -1
-        if (
-            q_des.__class__ is np.ndarray
-            and qd_des.__class__ is np.ndarray
-            and tau_ff.__class__ is np.ndarray
-            and q_des.shape == _JOINTS
-            and qd_des.shape == _JOINTS
-            and tau_ff.shape == _JOINTS
-            and q_des.dtype is _F64
-            and qd_des.dtype is _F64
-            and tau_ff.dtype is _F64
-        ):
-            if kp is None and kd is None:
-                if self._gains_default:  # the model's gains in force: set-points only
-                    kp, kd, mode = self._kp_all, self._kd_all, 0
-            elif (
-                kp.__class__ is np.ndarray
-                and kd.__class__ is np.ndarray
-                and kp.shape == _JOINTS
-                and kd.shape == _JOINTS
-                and kp.dtype is _F64
-                and kd.dtype is _F64
-            ):  # the command's own gains
-                mode = 1
-        if mode < 0:
-            q_des, qd_des, tau_ff, kp, kd, mode = self._command(cmd)
-        assert kp is not None and kd is not None
-        buf = np.empty(self._obs_size)
-        t_before = self.data.time
-        status, bad, ok, roll, pitch, yaw = advance_into(
-            mode, q_des, qd_des, tau_ff, kp, kd, self._advance_ints, self._ctrl_buf, buf
-        )
-        if status != 0 or mode != 0:  # the gains in force noted, a failure raised
-            self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)
-        if bad:
-            self.check(t_before)  # raises, naming the cause
-        return self._observation(buf, ok, roll, pitch, yaw)
 
     def _observation(
         self, buf: np.ndarray, ok: bool, roll: float, pitch: float, yaw: float
@@ -463,17 +397,18 @@ class MujocoSim:
             raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
         truth = BodyState.from_packed(buf[READINGS_SIZE:], (roll, pitch, yaw))
         if self._noisy:  # into the fresh readings themselves (the truth lies after them)
-            nz, r = self.noise, self.rng
-            buf[4:7] += r.normal(0.0, nz.gyro, 3)
-            buf[7:10] += r.normal(0.0, nz.acc, 3)
-            buf[10:22] += r.normal(0.0, nz.joint_pos, (4, 3)).reshape(-1)
-            buf[22:34] += r.normal(0.0, nz.joint_vel, (4, 3)).reshape(-1)
+            nz, r, at = self.noise, self.rng, _READING
+            buf[at["gyro"]] += r.normal(0.0, nz.gyro, 3)
+            buf[at["acc"]] += r.normal(0.0, nz.acc, 3)
+            buf[at["q"]] += r.normal(0.0, nz.joint_pos, (4, 3)).reshape(-1)
+            buf[at["qd"]] += r.normal(0.0, nz.joint_vel, (4, 3)).reshape(-1)
             if nz.foot_force > 0:
-                np.maximum(0.0, buf[34:38] + r.normal(0.0, nz.foot_force, 4), out=buf[34:38])
+                f = buf[at["foot_force"]]
+                np.maximum(0.0, f + r.normal(0.0, nz.foot_force, 4), out=f)
             if nz.orientation > 0:
                 half = r.normal(0.0, nz.orientation, 3) / 2.0
                 dq = np.array((1.0, *half))
-                buf[0:4] = _quat_mul(buf[0:4], dq / np.linalg.norm(dq))
+                buf[at["quat"]] = _quat_mul(buf[at["quat"]], dq / np.linalg.norm(dq))
         return Observation.from_readings(self.data.time, buf[:READINGS_SIZE], truth)
 
     def truth(self) -> BodyState:
@@ -498,10 +433,10 @@ class MujocoSim:
         return out != 0.0
 
     def log_state(self) -> list[float]:
-        """The simulator's part of a log row (:data:`LOG_STATE_SIZE` floats): the
-        trunk's qpos (7) and qvel (6); the joints' angles, rates and actuator torques
-        (12 each, as :meth:`joint_state`); the feet's contacts (4, 1.0 or 0.0, as
-        :meth:`contacts`)."""
+        """The simulator's part of a log row (:data:`LOG_STATE_SIZE` floats, laid out as
+        :data:`LOG_STATE_LAYOUT`): the trunk's qpos (7) and qvel (6); the joints' angles,
+        rates and actuator torques (12 each, as :meth:`joint_state`); the feet's
+        contacts (4, 1.0 or 0.0, as :meth:`contacts`)."""
         out = self._log_buf
         log_state_into(*self._log_args, self.data.contact.geom, out)
         return out.tolist()
@@ -523,8 +458,40 @@ class MujocoSim:
         """The actuators' torque limits (12,) [N m] in force now, legs in LEG_NAMES order."""
         return np.abs(self.model.actuator_forcerange[self._aid, 1])
 
+    def set_torque_limits(self, limits: np.ndarray) -> None:
+        """The actuators' torque limits (12,) or (4, 3) [N m], legs in LEG_NAMES order."""
+        lim = np.asarray(limits, dtype=float).reshape(-1)
+        if lim.shape != (12,) or not np.all(lim >= 0.0):
+            raise ValueError(f"torque limits: 12 values >= 0 expected, got {limits!r}")
+        self.model.actuator_forcerange[self._aid, 0] = -lim
+        self.model.actuator_forcerange[self._aid, 1] = lim
+
+    def trunk_inertia(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """The trunk's mass [kg], CoM (3,) [m] and principal moments (3,) [kg m^2] and
+        axes (quaternion [w, x, y, z]) in the trunk frame, as MuJoCo uses them now."""
+        m, b = self.model, self._trunk
+        return (
+            float(m.body_mass[b]), m.body_ipos[b].copy(), m.body_inertia[b].copy(),
+            m.body_iquat[b].copy(),
+        )  # fmt: skip
+
+    def set_trunk_inertia(
+        self, mass: float, com: np.ndarray, moments: np.ndarray, axes: np.ndarray
+    ) -> None:
+        """Set the trunk's mass properties (as :meth:`trunk_inertia` gives them), read by
+        MuJoCo at every step from the next one on."""
+        m, b = self.model, self._trunk
+        m.body_mass[b], m.body_ipos[b] = mass, com
+        m.body_inertia[b], m.body_iquat[b] = moments, axes
+        built = self._trunk_built
+        as_built = mass == built[0] and all(
+            np.array_equal(a, c) for a, c in zip((com, moments, axes), built[1:], strict=True)
+        )
+        # the compiler's "sameframe" shortcut ignores body_ipos / body_iquat: only as built
+        m.body_sameframe[b] = self._sameframe_built if as_built else 0
+
     def joint_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """True joint angles, velocities and actuator torques, (12,) each."""
+        """True joint angles [rad], velocities [rad/s] and actuator torques [N m], (12,) each."""
         d = self.data
         return (
             np.array(d.qpos[self._qadr]),
@@ -580,8 +547,23 @@ def servo_ctrl_into(
     return True
 
 
-LOG_STATE_SIZE = 7 + 6 + 36 + 4
+LOG_STATE_LAYOUT: tuple[tuple[str, int, int], ...] = (
+    ("qpos", 0, 7),
+    ("qvel", 7, 13),
+    ("q", 13, 25),
+    ("qd", 25, 37),
+    ("tau", 37, 49),
+    ("contact", 49, 53),
+)
+"""Where each part of :meth:`MujocoSim.log_state` lies: (name, start, stop): the trunk's
+qpos and qvel, the joints' angles, rates and torques, the feet's contacts."""
+
+LOG_STATE_SIZE = LOG_STATE_LAYOUT[-1][2]
 """Floats of :meth:`MujocoSim.log_state`."""
+
+_LOG_QPOS, _LOG_QVEL, _LOG_Q, _LOG_QD, _LOG_TAU, _LOG_CONTACT = (
+    start for _, start, _ in LOG_STATE_LAYOUT
+)
 
 
 @kernel
@@ -613,16 +595,17 @@ def log_state_into(
 ) -> None:
     """:meth:`MujocoSim.log_state` into out (:data:`LOG_STATE_SIZE`,)."""
     for i in range(7):
-        out[i] = qpos[root_q + i]
+        out[_LOG_QPOS + i] = qpos[root_q + i]
     for i in range(6):
-        out[7 + i] = qvel[root_v + i]
+        out[_LOG_QVEL + i] = qvel[root_v + i]
     for k in range(12):
-        out[13 + k] = qpos[qadr[k]]
-        out[25 + k] = qvel[dadr[k]]
-        out[37 + k] = actuator_force[actuator[k]]
+        out[_LOG_Q + k] = qpos[qadr[k]]
+        out[_LOG_QD + k] = qvel[dadr[k]]
+        out[_LOG_TAU + k] = actuator_force[actuator[k]]
+    contact = out[_LOG_CONTACT : _LOG_CONTACT + 4]
     for i in range(4):
-        out[49 + i] = 0.0
-    foot_contacts_into(geom, foot_of_geom, out[49:53])
+        contact[i] = 0.0
+    foot_contacts_into(geom, foot_of_geom, contact)
 
 
 @kernel
@@ -637,13 +620,17 @@ def command_into(
     ctrl: np.ndarray,
     biasprm: np.ndarray,
 ) -> int:
-    """A joint command with its servo gains into MuJoCo (:meth:`MujocoSim.apply`): the
+    """A joint command with its servo gains into MuJoCo (:meth:`MujocoSim.step`): the
     gains first (:func:`gains_into`), then the set-points (:func:`servo_ctrl_into`).
     Returns 0; 1 (nothing written) for a negative or non-finite gain; 2 (the gains
     written, no set-point) for a non-finite set-point."""
     if not gains_into(kp, kd, actuator, biasprm):
         return 1
     return 0 if servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, actuator, buf, ctrl) else 2
+
+
+_TRUTH_P, _TRUTH_V, _TRUTH_R = 0, 3, 9
+"""Where p, then v and omega, then R lie in a packed body state (PACKED_STATE_SIZE)."""
 
 
 @kernel
@@ -665,11 +652,12 @@ def observe_into(
     n = index.shape[0]
     for i in range(n):
         out[i] = sensordata[index[i]]
+    truth = out[n:]
     for i in range(3):
-        out[n + i] = qpos[root_q + i]
-    for i in range(6):
-        out[n + 3 + i] = qvel[root_v + i]
-    R = out[n + 9 : n + 18].reshape(3, 3)
+        truth[_TRUTH_P + i] = qpos[root_q + i]
+    for i in range(6):  # the linear velocity, then the angular: the free joint's qvel
+        truth[_TRUTH_V + i] = qvel[root_v + i]
+    R = truth[_TRUTH_R : _TRUTH_R + 9].reshape(3, 3)
     if not quat_to_matrix_into(qpos[root_q + 3 : root_q + 7], R):
         return False, 0.0, 0.0, 0.0
     roll, pitch, yaw = matrix_rpy(R)
@@ -734,81 +722,6 @@ def check_observe_into(
         return 1, False, 0.0, 0.0, 0.0
     ok, roll, pitch, yaw = observe_into(sensordata, index, qpos, qvel, root_q, root_v, out)
     return 0, ok, roll, pitch, yaw
-
-
-ADVANCE_FIXED = 20
-"""Entries of :func:`advance_layout` before its three index lists."""
-
-
-def advance_layout(
-    model: int, data: int, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray,
-    sensordata: np.ndarray, warning_number: np.ndarray, biasprm: np.ndarray, z_adr: int,
-    nv: int, root_q: int, root_v: int, actuator: np.ndarray, warning_ids: np.ndarray,
-    index: np.ndarray,
-) -> np.ndarray:  # fmt: skip
-    """The int64 array :func:`advance_into` takes: the model's and data's addresses
-    (``mjModel*``, ``mjData*``); the addresses and sizes of MuJoCo's arrays qpos, qvel,
-    ctrl, sensordata, warning numbers (int32, with their stride in int32s) and the
-    actuators' biasprm (rows, columns); the state check's trunk-height address and
-    velocity count, the free joint's qpos and qvel addresses; then the 12 actuators,
-    the watched warnings and the readings' sensor indices (as :func:`servo_ctrl_into`,
-    :func:`state_check` and :func:`observe_into` take them). The arrays must live as
-    long as it is used."""
-    for a in (qpos, qvel, ctrl, sensordata, biasprm):
-        assert a.dtype == np.float64 and a.flags.c_contiguous
-    # the warnings' counts are a field of MuJoCo's warning structures: strided
-    w_stride, rem = divmod(warning_number.strides[0], 4)
-    assert warning_number.dtype == np.int32 and rem == 0 and w_stride >= 1
-    head = [
-        model, data,
-        qpos.ctypes.data, qpos.size, qvel.ctypes.data, qvel.size, ctrl.ctypes.data, ctrl.size,
-        sensordata.ctypes.data, sensordata.size, warning_number.ctypes.data,
-        warning_number.size, w_stride, biasprm.ctypes.data, biasprm.shape[0],
-        biasprm.shape[1], z_adr, nv, root_q, root_v,
-    ]  # fmt: skip
-    assert len(head) == ADVANCE_FIXED and len(actuator) == 12
-    return np.array([*head, len(warning_ids), *actuator, *warning_ids, *index], dtype=np.int64)
-
-
-@kernel
-def advance_into(
-    mode: int, q_des: np.ndarray, qd_des: np.ndarray, tau_ff: np.ndarray, kp: np.ndarray,
-    kd: np.ndarray, ints: np.ndarray, buf: np.ndarray, out: np.ndarray,
-) -> tuple[int, int, bool, float, float, float]:  # fmt: skip
-    """:meth:`MujocoSim.advance`'s one call: the command written to MuJoCo (mode 0:
-    :func:`servo_ctrl_into`; else :func:`command_into`, gains first), one ``mj_step``,
-    then :func:`check_observe_into` into ``out``; MuJoCo's memory is reached through
-    ``ints`` (:func:`advance_layout`), ``buf`` (12,) is the set-points' scratch.
-
-    Returns (the command's status: 0, or command_into's 1 / 2, nothing stepped; then
-    check_observe_into's (check, ok, roll, pitch, yaw)).
-    """
-    qpos = float_array_at(ints[2], ints[3])
-    qvel = float_array_at(ints[4], ints[5])
-    ctrl = float_array_at(ints[6], ints[7])
-    n_w = ints[ADVANCE_FIXED]
-    a0 = ADVANCE_FIXED + 1
-    actuator = ints[a0 : a0 + 12]
-    if mode == 0:
-        if not servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, actuator, buf, ctrl):
-            return 2, 0, False, 0.0, 0.0, 0.0
-    else:
-        rows, cols = ints[14], ints[15]
-        biasprm = float_array_at(ints[13], rows * cols).reshape((rows, cols))
-        status = command_into(q_des, qd_des, tau_ff, kp, kd, actuator, buf, ctrl, biasprm)
-        if status != 0:
-            return status, 0, False, 0.0, 0.0, 0.0
-    mj_step(ints[0], ints[1])
-    n_warn, w_stride = ints[11], ints[12]
-    warning_number = int32_array_at(ints[10], (n_warn - 1) * w_stride + 1)[::w_stride]
-    sensordata = float_array_at(ints[8], ints[9])
-    warning_ids = ints[a0 + 12 : a0 + 12 + n_w]
-    index = ints[a0 + 12 + n_w :]
-    bad, ok, roll, pitch, yaw = check_observe_into(
-        warning_number, warning_ids, ints[16], ints[17], sensordata, index, qpos, qvel,
-        ints[18], ints[19], out,
-    )  # fmt: skip
-    return 0, bad, ok, roll, pitch, yaw
 
 
 def _joint_list() -> list[str]:
