@@ -20,8 +20,8 @@ FORBIDDEN = ("._address", "ctypes.Structure", "add_symbol", "llvmlite")
 """Private hooks into MuJoCo, DAQP and numba that the code must not use."""
 
 
-PENDING_MUJOCO = {"quadvmc.envs.trot"}
-PENDING_HOOKS = {"quadvmc.controllers.daqp_c", "quadvmc.jit", "quadvmc.sim.mujoco_c"}
+PENDING_MUJOCO: set[str] = set()
+PENDING_HOOKS = {"quadvmc.controllers.daqp_c", "quadvmc.jit"}
 """Modules still being moved off private hooks (strict: each must fail until fixed)."""
 
 

@@ -145,8 +145,9 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self._size = (int(width), int(height))
         sim_p = self.config.sim
-        self._sim = MujocoSim(self.config.robot, sim_p.mjcf, sim_p.noise, seed=self.config.seed)
-        self._n_sub = int(round(sim_p.control_period / self._sim.timestep))
+        self._sim = MujocoSim(
+            self.config.robot, sim_p.mjcf, sim_p.noise, self.config.seed, sim_p.control_period
+        )
         ticks = action_period / sim_p.control_period
         if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
             raise ParameterError(
@@ -166,7 +167,6 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         self._f_push = np.zeros(3)
         self._obs: Observation | None = None
         self._renderer: Any = None
-        self._render_data: Any = None
 
     # ------------------------------------------------------------------ episode
 
@@ -199,9 +199,8 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
             self._f_push = p.force * np.array((math.cos(ang), math.sin(ang), 0.0))
         self._sim.rng = np.random.default_rng(int(rng.integers(2**63)))
         self._ctrl = self._new_controller()
-        self._sim.reset(self._q0, self._z0)
+        self._obs = self._sim.reset(self._q0, self._z0)
         self._ctrl.reset(np.array([0.0, 0.0, self._z0]))
-        self._obs = self._sim.observe()
         return self._observation(self._obs), self._info(False, None)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -217,15 +216,13 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         fall_reason: str | None = None
         for _ in range(self._ticks):
             t = sim.time
-            sim.set_external_force(self._f_push if self._pushing(t) else np.zeros(3))
+            sim.set_external_wrench(self._f_push if self._pushing(t) else np.zeros(3))
             cmd = ctrl.step(self._obs)
             try:
-                sim.apply(dataclasses.replace(cmd, q_des=cmd.q_des + residual))
-                sim.step(self._n_sub)
+                self._obs = sim.step(dataclasses.replace(cmd, q_des=cmd.q_des + residual))
             except SimulationError as exc:
                 fall_reason = f"divergence: {exc}"
                 break
-            self._obs = sim.observe()
             fall_reason = self._fall_reason()
             if fall_reason is not None:
                 break
@@ -296,31 +293,24 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         """The current frame (height, width, 3) uint8 in ``rgb_array`` mode, else None."""
         if self.render_mode != "rgb_array":
             return None
-        import mujoco
-
-        from quadvmc.viz.render import FrameRenderer, SceneMarks, VideoOptions, overlay_text
+        from quadvmc.viz.render import SceneMarks, SimFrames, VideoOptions, overlay_text
 
         sim = self._sim
         if self._renderer is None:
             w, h = self._size
-            self._renderer = FrameRenderer(sim.model, VideoOptions(width=w, height=h))
-            self._render_data = mujoco.MjData(sim.model)
-        # pose a copy: mj_forward on the simulation's data would change its sensors
-        d = self._render_data
-        d.qpos[:] = sim.data.qpos
-        d.time = sim.data.time
-        mujoco.mj_forward(sim.model, d)
+            self._renderer = SimFrames(sim, VideoOptions(width=w, height=h))
         t = sim.time
         contact = sim.contacts()
         f = sim.external_force
         text = overlay_text(
             t, self._plan.phase(t), self.base_controller, contact, float(np.linalg.norm(f))
         )
-        frame: np.ndarray = self._renderer.render(d, SceneMarks(t, f.copy(), contact, text))
+        frame: np.ndarray = self._renderer.render(SceneMarks(t, f.copy(), contact, text))
         return frame
 
     def close(self) -> None:
-        """Free the renderer."""
+        """Free the renderer and the simulator."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        self._sim.close()

@@ -41,6 +41,7 @@ if TYPE_CHECKING:
     import mujoco
 
     from quadvmc.config import ExperimentConfig
+    from quadvmc.sim.env import MujocoSim
 
 __all__ = [
     "GL_BACKENDS",
@@ -49,6 +50,7 @@ __all__ = [
     "VideoOptions",
     "FrameRenderer",
     "LogReplay",
+    "SimFrames",
     "frame_times",
     "render_log",
     "film_reproduction",
@@ -431,6 +433,36 @@ def overlay_text(t: float, phase: float, controller: str, contact: np.ndarray, f
     feet = " ".join(leg if c else "-" * len(leg) for leg, c in zip(LEG_NAMES, contact, strict=True))
     push = f"   push {f:.0f} N" if f > 0 else ""
     return f"t = {t:5.2f} s   phase {phase:.2f}   {controller}   contact {feet}{push}"
+
+
+class SimFrames:
+    """Frames of a running simulator, posed on a copy of its data (``mj_forward`` on
+    the simulation's own data would change its sensors).
+
+    Args:
+        sim: The simulator.
+        options: Video settings.
+    """
+
+    def __init__(self, sim: MujocoSim, options: VideoOptions | None = None) -> None:
+        import mujoco
+
+        self._mj = mujoco
+        self.sim = sim
+        self.renderer = FrameRenderer(sim.model, options)
+        self._data = mujoco.MjData(sim.model)
+
+    def render(self, marks: SceneMarks | None = None) -> np.ndarray:
+        """The simulator's frame now (height, width, 3) uint8."""
+        sim, d = self.sim, self._data
+        d.qpos[:] = sim.data.qpos
+        d.time = sim.data.time
+        self._mj.mj_forward(sim.model, d)
+        return self.renderer.render(d, marks)
+
+    def close(self) -> None:
+        """Free the GL context."""
+        self.renderer.close()
 
 
 class LogReplay:

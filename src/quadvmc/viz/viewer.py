@@ -174,8 +174,7 @@ class InteractiveSim:
         self.scenario_index = 0
         self.paused = False
         c = self.config
-        self.sim = MujocoSim(c.robot, c.sim.mjcf, c.sim.noise, seed=c.seed)
-        self._n_sub = int(round(c.sim.control_period / self.sim.timestep))
+        self.sim = MujocoSim(c.robot, c.sim.mjcf, c.sim.noise, c.seed, c.sim.control_period)
         self.control_period = c.sim.control_period
         self._q0, self._z0 = start_pose(c)
         self._fall_tilt = math.radians(c.sim.fall_tilt_deg)
@@ -196,7 +195,7 @@ class InteractiveSim:
     def reset(self) -> None:
         """The robot standing at rest, time 0, as at the start of a run."""
         self.ctrl = build_controller(self.config, self.controller_name)
-        self.sim.reset(self._q0, self._z0)
+        self._obs = self.sim.reset(self._q0, self._z0)
         self.ctrl.reset(np.array([0.0, 0.0, self._z0]))
         self._manual: tuple[np.ndarray, float] | None = None  # (force, until [s])
         self.fell = None
@@ -243,9 +242,8 @@ class InteractiveSim:
             return
         sim = self.sim
         t = sim.time
-        sim.set_external_force(self.push_force(t))
-        obs = sim.observe()
-        cmd = self.ctrl.step(obs)
+        sim.set_external_wrench(self.push_force(t))
+        cmd = self.ctrl.step(self._obs)
         truth = sim.truth()
         roll, pitch, _ = truth.rpy
         if truth.p[2] < self.config.sim.fall_height:
@@ -255,8 +253,7 @@ class InteractiveSim:
             self.fell = "fell: tilted over (keypad Enter resets)"
             return
         try:
-            sim.apply(cmd)
-            sim.step(self._n_sub)
+            self._obs = sim.step(cmd)
         except SimulationError as exc:
             self.fell = f"diverged: {exc}"
 
