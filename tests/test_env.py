@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from quadvmc.errors import ParameterError, SimulationError
-from quadvmc.interface import READINGS_LAYOUT, JointCommand
+from quadvmc.interface import READINGS_LAYOUT, JointCommand, Observation
 from quadvmc.model.params import RobotParams
 from quadvmc.model.quadruped import Quadruped
 from quadvmc.sim.env import MujocoSim, SensorNoise
@@ -33,6 +33,18 @@ def warnings_of(data: mujoco.MjData) -> dict[str, int]:
     }
 
 
+def hold(q0: np.ndarray) -> JointCommand:
+    """The command reset leaves in force: hold the joints at q0 (4, 3) [rad]."""
+    return JointCommand(q0, np.zeros((4, 3)), np.zeros((4, 3)))
+
+
+def run_for(sim: MujocoSim, cmd: JointCommand, n: int) -> Observation:
+    """n control periods of ``cmd``; the last observation."""
+    for _ in range(n):
+        obs = sim.step(cmd)
+    return obs
+
+
 def floating(robot: RobotParams) -> MujocoSim:
     """No gravity, no floor: the robot floats as a free rigid body."""
     return MujocoSim(robot, MjcfOptions(gravity=0.0, floor=False))
@@ -41,8 +53,11 @@ def floating(robot: RobotParams) -> MujocoSim:
 def test_reset_puts_the_trunk_level_at_the_height(robot: RobotParams) -> None:
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)
-    sim.reset(q0, z0 + 0.01)
+    obs = sim.reset(q0, z0 + 0.01)
     truth = sim.truth()
+    assert obs.t == 0.0 and obs.truth is not None
+    np.testing.assert_array_equal(obs.truth.p, truth.p)
+    assert obs.q == pytest.approx(q0)
     assert truth.p == pytest.approx([0.0, 0.0, z0 + 0.01])
     assert truth.R == pytest.approx(np.eye(3))
     assert np.all(truth.v == 0.0) and np.all(truth.omega == 0.0)
@@ -58,7 +73,7 @@ def test_standing_holds_all_four_feet_on_the_floor_without_warnings(
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)
     sim.reset(q0, z0)
-    sim.step(300)  # 0.3 s holding the stance
+    run_for(sim, hold(q0), 300)  # 0.3 s holding the stance
     assert sim.time == pytest.approx(0.3)
     assert sim.contacts().tolist() == [True, True, True, True]
     assert warnings_of(sim.data) == {}
@@ -73,7 +88,7 @@ def test_log_state_is_mujocos_state_and_contacts(robot: RobotParams) -> None:
     q0, z0 = stance(robot)
     sim.reset(q0, z0 + 0.004)
     for n in (1, 40, 200):
-        sim.step(n)
+        run_for(sim, hold(q0), n)
         d = sim.data
         row = sim.log_state()
         a, v = sim.index.root_qpos_adr, sim.index.root_dof_adr
@@ -96,10 +111,9 @@ def test_the_truths_precomputed_rpy_is_that_of_its_R(robot: RobotParams) -> None
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)
     sim.reset(q0, z0 + 0.05)  # dropped from 5 cm: it tips and bounces a little
-    sim.set_external_force(np.array([30.0, 60.0, 0.0]))
+    sim.set_external_wrench(np.array([30.0, 60.0, 0.0]))
     for _ in range(50):
-        sim.step(5)
-        truth = sim.observe().truth
+        truth = run_for(sim, hold(q0), 5).truth
         assert truth is not None and truth.rpy_of_R is not None
         assert truth.rpy == rpy_from_matrix(truth.R)
     assert abs(truth.rpy[0]) > 1e-4  # it did tilt
@@ -109,7 +123,7 @@ def test_no_contacts_when_lifted(robot: RobotParams) -> None:
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)
     sim.reset(q0, z0 + 0.2)
-    sim.step(10)
+    run_for(sim, hold(q0), 10)
     assert not sim.contacts().any()
 
 
@@ -135,12 +149,11 @@ def test_free_joint_velocity_convention(robot: RobotParams) -> None:
     mujoco.mj_objectVelocity(sim.model, d, mujoco.mjtObj.mjOBJ_BODY, sim._trunk, res, 1)
     assert res[:3] == pytest.approx(w_s, abs=1e-9)
     assert res[3:] == pytest.approx(R0.as_matrix().T @ v_w, abs=1e-9)
-    # the IMU's gyro reads the same body-frame rate
-    assert sim.observe().gyro == pytest.approx(w_s, abs=1e-9)
-
     p0 = truth0.p.copy()
     dt = sim.timestep
-    sim.step()
+    obs = sim.step(hold(q0))
+    # the IMU's gyro reads the same body-frame rate (of the step's start: see step)
+    assert obs.gyro == pytest.approx(w_s, abs=1e-9)
     truth1 = sim.truth()
     assert (truth1.p - p0) / dt == pytest.approx(v_w, abs=1e-3)
     rotvec = Rotation.from_matrix(truth0.R.T @ truth1.R).as_rotvec()  # R1 = R0 exp([w_s] dt)
@@ -160,11 +173,12 @@ def test_ideal_sensors_read_the_truth(robot: RobotParams) -> None:
     d.qvel[sim._root_v + 3 : sim._root_v + 6] = (0.2, -0.1, 0.3)
     d.qvel[sim._dadr] = np.linspace(-1.0, 1.0, 12)
     mujoco.mj_forward(sim.model, d)
-    obs = sim.observe()
-    truth = sim.truth()
-    assert obs.truth is not None
+    truth = sim.truth()  # the readings of a step are of its start (see step)
+    quat = np.array(d.qpos[sim._root_q + 3 : sim._root_q + 7])
     q, qd, _ = sim.joint_state()
-    assert obs.quat == pytest.approx(np.array(d.qpos[sim._root_q + 3 : sim._root_q + 7]))
+    obs = sim.step(hold(q0 + 0.05))
+    assert obs.truth is not None
+    assert obs.quat == pytest.approx(quat)
     assert obs.gyro == pytest.approx(truth.omega, abs=1e-12)
     assert obs.q.ravel() == pytest.approx(q, abs=1e-12)
     assert obs.qd.ravel() == pytest.approx(qd, abs=1e-12)
@@ -172,9 +186,7 @@ def test_ideal_sensors_read_the_truth(robot: RobotParams) -> None:
     sim = MujocoSim(robot)
     q0, z0 = stance(robot)
     sim.reset(q0, z0)
-    sim.step(300)
-    mujoco.mj_forward(sim.model, sim.data)
-    assert sim.observe().acc == pytest.approx([0.0, 0.0, 9.81], abs=0.05)
+    assert run_for(sim, hold(q0), 300).acc == pytest.approx([0.0, 0.0, 9.81], abs=0.05)
 
 
 NOISE = SensorNoise(gyro=0.02, acc=0.1, orientation=0.01, joint_pos=0.002, joint_vel=0.05)
@@ -186,8 +198,7 @@ def test_the_observation_s_fields_are_its_readings(robot: RobotParams) -> None:
     for noise in (None, NOISE):
         sim = MujocoSim(robot, noise=noise, seed=3)
         sim.reset(q0, z0)
-        sim.step(50)
-        obs.append(sim.observe())
+        obs.append(run_for(sim, hold(q0), 50))
     for o in obs:
         r = o.readings.copy()
         for name, start, stop, _ in READINGS_LAYOUT:
@@ -199,11 +210,15 @@ def test_the_observation_s_fields_are_its_readings(robot: RobotParams) -> None:
 
 
 def test_noisy_sensors_are_seeded_and_have_the_configured_spread(robot: RobotParams) -> None:
+    """Noisy simulators against an ideal one stepped alike (the noise does not touch the
+    dynamics): the readings' errors are the noise alone."""
     q0, z0 = stance(robot)
     sims = [MujocoSim(robot, noise=NOISE, seed=s) for s in (7, 7, 8)]
-    for s in sims:
-        s.reset(q0, z0)
-    obs = [[s.observe() for _ in range(2000)] for s in sims]
+    ideal = MujocoSim(robot)
+    obs: list[list[Observation]] = [[], [], [], []]
+    for s, o in zip((*sims, ideal), obs, strict=True):
+        o.append(s.reset(q0, z0))
+        o.extend(s.step(hold(q0)) for _ in range(1999))
     same = all(
         np.array_equal(a.gyro, b.gyro)
         and np.array_equal(a.q, b.q)
@@ -212,35 +227,35 @@ def test_noisy_sensors_are_seeded_and_have_the_configured_spread(robot: RobotPar
     )
     assert same
     assert not np.array_equal(obs[0][0].gyro, obs[2][0].gyro)
+    noisy, ref = obs[0], obs[3]
+    for a, b in zip(noisy, ref, strict=True):  # the truth is the same
+        assert a.truth is not None and b.truth is not None
+        np.testing.assert_array_equal(a.truth.p, b.truth.p)
 
-    ideal = MujocoSim(robot)  # the same state read by ideal sensors
-    ideal.reset(q0, z0)
-    ref = ideal.observe()
-    truth = sims[0].truth()
-    gyro = np.array([o.gyro for o in obs[0]]) - truth.omega
-    acc = np.array([o.acc for o in obs[0]]) - ref.acc
-    q = np.array([o.q for o in obs[0]]).reshape(-1, 12) - q0.ravel()
-    qd = np.array([o.qd for o in obs[0]]).reshape(-1, 12)
+    def err(name: str) -> np.ndarray:
+        return np.array([getattr(a, name) - getattr(b, name) for a, b in zip(noisy, ref)])
+
+    gyro, acc = err("gyro"), err("acc")
+    q, qd = err("q").reshape(-1, 12), err("qd").reshape(-1, 12)
     att = np.array(
         [
             (
-                Rotation.from_quat(np.roll(o.quat, -1)) * Rotation.from_matrix(truth.R).inv()
+                Rotation.from_quat(np.roll(a.quat, -1)) * Rotation.from_quat(np.roll(b.quat, -1)).inv()
             ).as_rotvec()
-            for o in obs[0]
+            for a, b in zip(noisy, ref)
         ]
     )
-    n = len(obs[0])
-    for err, sigma in (
+    n = len(noisy)
+    for e, sigma in (
         (gyro, NOISE.gyro),
+        (acc, NOISE.acc),
         (q, NOISE.joint_pos),
         (qd, NOISE.joint_vel),
         (att, NOISE.orientation),
     ):
-        assert np.all(np.abs(err.mean(axis=0)) < 5 * sigma / math.sqrt(n))
-        assert err.std(axis=0) == pytest.approx(np.full(err.shape[1], sigma), rel=0.1)
-    assert acc.std(axis=0) == pytest.approx(np.full(3, NOISE.acc), rel=0.1)
-    assert np.all(np.abs(acc.mean(axis=0)) < 5 * NOISE.acc / math.sqrt(n))
-    for o in obs[0][:10]:  # the noisy attitude is still a unit quaternion
+        assert np.all(np.abs(e.mean(axis=0)) < 5 * sigma / math.sqrt(n))
+        assert e.std(axis=0) == pytest.approx(np.full(e.shape[1], sigma), rel=0.1)
+    for o in noisy[:10]:  # the noisy attitude is still a unit quaternion
         assert np.linalg.norm(o.quat) == pytest.approx(1.0)
 
 
@@ -251,8 +266,9 @@ def test_sensor_noise_rejects_negative_values() -> None:
     assert not SensorNoise().any and SensorNoise(acc=0.1).any
 
 
-def test_apply_realises_the_servo_law(robot: RobotParams, rng: np.random.Generator) -> None:
-    """actuator torque = kp (q_des - q) + kd (qd_des - qd) + tau_ff below the limit."""
+def test_step_realises_the_servo_law(robot: RobotParams, rng: np.random.Generator) -> None:
+    """actuator torque = kp (q_des - q) + kd (qd_des - qd) + tau_ff below the limit (of
+    the state the step starts from, where MuJoCo evaluates it)."""
     sim = floating(robot)
     q0, _ = stance(robot)
     sim.reset(q0, 1.0)
@@ -261,8 +277,7 @@ def test_apply_realises_the_servo_law(robot: RobotParams, rng: np.random.Generat
     q_des = q0 + rng.uniform(-0.02, 0.02, (4, 3))
     qd_des = rng.uniform(-0.5, 0.5, (4, 3))
     tau_ff = rng.uniform(-40.0, 40.0, (4, 3))
-    sim.apply(JointCommand(q_des, qd_des, tau_ff))
-    mujoco.mj_forward(sim.model, sim.data)
+    sim.step(JointCommand(q_des, qd_des, tau_ff))
     _, _, tau = sim.joint_state()
     kp, kd = sim.options.servo_kp, sim.options.servo_kd
     expected = kp * (q_des.ravel() - q0.ravel()) + kd * (qd_des.ravel() - qd) + tau_ff.ravel()
@@ -274,8 +289,7 @@ def test_servo_torque_saturates_at_the_limit(robot: RobotParams) -> None:
     sim = floating(robot)
     q0, _ = stance(robot)
     sim.reset(q0, 1.0)
-    sim.apply(JointCommand(q0, np.zeros((4, 3)), np.full((4, 3), 1e4)))
-    mujoco.mj_forward(sim.model, sim.data)
+    sim.step(JointCommand(q0, np.zeros((4, 3)), np.full((4, 3), 1e4)))
     _, _, tau = sim.joint_state()
     assert tau == pytest.approx(np.tile(robot.torque_limits, 4))
 
@@ -290,18 +304,24 @@ def test_external_force_acts_on_the_trunk_in_the_world_frame(robot: RobotParams)
     )  # yawed: a body-frame force would go along world y
     mujoco.mj_forward(sim.model, d)
     F = np.array([90.0, 0.0, 45.0])  # [N] in {w}
-    sim.set_external_force(F)
-    assert np.array_equal(d.xfrc_applied[sim._trunk], [*F, 0.0, 0.0, 0.0])
+    tau = np.array([0.0, 0.0, 3.0])  # [N m] in {w}
+    sim.set_external_wrench(F, tau)
+    assert np.array_equal(d.xfrc_applied[sim._trunk], [*F, *tau])
     assert np.array_equal(sim.external_force, F)
     steps = 100
-    sim.step(steps)
-    # momentum of the whole floating robot grows by F t
+    run_for(sim, hold(q0), steps)
+    # momentum of the whole floating robot grows by F t, its angular momentum's vertical
+    # part by tau_z t (F, at the trunk's CoM, has no vertical moment about the robot's)
     mujoco.mj_forward(sim.model, d)
     mujoco.mj_subtreeVel(sim.model, d)
     momentum = sim.model.body_subtreemass[0] * d.subtree_linvel[0]
     assert momentum == pytest.approx(F * steps * sim.timestep, rel=0.01, abs=0.01)
-    sim.set_external_force(np.zeros(3))
+    angular = d.subtree_angmom[sim._trunk][2]
+    assert angular == pytest.approx(tau[2] * steps * sim.timestep, rel=0.02)
+    sim.set_external_wrench(np.zeros(3))
     assert np.all(d.xfrc_applied[sim._trunk] == 0.0)
+    with pytest.raises(ValueError, match="wrench"):
+        sim.set_external_wrench(np.zeros(2))
 
 
 def test_a_diverging_state_raises_simulation_error(robot: RobotParams) -> None:
@@ -310,31 +330,11 @@ def test_a_diverging_state_raises_simulation_error(robot: RobotParams) -> None:
     sim.reset(q0, z0)
     sim.data.qvel[sim._root_v] = 1e12
     with pytest.raises(SimulationError, match="t = "):
-        sim.step()
-
-
-@pytest.mark.parametrize("n", [1, 3])
-def test_step_observe_is_step_then_observe(robot: RobotParams, n: int) -> None:
-    q0, z0 = stance(robot)
-    a, b = MujocoSim(robot, noise=NOISE, seed=4), MujocoSim(robot, noise=NOISE, seed=4)
-    for sim in (a, b):
-        sim.reset(q0, z0)
-    for _ in range(20):
-        a.step(n)
-        oa = a.observe()
-        ob = b.step_observe(n)
-        assert oa.t == ob.t
-        np.testing.assert_array_equal(oa.readings, ob.readings)
-        assert oa.truth is not None and ob.truth is not None
-        np.testing.assert_array_equal(oa.truth.p, ob.truth.p)
-        assert oa.truth.rpy == ob.truth.rpy
-    b.data.qvel[b._root_v] = 1e12
-    with pytest.raises(SimulationError, match="t = "):
-        b.step_observe(n)
+        sim.step(hold(q0))
 
 
 def _commands(q0: np.ndarray, rng: np.random.Generator, n: int) -> list[JointCommand]:
-    """Commands near the stance with each gains mode of MujocoSim.apply in turn: the
+    """Commands near the stance with each gains mode of MujocoSim.step in turn: the
     model's gains, the command's own (stiff, soft, zero), the model's again."""
     out = []
     for k in range(n):
@@ -352,80 +352,58 @@ def _commands(q0: np.ndarray, rng: np.random.Generator, n: int) -> list[JointCom
     return out
 
 
-@pytest.mark.parametrize("n", [1, 2])
-def test_advance_is_apply_then_step_observe(robot: RobotParams, n: int) -> None:
-    """The one compiled call (MuJoCo's C step reached from the kernel) against the
-    Python calls one by one: the same observations, state, set-points and gains to
-    the last bit, through every gains mode."""
+@pytest.mark.parametrize("n", [1, 3])
+def test_step_is_the_servo_law_written_then_mj_step(robot: RobotParams, n: int) -> None:
+    """step against MuJoCo driven by hand (set-points and gains written in Python, then
+    n mj_step): the same state, set-points, gains and readings to the last bit, through
+    every gains mode; n physics steps per control period."""
+    from quadvmc.sim.mjcf import servo_ctrl
+
     q0, z0 = stance(robot)
-    a, b = MujocoSim(robot, noise=NOISE, seed=4), MujocoSim(robot, noise=NOISE, seed=4)
-    for sim in (a, b):
-        sim.reset(q0, z0)
+    a = MujocoSim(robot, control_period=n * MjcfOptions().timestep)
+    b = MujocoSim(robot)
+    assert a.steps_per_tick == n and b.steps_per_tick == 1
+    a.reset(q0, z0)
+    b.reset(q0, z0)
+    m, d, aid = b.model, b.data, b._aid
+    kp0, kd0 = np.full((4, 3), b.options.servo_kp), np.full((4, 3), b.options.servo_kd)
     for cmd in _commands(q0, np.random.default_rng(5), 60):
-        a.apply(cmd)
-        oa = a.step_observe(n)
-        ob = b.advance(cmd, n)
-        assert oa.t == ob.t
-        np.testing.assert_array_equal(oa.readings, ob.readings)
-        assert oa.truth is not None and ob.truth is not None
-        np.testing.assert_array_equal(oa.truth.p, ob.truth.p)
-        assert oa.truth.rpy == ob.truth.rpy
-        for x, y in zip(a.servo_gains(), b.servo_gains(), strict=True):
-            np.testing.assert_array_equal(x, y)
-        np.testing.assert_array_equal(a.data.ctrl, b.data.ctrl)
-        np.testing.assert_array_equal(a.data.qacc_warmstart, b.data.qacc_warmstart)
+        obs = a.step(cmd)
+        kp = kp0 if cmd.kp is None else np.broadcast_to(cmd.kp, (4, 3))
+        kd = kd0 if cmd.kd is None else np.broadcast_to(cmd.kd, (4, 3))
+        m.actuator_biasprm[aid, 1] = -kp.reshape(-1)
+        m.actuator_biasprm[aid, 2] = -kd.reshape(-1)
+        d.ctrl[aid] = servo_ctrl(cmd.q_des, cmd.qd_des, cmd.tau_ff, kp, kd).reshape(-1)
+        mujoco.mj_step(m, d, nstep=n)
+        assert obs.t == d.time
+        np.testing.assert_array_equal(obs.readings, d.sensordata[a._obs_index])
+        assert obs.truth is not None
+        np.testing.assert_array_equal(obs.truth.p, d.qpos[b._root_q : b._root_q + 3])
+        np.testing.assert_array_equal(a.data.qpos, d.qpos)
+        np.testing.assert_array_equal(a.data.ctrl, d.ctrl)
+        np.testing.assert_array_equal(a.model.actuator_biasprm, m.actuator_biasprm)
+    a.data.qvel[a._root_v] = 1e12
+    t = a.time
+    with pytest.raises(SimulationError, match=f"t = {t:.3f} s") as exc:
+        a.step(hold(q0))
+    assert exc.value.time == pytest.approx(t)
 
 
-def test_advance_goes_through_mujocos_c_step_when_compiled(robot: RobotParams) -> None:
-    from quadvmc import jit
-    from quadvmc.sim import mujoco_c
+def test_mujoco_sim_is_a_simulator(robot: RobotParams) -> None:
+    from quadvmc.sim.base import Simulator
 
-    assert mujoco_c.available() == jit.ENABLED  # the library ships in MuJoCo's wheel
     sim = MujocoSim(robot)
-    assert sim.one_call_step == mujoco_c.available()
+    assert isinstance(sim, Simulator)
+    sim.close()
 
 
-def test_the_interpreted_advance_into_matches_the_compiled_one(robot: RobotParams) -> None:
-    """The kernel's Python twin (ctypes views of MuJoCo's memory, ctypes mj_step)."""
-    from quadvmc import jit
-    from quadvmc.sim import env, mujoco_c
-
-    if not mujoco_c.available():
-        pytest.skip("the compiled kernel is not used without numba")
-    q0, z0 = stance(robot)
-    a, b = MujocoSim(robot), MujocoSim(robot)
-    for sim in (a, b):
-        sim.reset(q0, z0)
-    slow = jit.python_version(env.advance_into)
-    for cmd in _commands(q0, np.random.default_rng(6), 25):
-        outs = []
-        for sim, fn in ((a, env.advance_into), (b, slow)):
-            q, qd, tau, kp, kd, mode = sim._command(cmd)
-            out = np.empty(sim._obs_size)
-            res = fn(mode, q, qd, tau, kp, kd, sim._advance_ints, sim._ctrl_buf, out)
-            sim._commanded(res[0], mode, q, qd, tau, kp, kd)
-            outs.append((tuple(res), out))
-        assert outs[0][0] == outs[1][0]
-        np.testing.assert_array_equal(outs[0][1], outs[1][1])
-        np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+def test_a_control_period_off_the_physics_step_is_refused(robot: RobotParams) -> None:
+    with pytest.raises(ParameterError) as exc:
+        MujocoSim(robot, control_period=0.0015)
+    assert exc.value.field == "control_period"
 
 
-def test_mujoco_c_mj_step_is_mujocos_step(robot: RobotParams) -> None:
-    from quadvmc.sim import mujoco_c
-
-    q0, z0 = stance(robot)
-    a, b = MujocoSim(robot), MujocoSim(robot)
-    for sim in (a, b):
-        sim.reset(q0, z0)
-    for _ in range(10):
-        mujoco.mj_step(a.model, a.data)
-        mujoco_c.mj_step(mujoco_c.model_address(b.model), mujoco_c.data_address(b.data))
-    assert a.data.time == b.data.time
-    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
-    np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
-
-
-def test_advance_refuses_bad_commands_like_apply(robot: RobotParams) -> None:
+def test_step_refuses_bad_commands(robot: RobotParams) -> None:
     q0, z0 = stance(robot)
     sim = MujocoSim(robot)
     sim.reset(q0, z0)
@@ -434,17 +412,17 @@ def test_advance_refuses_bad_commands_like_apply(robot: RobotParams) -> None:
     kp[1, 2] = -1.0
     t0 = sim.time
     with pytest.raises(ParameterError, match="kp"):
-        sim.advance(JointCommand(q0, zero, zero, kp=kp))
+        sim.step(JointCommand(q0, zero, zero, kp=kp))
     assert sim.time == t0  # nothing stepped
     assert np.all(sim.servo_gains()[0] == MjcfOptions().servo_kp)  # nothing written
     bad = q0.copy()
     bad[2, 1] = math.nan
     with pytest.raises(SimulationError, match="non-finite joint command"):
-        sim.advance(JointCommand(bad, zero, zero))
+        sim.step(JointCommand(bad, zero, zero))
     assert sim.time == t0
     sim.data.qvel[sim._root_v] = 1e12
     with pytest.raises(SimulationError, match="t = "):
-        sim.advance(JointCommand(q0, zero, zero))
+        sim.step(JointCommand(q0, zero, zero))
 
 
 def test_a_nan_command_raises_simulation_error(robot: RobotParams) -> None:
@@ -453,9 +431,8 @@ def test_a_nan_command_raises_simulation_error(robot: RobotParams) -> None:
     sim.reset(q0, z0)
     bad = q0.copy()
     bad[0, 0] = math.nan
-    with pytest.raises(SimulationError):
-        sim.apply(JointCommand(bad, np.zeros((4, 3)), np.zeros((4, 3))))
-        sim.step()
+    with pytest.raises(SimulationError, match="non-finite joint command"):
+        sim.step(JointCommand(bad, np.zeros((4, 3)), np.zeros((4, 3))))
 
 
 def test_a_fixed_base_model_is_refused(robot: RobotParams) -> None:
@@ -474,9 +451,9 @@ def test_the_command_s_joint_torques_are_what_mujoco_applies(robot: RobotParams)
     q_des = q0 + rng.normal(0.0, 0.05, (4, 3))
     q_des[0, 2] += 0.3  # one joint far enough to saturate (2000 N m/rad x 0.3 rad)
     cmd = JointCommand(q_des, rng.normal(0.0, 0.5, (4, 3)), rng.normal(0.0, 10.0, (4, 3)))
-    sim.apply(cmd)
-    mujoco.mj_forward(sim.model, sim.data)
-    q, qd, tau_mj = sim.joint_state()
+    q, qd, _ = sim.joint_state()  # the state the step starts from, where MuJoCo evaluates it
+    sim.step(cmd)
+    _, _, tau_mj = sim.joint_state()
     opts = sim.options
     tau = cmd.joint_torques(
         q.reshape(4, 3), qd.reshape(4, 3), opts.servo_kp, opts.servo_kd, robot.torque_limits
@@ -493,12 +470,12 @@ def test_simulators_built_from_one_cached_model_do_not_share_state(robot: RobotP
     for s in (a, b):
         s.reset(q, 0.75)
     kp = np.full((4, 3), 123.0)
-    a.apply(JointCommand(q, np.zeros((4, 3)), np.zeros((4, 3)), kp=kp, kd=np.zeros((4, 3))))
+    a.step(JointCommand(q, np.zeros((4, 3)), np.zeros((4, 3)), kp=kp, kd=np.zeros((4, 3))))
     assert np.all(a.servo_gains()[0] == 123.0)
     assert np.all(b.servo_gains()[0] == MjcfOptions().servo_kp)
 
 
-_ADVANCE_SCRIPT = """
+_STEP_SCRIPT = """
 import numpy as np
 from quadvmc.interface import JointCommand
 from quadvmc.model.params import RobotParams
@@ -510,15 +487,17 @@ q0 = quad.ik(quad.nominal_feet(0.62))
 sim = MujocoSim(robot)
 sim.reset(q0, robot.h + 0.62 + robot.foot_radius)
 for k in range(50):
-    sim.advance(JointCommand(q0 + 0.001 * k, np.zeros((4, 3)), np.zeros((4, 3))))
-print(sim.one_call_step, repr(sim.data.qpos.tolist()))
+    obs = sim.step(JointCommand(q0 + 0.001 * k, np.zeros((4, 3)), np.zeros((4, 3))))
+print(repr(sim.data.qpos.tolist()), repr(obs.readings.tolist()))
 """
 
 
-def test_advance_in_a_fresh_process_is_the_same(robot: RobotParams) -> None:
-    """A process that loads the kernel from numba's cache (its C step linked again, by
-    name, at another address) steps as this one does (run twice: the first may
-    compile, the second loads)."""
+def test_step_interpreted_and_compiled_in_fresh_processes_is_the_same(
+    robot: RobotParams,
+) -> None:
+    """Fresh processes, with the kernels compiled (or loaded from numba's cache) and
+    interpreted (QUADVMC_NO_JIT=1), step as this one does, to the last bit."""
+    import os
     import subprocess
     import sys
 
@@ -526,11 +505,12 @@ def test_advance_in_a_fresh_process_is_the_same(robot: RobotParams) -> None:
     sim = MujocoSim(robot)
     sim.reset(q0, z0)
     for k in range(50):
-        sim.apply(JointCommand(q0 + 0.001 * k, np.zeros((4, 3)), np.zeros((4, 3))))
-        sim.step()
-    want = f"{sim.one_call_step} {sim.data.qpos.tolist()!r}"
-    for _ in range(2):
+        obs = sim.step(JointCommand(q0 + 0.001 * k, np.zeros((4, 3)), np.zeros((4, 3))))
+    want = f"{sim.data.qpos.tolist()!r} {obs.readings.tolist()!r}"
+    for no_jit in ("0", "1"):
+        env = {**os.environ, "QUADVMC_NO_JIT": no_jit}
         out = subprocess.run(
-            [sys.executable, "-c", _ADVANCE_SCRIPT], capture_output=True, text=True, check=True
-        )
+            [sys.executable, "-c", _STEP_SCRIPT], capture_output=True, text=True, check=True,
+            env=env,
+        )  # fmt: skip
         assert out.stdout.strip() == want
