@@ -202,11 +202,8 @@ def test_a_commanded_wrench_moves_the_body_its_way(axis: int, extra: float) -> N
         )
         zero = np.zeros((4, 3))
         sim.reset(q0, cfg.gait.nominal_com_height(robot))
-        sim.apply(JointCommand(q0, zero, tau, kp=zero, kd=zero))
-        import mujoco
-
-        mujoco.mj_forward(sim.model, sim.data)
-        a = sim.data.qacc[sim.index.root_dof_adr : sim.index.root_dof_adr + 6]
+        sim.step(JointCommand(q0, zero, tau, kp=zero, kd=zero))
+        a = sim.data.qacc  # of the state the step started from[sim.index.root_dof_adr : sim.index.root_dof_adr + 6]
         return np.concatenate([a[3:], a[:3]])  # [angular; linear] like the wrench
 
     weight = np.array([0.0, 0.0, 0.0, 0.0, 0.0, robot.total_mass * 9.81])
@@ -257,12 +254,11 @@ def test_balance_sets_soft_stance_and_stiff_swing_gains() -> None:
 
     cc = ControllerConfig(name="balance", state_source="ground-truth")
     ep = set_up_episode(ExperimentConfig(controller=cc))
-    sim, ctrl = ep.sim, ep.ctrl
+    sim, ctrl, obs = ep.sim, ep.ctrl, ep.obs
     p = BalanceParams()
     for _ in range(1250):  # into the first half cycle: RF and LH swing
-        cmd = ctrl.step(sim.observe())
-        sim.apply(cmd)
-        sim.step(1)
+        cmd = ctrl.step(obs)
+        obs = sim.step(cmd)
     assert cmd.kp is not None and cmd.kd is not None
     swing = np.array([True, False, True, False])
     assert np.all(cmd.kp[swing] == p.swing_kp) and np.all(cmd.kp[~swing] == p.stance_kp)
@@ -284,13 +280,12 @@ def _balance_commands(ticks: int) -> list[JointCommand]:
         seed=3, controller=ControllerConfig(name="balance"), sim=SimParams(noise=noise)
     )
     ep = set_up_episode(cfg)  # as run() starts it
-    sim, ctrl = ep.sim, ep.ctrl
+    sim, ctrl, obs = ep.sim, ep.ctrl, ep.obs
     out = []
     for _ in range(ticks):
-        cmd = ctrl.step(sim.observe())
+        cmd = ctrl.step(obs)
         out.append(cmd)
-        sim.apply(cmd)
-        sim.step(1)
+        obs = sim.step(cmd)
     return out
 
 

@@ -236,17 +236,15 @@ def recorded_trot() -> tuple[list[Observation], list[np.ndarray]]:
 
     cc = ControllerConfig(name="balance", state_source="ground-truth")
     ep = set_up_episode(ExperimentConfig(controller=cc))
-    sim, ctrl = ep.sim, ep.ctrl
+    sim, ctrl, obs = ep.sim, ep.ctrl, ep.obs
     obs_list: list[Observation] = []
     still: list[np.ndarray] = []
     for _ in range(4000):
-        obs = sim.observe()
         cmd = ctrl.step(obs)
         obs_list.append(obs)
         flags = [ph == 0 and c for ph, c in zip(ctrl.phase, ctrl.contacts.contact, strict=True)]  # type: ignore[attr-defined]
         still.append(np.array(flags))
-        sim.apply(cmd)
-        sim.step(1)
+        obs = sim.step(cmd)
     return obs_list, still
 
 

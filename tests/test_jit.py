@@ -234,21 +234,19 @@ def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, o
     sim = MujocoSim(ROBOT, noise=noise, seed=1)
     quad = Quadruped(ROBOT)
     z0 = gait.nominal_com_height(ROBOT)
-    sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
+    obs = sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
     for c in (fused, parts):
         c.reset(np.array([0.0, 0.0, z0]))
     for k in range(1500):
         if k == 1000:
-            sim.set_external_force(np.array([0.0, 100.0, 0.0]))
-        obs = sim.observe()
+            sim.set_external_wrench(np.array([0.0, 100.0, 0.0]))
         a, b = fused.step(obs), parts.step_by_parts(obs)  # type: ignore[attr-defined]
         for x, y in ((a.q_des, b.q_des), (a.qd_des, b.qd_des), (a.tau_ff, b.tau_ff)):
             assert np.array_equal(x, y), k
         for x, y in ((a.kp, b.kp), (a.kd, b.kd)):
             assert (x is None and y is None) or np.array_equal(x, y), k
         assert fused.log_values() == parts.log_values()
-        sim.apply(a)
-        sim.step(1)
+        obs = sim.step(a)
     assert fused.statistics() == parts.statistics()
 
 
@@ -285,12 +283,11 @@ def test_bound_ticks_equal_the_ticks_called_with_every_argument(
     sim = MujocoSim(ROBOT, noise=noise, seed=2)
     quad = Quadruped(ROBOT)
     z0 = gait.nominal_com_height(ROBOT)
-    sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
+    obs = sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
     for c in ctrls:
         c.reset(np.array([0.0, 0.0, z0]))
     bound = getattr(mod, tick)
     for k in range(400):
-        obs = sim.observe()
         cmds = [ctrls[0].step(obs)]
         with monkeypatch.context() as mp:
             mp.setattr(jit, "ENABLED", False)  # every argument, to the compiled kernel
@@ -302,8 +299,7 @@ def test_bound_ticks_equal_the_ticks_called_with_every_argument(
             for f in ("q_des", "qd_des", "tau_ff", "kp", "kd"):
                 x, y = getattr(cmds[0], f), getattr(other, f)
                 assert (x is None and y is None) or np.array_equal(x, y), (k, f)
-        sim.apply(cmds[0])
-        sim.step(1)
+        obs = sim.step(cmds[0])
 
 
 def test_arg_block_refuses_what_it_cannot_bind() -> None:

@@ -70,7 +70,7 @@ def test_replayed_poses_equal_the_simulated_ones(
         the positions are computed from the current qpos on a scratch MjData.
         """
 
-        def observe(self):  # type: ignore[no-untyped-def]
+        def _record(self) -> None:
             import mujoco
 
             m, d = self.model, self.data
@@ -80,7 +80,16 @@ def test_replayed_poses_equal_the_simulated_ones(
             ids = [m.site(foot_name(leg)).id for leg in LEG_NAMES]
             pos = np.vstack([scratch.site_xpos[ids], scratch.xpos[self._trunk]])
             seen[float(d.time)] = pos
-            return super().observe()
+
+        def reset(self, q, trunk_height):  # type: ignore[no-untyped-def]
+            obs = super().reset(q, trunk_height)
+            self._record()
+            return obs
+
+        def step(self, command):  # type: ignore[no-untyped-def]
+            obs = super().step(command)
+            self._record()
+            return obs
 
     monkeypatch.setattr("quadvmc.experiments.runner.MujocoSim", RecordingSim)
     cfg = ExperimentConfig.from_dict({"controller": {"name": "paper-vmc"}}).replace(

@@ -56,12 +56,13 @@ def standing_sim(options: MjcfOptions | None = None, lift: float = 0.0) -> Mujoc
     return sim
 
 
-def hold(sim: MujocoSim, seconds: float, q0: np.ndarray) -> None:
+def hold(sim: MujocoSim, seconds: float, q0: np.ndarray) -> Observation:
+    """Hold the joints at q0 for ``seconds``; the last observation."""
     z = np.zeros((4, 3))
     cmd = JointCommand(q0, z, z)
     for _ in range(int(round(seconds / 0.001))):
-        sim.apply(cmd)
-        sim.step(1)
+        obs = sim.step(cmd)
+    return obs
 
 
 def test_every_kind_is_registered_and_round_trips_its_parameters() -> None:
@@ -119,12 +120,10 @@ def test_a_payload_makes_the_trunk_heavier_as_measured_by_the_contact_forces() -
     payload = Payload(20.0, np.array([0.1, 0.0, 0.15]), t_drop=0.5)
     payload.reset(sim)
     g = 9.81
-    hold(sim, 0.5, q0)
-    before = float(np.sum(sim.observe().foot_force))
+    before = float(np.sum(hold(sim, 0.5, q0).foot_force))
     x_before = _centre_of_pressure(sim)
     payload.apply(sim, sim.time)
-    hold(sim, 1.0, q0)
-    after = float(np.sum(sim.observe().foot_force))
+    after = float(np.sum(hold(sim, 1.0, q0).foot_force))
     assert before == pytest.approx(robot.total_mass * g, rel=0.03)
     assert after == pytest.approx((robot.total_mass + 20.0) * g, rel=0.03)
     # its CoM 0.1 m forward moves the centre of pressure forward by m / (M + m) * 0.1 m
@@ -215,8 +214,7 @@ def test_weak_actuators_clip_the_torque_at_seventy_percent() -> None:
     np.testing.assert_allclose(sim.torque_limits(), 0.7 * np.tile(robot.torque_limits, 4))
     q0, _ = start_pose(ExperimentConfig())
     z = np.zeros((4, 3))
-    sim.apply(JointCommand(q0, z, np.full((4, 3), 1e4)))
-    sim.step(1)
+    sim.step(JointCommand(q0, z, np.full((4, 3), 1e4)))
     tau = sim.joint_state()[2]
     np.testing.assert_allclose(np.abs(tau), 0.7 * np.tile(robot.torque_limits, 4))
 
