@@ -13,9 +13,9 @@ For each controller the benchmark runs the loop of ``quadvmc simulate``
 2. **instrumented**: a copy of that loop with a clock between its parts, the same
    calls in the same order (it checks that its log rows equal those of ``run``, so
    it does the same work). Parts, per physics step (medians; the first tick, which
-   loads the kernels, left out): ``simulator`` (:meth:`MujocoSim.advance`: the command
-   written to MuJoCo, ``mj_step``, the divergence check and the sensors' gather, one
-   compiled call; with disturbances, ``apply``, ``step`` and ``observe``),
+   loads the kernels, left out): ``simulator`` (:meth:`MujocoSim.step`: the command
+   written to MuJoCo, ``mujoco.mj_step``, the divergence check and the sensors'
+   gather; the disturbances' ``observe``),
    ``estimator`` (the controller's state estimate, where it is a call of its own),
    ``controller`` (the rest of its tick), ``disturbance`` (the disturbances'
    ``apply``: the push), ``logging`` (the per-tick series, the log rows, the CSV
@@ -107,26 +107,18 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         writer = CsvLogWriter(Path(tmp) / "log.csv", columns)
         k_end = n_ticks
-        # as run(): without disturbances the observation comes with the command and the
-        # step of the tick before (MujocoSim.advance), its time counted as the simulator's
-        s0 = clock()
-        obs_next = sim.observe() if not disturbances else None
-        carried = clock() - s0
+        # as run(): the observation comes with the step of the tick before (reset's for
+        # the first)
+        obs = ep.obs
         t_top = clock()
         for k in range(n_ticks):
             c0 = clock()
-            if disturbances:
-                t = sim.time
-                for dist in disturbances:
-                    dist.apply(sim, t)
+            t = obs.t
+            for dist in disturbances:
+                dist.apply(sim, t)
             c1 = clock()
-            if disturbances:
-                obs = sim.observe()
-                for dist in disturbances:
-                    obs = dist.observe(obs)
-            else:
-                obs = obs_next
-                t = obs.t
+            for dist in disturbances:
+                obs = dist.observe(obs)
             c2 = clock()
             if t >= next_flush:
                 writer.flush()
@@ -150,23 +142,18 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
                 k_end = k
                 break
             c6 = clock()
-            if disturbances:
-                sim.apply(cmd)
-                sim.step(n_sub)
-            else:
-                obs_next = sim.advance(cmd, n_sub)
+            obs = sim.step(cmd)
             c7 = clock()
             # raw marks only in the loop (the parts are worked out after it)
-            marks.append((t_top, c0, c1, c2, c3, c4, c5, c6, c7, est[0] - e0, carried))
-            carried = 0.0
+            marks.append((t_top, c0, c1, c2, c3, c4, c5, c6, c7, est[0] - e0))
             t_top = c7
         writer.close()
     # the first tick loads the kernels (start-up, measured apart)
-    M = np.array(marks[1:k_end]).reshape(-1, 11)
-    top, c0, c1, c2, c3, c4, c5, c6, c7, e, carried_ = M.T
+    M = np.array(marks[1:k_end]).reshape(-1, 10)
+    top, c0, c1, c2, c3, c4, c5, c6, c7, e = M.T
     T = np.column_stack(
         [
-            (c7 - c6) + (c2 - c1) + carried_,  # simulator: command, physics, check, sensing
+            (c7 - c6) + (c2 - c1),  # simulator: command, physics, check, sensing
             e,  # estimator
             (c4 - c3) - e,  # controller
             c1 - c0,  # disturbance
@@ -186,7 +173,6 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     return {
         "n_sub": n_sub,
         "one_call_tick": fused,
-        "one_call_simulator": bool(sim.one_call_step and n_sub == 1 and not disturbances),
         "steps": int(k_end * n_sub),
         "fell": k_end < n_ticks,
         "parts_median_us": med,
@@ -238,21 +224,32 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float,
 
     from quadvmc.experiments.runner import set_up_episode
 
+    from quadvmc.sim.env import MujocoSim
+
     ep = set_up_episode(_config(controller, duration))
     sim, ctrl, n_sub = ep.sim, ep.ctrl, ep.n_sub
+    assert isinstance(sim, MujocoSim)
     m, d = sim.model, sim.data
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     states, gains = [], []
-    obs = sim.observe()
+    obs = ep.obs
+    size = mujoco.mj_stateSize(m, spec)
+    start = np.empty(size)
     for _ in range(ep.n_ticks):
-        sim.apply(ctrl.step(obs))
+        cmd = ctrl.step(obs)
+        mujoco.mj_getState(m, d, start, spec)
+        obs = sim.step(cmd)
+        # the tick again from its start with the command's set-points and gains, each
+        # physics step's state kept (the same steps: MuJoCo is deterministic)
+        ctrl_set, g = d.ctrl.copy(), m.actuator_biasprm.copy()
+        mujoco.mj_setState(m, d, start, spec)
+        d.ctrl[:] = ctrl_set
         for _ in range(n_sub):
-            st = np.empty(mujoco.mj_stateSize(m, spec))
+            st = np.empty(size)
             mujoco.mj_getState(m, d, st, spec)
             states.append(st)
-            gains.append(m.actuator_biasprm.copy())
+            gains.append(g)
             mujoco.mj_step(m, d)
-        obs = sim.observe()
         if obs.truth is not None and obs.truth.p[2] < ep.z0 * 0.5:  # fallen: stop there
             break
     clock = time.perf_counter
@@ -304,17 +301,16 @@ from quadvmc.controllers import make_controller
 from quadvmc.sim.env import MujocoSim
 cfg = ExperimentConfig()
 cfg = cfg.replace(controller=cfg.controller.with_name(CONTROLLER))
-sim = MujocoSim(cfg.robot, cfg.sim.mjcf)
+sim = MujocoSim(cfg.robot, cfg.sim.mjcf, control_period=cfg.sim.control_period)
 t2 = time.perf_counter()
 ctrl = make_controller(None, cfg.robot, cfg.gait, cfg.controller)
 from quadvmc.model.quadruped import Quadruped
 quad = Quadruped(cfg.robot)
 z0 = cfg.gait.nominal_com_height(cfg.robot)
-sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)
+obs = sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)
 ctrl.reset(np.array([0.0, 0.0, z0]))
 t3 = time.perf_counter()
-sim.apply(ctrl.step(sim.observe()))  # first tick: kernels compiled or loaded
-sim.step(1)
+sim.step(ctrl.step(obs))  # first tick: kernels compiled or loaded
 t4 = time.perf_counter()
 import dataclasses
 from quadvmc.experiments import run
@@ -415,9 +411,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         " a tight loop)"
     )
     print(
-        "  (simulator: the command, mj_step, the divergence check and the sensors' gather in"
-        " one compiled call (MujocoSim.advance); estimator nan: not run, or inside the"
-        " one-call tick)"
+        "  (simulator: MujocoSim.step: the command, mujoco.mj_step, the divergence check and"
+        " the sensors' gather; estimator nan: not run, or inside the one-call tick)"
     )
     for name in names:
         m = out["controllers"][name]

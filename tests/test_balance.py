@@ -203,7 +203,9 @@ def test_a_commanded_wrench_moves_the_body_its_way(axis: int, extra: float) -> N
         zero = np.zeros((4, 3))
         sim.reset(q0, cfg.gait.nominal_com_height(robot))
         sim.step(JointCommand(q0, zero, tau, kp=zero, kd=zero))
-        a = sim.data.qacc  # of the state the step started from[sim.index.root_dof_adr : sim.index.root_dof_adr + 6]
+        # from rest: the velocity one step gives, over the step
+        v = sim.index.root_dof_adr
+        a = sim.data.qvel[v : v + 6] / sim.timestep
         return np.concatenate([a[3:], a[:3]])  # [angular; linear] like the wrench
 
     weight = np.array([0.0, 0.0, 0.0, 0.0, 0.0, robot.total_mass * 9.81])
