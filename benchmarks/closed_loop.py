@@ -223,7 +223,6 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float,
     import mujoco
 
     from quadvmc.experiments.runner import set_up_episode
-
     from quadvmc.sim.env import MujocoSim
 
     ep = set_up_episode(_config(controller, duration))

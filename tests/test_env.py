@@ -233,16 +233,18 @@ def test_noisy_sensors_are_seeded_and_have_the_configured_spread(robot: RobotPar
         np.testing.assert_array_equal(a.truth.p, b.truth.p)
 
     def err(name: str) -> np.ndarray:
-        return np.array([getattr(a, name) - getattr(b, name) for a, b in zip(noisy, ref)])
+        pairs = zip(noisy, ref, strict=True)
+        return np.array([getattr(a, name) - getattr(b, name) for a, b in pairs])
 
     gyro, acc = err("gyro"), err("acc")
     q, qd = err("q").reshape(-1, 12), err("qd").reshape(-1, 12)
     att = np.array(
         [
             (
-                Rotation.from_quat(np.roll(a.quat, -1)) * Rotation.from_quat(np.roll(b.quat, -1)).inv()
+                Rotation.from_quat(np.roll(a.quat, -1))
+                * Rotation.from_quat(np.roll(b.quat, -1)).inv()
             ).as_rotvec()
-            for a, b in zip(noisy, ref)
+            for a, b in zip(noisy, ref, strict=True)
         ]
     )
     n = len(noisy)
