@@ -20,15 +20,6 @@ FORBIDDEN = ("._address", "ctypes.Structure", "add_symbol", "llvmlite")
 """Private hooks into MuJoCo, DAQP and numba that the code must not use."""
 
 
-PENDING_MUJOCO = {"quadvmc.envs.trot"}
-PENDING_HOOKS = {"quadvmc.jit", "quadvmc.sim.mujoco_c"}
-"""Modules still being moved off private hooks (strict: each must fail until fixed)."""
-
-
-def _pending(name: str, pending: set[str]) -> list[pytest.MarkDecorator]:
-    return [pytest.mark.xfail(strict=True, reason="pending")] if name in pending else []
-
-
 def _modules() -> dict[str, Path]:
     out = {}
     for f in sorted(SRC.rglob("*.py")):
@@ -114,9 +105,7 @@ def test_cycle_finder_finds_a_cycle() -> None:
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
-@pytest.mark.parametrize(
-    "name", [pytest.param(n, marks=_pending(n, PENDING_MUJOCO)) for n in sorted(MODULES)]
-)
+@pytest.mark.parametrize("name", sorted(MODULES))
 def test_mujoco_only_in_sim_and_viz(name: str) -> None:
     tree = ast.parse(MODULES[name].read_text())
     uses = any(
@@ -128,9 +117,7 @@ def test_mujoco_only_in_sim_and_viz(name: str) -> None:
     assert not uses or layer in MUJOCO_PACKAGES, f"{name} imports mujoco"
 
 
-@pytest.mark.parametrize(
-    "name", [pytest.param(n, marks=_pending(n, PENDING_HOOKS)) for n in sorted(MODULES)]
-)
+@pytest.mark.parametrize("name", sorted(MODULES))
 def test_no_private_hooks(name: str) -> None:
     text = MODULES[name].read_text()
     assert [w for w in FORBIDDEN if w in text] == []

@@ -234,21 +234,19 @@ def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, o
     sim = MujocoSim(ROBOT, noise=noise, seed=1)
     quad = Quadruped(ROBOT)
     z0 = gait.nominal_com_height(ROBOT)
-    sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
+    obs = sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
     for c in (fused, parts):
         c.reset(np.array([0.0, 0.0, z0]))
     for k in range(1500):
         if k == 1000:
-            sim.set_external_force(np.array([0.0, 100.0, 0.0]))
-        obs = sim.observe()
+            sim.set_external_wrench(np.array([0.0, 100.0, 0.0]))
         a, b = fused.step(obs), parts.step_by_parts(obs)  # type: ignore[attr-defined]
         for x, y in ((a.q_des, b.q_des), (a.qd_des, b.qd_des), (a.tau_ff, b.tau_ff)):
             assert np.array_equal(x, y), k
         for x, y in ((a.kp, b.kp), (a.kd, b.kd)):
             assert (x is None and y is None) or np.array_equal(x, y), k
         assert fused.log_values() == parts.log_values()
-        sim.apply(a)
-        sim.step(1)
+        obs = sim.step(a)
     assert fused.statistics() == parts.statistics()
 
 
@@ -291,25 +289,3 @@ def test_matrix_rpy_compiled_equals_interpreted_and_the_python_formula(
             math.atan2(R[1, 0], R[0, 0]),
         )
         assert a == ref
-
-
-@jit.kernel
-def _scale_at(f_address: int, i_address: int, n: int, factor: float) -> float:
-    """Scales the floats at f_address in place; the sum of the int32s at i_address."""
-    x = jit.float_array_at(f_address, n)
-    y = jit.int32_array_at(i_address, n)
-    total = 0.0
-    for k in range(n):
-        x[k] *= factor
-        total += y[k]
-    return total
-
-
-def test_arrays_at_an_address_see_and_change_that_memory() -> None:
-    """float_array_at / int32_array_at: compiled and interpreted, the caller's memory
-    itself (no copy), read and written."""
-    for fn in (_scale_at, jit.python_version(_scale_at)):
-        x = np.arange(5.0)
-        y = np.array([3, -1, 4, 1, -5], dtype=np.int32)
-        assert fn(x.ctypes.data, y.ctypes.data, 5, 2.0) == 2.0
-        np.testing.assert_array_equal(x, 2.0 * np.arange(5.0))
