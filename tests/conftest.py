@@ -1,4 +1,16 @@
-"""Shared fixtures: the robot, a seeded random generator, random configurations."""
+"""Shared fixtures: the robot, a seeded random generator, random configurations.
+
+Running the tests (from the repository root, quadvmc installed or ``PYTHONPATH=src``)::
+
+    python -m pytest                  # everything, what `make test` runs (< 4 min on 2 cores)
+    python -m pytest -m "not slow"    # the fast subset (< 1 min on 2 cores)
+    python -m pytest -m slow          # only the slow ones
+
+A test that takes more than about 3 s (a fresh process, a multi-second simulation, a
+video, a bench with workers) carries ``@pytest.mark.slow``; the marker is registered in
+``pyproject.toml``. ``tests/test_jit_agreement.py`` (every controller's closed loop
+interpreted against compiled) is slow and belongs to the full run.
+"""
 
 from __future__ import annotations
 

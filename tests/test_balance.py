@@ -240,6 +240,7 @@ def test_the_ablation_switches_are_every_use_field() -> None:
 
 
 @pytest.mark.parametrize("switch", ABLATION_SWITCHES)
+@pytest.mark.slow
 def test_each_part_switches_off_and_the_robot_still_stands_and_steps(switch: str) -> None:
     """The ablation runs: each part off, 2.5 s (stand and the first steps)."""
     cfg = ExperimentConfig(sim=SimParams(duration=2.5))

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 from conftest import default_signals
+from scipy.stats import fisher_exact
 
 from quadvmc import cli
 from quadvmc.errors import ParameterError
@@ -28,7 +29,7 @@ from quadvmc.experiments.bench import (
     run_bench,
     suite_episodes,
 )
-from quadvmc.outputs.bench_report import holm, write_summary
+from quadvmc.outputs.bench_report import ALPHA, holm, write_summary
 from quadvmc.outputs.metrics import wilson_interval
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -113,6 +114,7 @@ def test_episode_ids_are_derived_from_the_episode(tiny: tuple) -> None:
     assert payload.isdisjoint(e.id for e in suite_episodes(other))  # new draws, new ids
 
 
+@pytest.mark.slow
 def test_resume_after_kill_9_gives_the_uninterrupted_table(tiny: tuple) -> None:
     """kill -9 of the bench (2 workers) midway; the workers die with it; --resume ends
     with the same rows and values as the uninterrupted run (wall time aside)."""
@@ -142,6 +144,7 @@ def test_resume_after_kill_9_gives_the_uninterrupted_table(tiny: tuple) -> None:
     assert all(resumed[k]["wall_s"] == r["wall_s"] for k, r in kept.items())
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_the_bench_and_its_workers_within_seconds(tiny: tuple) -> None:
     """SIGINT (Ctrl-C) to the bench's process group: exit 130 within a few seconds, no
     worker left, the finished episodes kept and the status saying interrupted."""
@@ -201,12 +204,32 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow
 def test_the_summary_has_intervals_tests_and_figures(tiny: tuple) -> None:
     suite, root, rows = tiny
     path = write_summary(root / "ref", suite, rows)
     text = path.read_text()
     assert "| push |" in text and "Wilson" in text and "Fisher" in text
-    assert ("not significant" in text) or ("significant:" in text)
+    # the push entry's verdict: its counts from the rows, Fisher's p-value, and
+    # "significant" exactly when p < alpha (one comparison: Holm changes nothing)
+    survived = {
+        c: [
+            bool(r["survived"])
+            for r in rows.values()
+            if r["entry"] == "push" and r["controller"] == c
+        ]
+        for c in ("none", "paper-vmc")
+    }
+    k0, n0 = sum(survived["none"]), len(survived["none"])
+    k, n = sum(survived["paper-vmc"]), len(survived["paper-vmc"])
+    assert n0 == n == 4
+    p = float(fisher_exact([[k, n - k], [k0, n0 - k0]])[1])
+    section = text.split("### push", 1)[1].split("###", 1)[0]
+    line = next(ln for ln in section.splitlines() if ln.startswith("| `paper-vmc` |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[1].startswith(f"{k}/{n} (") and float(cells[2]) == pytest.approx(p, rel=1e-3)
+    assert cells[3].startswith("significant:") == (p < ALPHA)
+    assert (cells[3] == "not significant") == (p >= ALPHA)
     for name in ("survival_push.png", "envelope_envelope.png"):
         assert (root / "ref" / "figures" / name).read_bytes()[:4] == b"\x89PNG"
 
@@ -277,6 +300,7 @@ def test_bench_cli_refuses_bad_input_naming_it(
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_killed_local_worker_loses_nothing(tiny: tuple) -> None:
     """SIGKILL to one pool worker mid-suite: the unfinished tasks run again on a new
     pool, and the table is the uninterrupted one."""
@@ -305,6 +329,7 @@ def test_a_killed_local_worker_loses_nothing(tiny: tuple) -> None:
     assert without_wall(rows) == without_wall(ref)
 
 
+@pytest.mark.slow
 def test_ray_engine_gives_the_local_table_even_when_a_worker_dies(tiny: tuple) -> None:
     """A local Ray instance; one worker process is killed while it runs a task: Ray
     retries the task and every episode arrives once, with the local engine's values."""

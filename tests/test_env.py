@@ -515,6 +515,7 @@ print(sim.one_call_step, repr(sim.data.qpos.tolist()))
 """
 
 
+@pytest.mark.slow
 def test_advance_in_a_fresh_process_is_the_same(robot: RobotParams) -> None:
     """A process that loads the kernel from numba's cache (its C step linked again, by
     name, at another address) steps as this one does (run twice: the first may

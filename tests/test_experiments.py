@@ -269,6 +269,7 @@ def test_experiment_configs_cover_section_5(tmp_path: Path) -> None:
     assert ExperimentConfig.from_toml(path) == configs["push_phase_3"]["paper-vmc"]
 
 
+@pytest.mark.slow
 def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path) -> None:
     """The whole pipeline on a short set-up (1.2 s runs, the push at 0.6 s)."""
     from quadvmc.experiments import reproduce

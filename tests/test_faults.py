@@ -96,6 +96,7 @@ def group_gone(pgid: int, timeout: float) -> bool:
 
 # ------------------------------------------------------------ item 2: signals
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.slow
 def test_a_signal_stops_a_run_cleanly_with_its_results(
     tmp_path: Path, sig: signal.Signals, code: int
 ) -> None:
@@ -119,6 +120,7 @@ def test_a_signal_stops_a_run_cleanly_with_its_results(
     assert rc == 2 and "interrupted" in err and "--force" in err
 
 
+@pytest.mark.slow
 def test_a_killed_run_leaves_its_log_and_says_so(tmp_path: Path) -> None:
     out = tmp_path / "run"
     proc = start(["simulate", "--duration", "300", "--out", str(out)], tmp_path)
@@ -136,6 +138,7 @@ def test_a_killed_run_leaves_its_log_and_says_so(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------- item 3: race
+@pytest.mark.slow
 def test_two_runs_into_one_directory_do_not_mix(tmp_path: Path) -> None:
     out = tmp_path / "run"
     procs = [
@@ -167,6 +170,7 @@ def test_a_locked_directory_is_refused_while_a_run_holds_it(tmp_path: Path) -> N
 
 
 # ------------------------------------------------------------- item 5: reproduce
+@pytest.mark.slow
 def test_ctrl_c_stops_reproduce_and_its_workers(tmp_path: Path) -> None:
     out = tmp_path / "res"
     proc = start(["reproduce", "--out", str(out), "--workers", "2"], tmp_path)
@@ -184,6 +188,7 @@ def test_ctrl_c_stops_reproduce_and_its_workers(tmp_path: Path) -> None:
     assert rc == 2 and "--resume" in err
 
 
+@pytest.mark.slow
 def test_workers_of_a_killed_reproduce_stop(tmp_path: Path) -> None:
     out = tmp_path / "res"
     proc = start(["reproduce", "--out", str(out), "--workers", "2"], tmp_path)
@@ -195,6 +200,7 @@ def test_workers_of_a_killed_reproduce_stop(tmp_path: Path) -> None:
 
 
 # ------------------------------------------------------------- item 1: --force
+@pytest.mark.slow
 def test_force_keeps_a_users_files(tmp_path: Path) -> None:
     out = tmp_path / "x"
     (out / "sub").mkdir(parents=True)
@@ -233,6 +239,7 @@ def test_reproduce_force_keeps_a_users_files(tmp_path: Path) -> None:
     assert [p.name for p in out.iterdir()] == ["mine"]
 
 
+@pytest.mark.slow
 def test_force_through_a_symlink_replaces_the_target_run(tmp_path: Path) -> None:
     target = tmp_path / "target"
     link = tmp_path / "link"
@@ -266,6 +273,7 @@ def test_force_refuses_before_removing_anything_it_cannot_remove(
 
 
 # ------------------------------------------------- item 4: the config decides
+@pytest.mark.slow
 def test_a_saved_config_reproduces_its_run_bit_for_bit(tmp_path: Path) -> None:
     a, b = tmp_path / "a", tmp_path / "b"
     args = ["simulate", "--duration", "0.5", "--controller", "none", "--seed", "3"]

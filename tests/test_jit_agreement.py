@@ -33,11 +33,6 @@ AGREE_INTO_TROT = 2.5
 RTOL = 1e-6
 """Largest difference of a log column, relative to its scale (max |column|, at least 1)."""
 
-SLOW = {"balance"}
-"""Controllers whose interpreted run takes more than a few seconds (the force QP and the
-foot placement per tick in Python: about 25 s for 3.5 s simulated on this project's
-2-core machine, against 5 s for paper-vmc)."""
-
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 # `python -m quadvmc.cli simulate ...`, then the process's own word on whether its
@@ -102,12 +97,10 @@ def test_worst_column_names_the_column_that_differs() -> None:
     assert worst_column(a, b) == ("y", pytest.approx(5e-4), 1.0)
 
 
-def _param(name: str) -> object:
-    marks = [pytest.mark.slow] if name in SLOW else []
-    return pytest.param(name, marks=marks, id=name)
-
-
-@pytest.mark.parametrize("controller", [_param(n) for n in controller_names()])
+# slow: two fresh processes, one interpreted (3.5 s simulated: 5 s of wall time for none
+# and paper-vmc, 7 s for stand, 20 s for balance with its force QP in Python)
+@pytest.mark.slow
+@pytest.mark.parametrize("controller", controller_names())
 def test_interpreted_and_compiled_runs_log_the_same(controller: str, tmp_path: Path) -> None:
     assert {"none", "paper-vmc", "balance"} <= set(controller_names())
     runs = {

@@ -230,6 +230,7 @@ def assert_png(path: Path, min_bytes: int = 20_000) -> None:
     assert path.read_bytes()[:8] == PNG_SIGNATURE
 
 
+@pytest.mark.slow
 def test_save_figures_5_to_8_write_pngs(two_logs, tmp_path):
     logs = {"none": truncated(two_logs["none"], 6.0), "paper-vmc": two_logs["paper-vmc"]}
     paths = [
@@ -251,6 +252,7 @@ def test_save_run_figures_writes_attitude_and_com(two_logs, tmp_path):
         assert_png(path)
 
 
+@pytest.mark.slow
 def test_plotting_is_headless_and_pyplot_free(tmp_path):
     """Importing the module loads no matplotlib; saving never touches pyplot."""
     code = f"""

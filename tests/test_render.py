@@ -57,6 +57,7 @@ def test_replay_interpolates_and_returns_logged_rows_exactly(rng: np.random.Gene
     assert abs(mid[1, 3:7] @ q[2]) == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_replayed_poses_equal_the_simulated_ones(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -104,6 +105,7 @@ def test_replayed_poses_equal_the_simulated_ones(
     assert moved > 0.02  # it moved by centimetres: the comparison is not of a robot at rest
 
 
+@pytest.mark.slow
 def test_simulate_video_writes_a_playable_mp4(push_run: Path) -> None:
     import imageio.v2 as iio
 
@@ -124,6 +126,7 @@ def test_simulate_video_writes_a_playable_mp4(push_run: Path) -> None:
     assert red(during) > 100 > red(before)  # the push arrow shows while the push acts
 
 
+@pytest.mark.slow
 def test_render_films_an_existing_run_at_the_requested_size(push_run: Path, tmp_path: Path) -> None:
     import imageio.v2 as iio
 
@@ -171,6 +174,7 @@ def test_no_backend_names_mujoco_gl(
     assert "MUJOCO_GL" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_reproduce_video_films_the_push_runs_side_by_side_and_links_them(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, gl_backend: str
 ) -> None:
@@ -209,6 +213,7 @@ def test_reproduce_video_films_the_push_runs_side_by_side_and_links_them(
         reader.close()
 
 
+@pytest.mark.slow
 def test_render_benchmark_emits_its_figures(capsys: pytest.CaptureFixture, gl_backend: str) -> None:
     import importlib.util
     import json
