@@ -289,7 +289,11 @@ def test_reproduce_writes_the_report_figures_and_run_directories(tmp_path: Path)
         phase_run_after=0.3,
     )
     out = tmp_path / "out"
-    assert any("running" in m for m in messages)
+    n_runs = sum(len(by_ctrl) for by_ctrl in experiment_configs(base, 0.6, 0.3).values())
+    assert [m for m in messages if m.startswith("running")] == [
+        f"running {n_runs} simulations on 2 process(es)"
+    ]
+    assert len(list(out.rglob("metrics.json"))) == n_runs  # each in its run directory
     for exp in ("trot", "push", "push_lateral"):
         for ctrl in VARIANTS:
             d = out / exp / ctrl
