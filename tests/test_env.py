@@ -494,6 +494,7 @@ print(repr(sim.data.qpos.tolist()), repr(obs.readings.tolist()))
 """
 
 
+@pytest.mark.slow
 def test_step_interpreted_and_compiled_in_fresh_processes_is_the_same(
     robot: RobotParams,
 ) -> None:
