@@ -76,6 +76,15 @@ import numpy as np
 import numpy.typing as npt
 
 from quadvmc.errors import ParameterError, as_array, check_nonnegative, check_positive
+from quadvmc.gait.base import (
+    Gait,
+    GaitCommand,
+    ScheduleKernel,
+    as_kernel_vector,
+    field_indices,
+    schedule_views,
+)
+from quadvmc.gait.swing import cycloid, cycloid_lift
 from quadvmc.jit import kernel
 from quadvmc.model.params import LEG_NAMES, RobotParams
 
@@ -86,7 +95,6 @@ SWING_PAIRS: tuple[tuple[str, str], tuple[str, str]] = (("RF", "LH"), ("LF", "RH
 """Diagonal pairs: the first swings in even half cycles, the second in odd ones."""
 
 _TWO_PI = 2.0 * math.pi
-_FOUR_PI = 4.0 * math.pi
 _LINEAR_SWING_REACH = 1.0 / 3.0 + math.sqrt(3.0) / (2.0 * math.pi)
 """max |x_rel| / S of the linear profile's swing (at r = 1/6 and 5/6)."""
 
@@ -384,22 +392,66 @@ def world_to_body(T_ws: npt.ArrayLike, p_w: npt.ArrayLike) -> np.ndarray:
 
 # ---------------------------------------------------------------------- kernels
 # The trot's closed forms, written once (compiled by quadvmc.jit). A gait is described
-# to them by TrotGait's parameter vector g (GAIT_PARAM_SIZE,): half-cycle time T_m [s],
-# stand time [s], the stance profile's cycloid share alpha, the stance z_rel -S0 [m],
-# the ramp table's length n, the body x at its end [m], S [m] and the steady row
-# (A, H, x0, x_lo, W) [m]; and its ramp table (n, 6) of rows (X_k, A_k, H_k, x0, x_lo, W).
+# to them by TrotGait's parameter vector g (fields of TrotKernelParams, read through the
+# index constants below) and its ramp table (n, 6) of rows (X_k, A_k, H_k, x0, x_lo, W).
 
-GAIT_PARAM_SIZE = 12
+
+@dataclass(frozen=True)
+class TrotKernelParams:
+    """The trot's kernel parameter vector g (:attr:`TrotGait.kernel_params`), by name.
+
+    Attributes:
+        half_time: Half-cycle time T_m [s].
+        stand_time: Time standing before walking [s].
+        alpha: The stance profile's cycloid share (1 cycloid, 0 linear).
+        z_stance: The stance foot's z relative to the hip, -S0 [m].
+        n_table: Rows of the ramp table.
+        x_end: Body x at the start of the first half cycle past the table [m].
+        step: Step length S [m] (the body's advance per steady half cycle).
+        steady_advance, steady_lift, steady_x0, steady_x_lo, steady_travel: The steady
+            row (A, H, x0, x_lo, W) [m] beyond the table.
+    """
+
+    half_time: float
+    stand_time: float
+    alpha: float
+    z_stance: float
+    n_table: float
+    x_end: float
+    step: float
+    steady_advance: float
+    steady_lift: float
+    steady_x0: float
+    steady_x_lo: float
+    steady_travel: float
+
+
+(
+    G_HALF_TIME,
+    G_STAND_TIME,
+    G_ALPHA,
+    G_Z_STANCE,
+    G_N_TABLE,
+    G_X_END,
+    G_STEP,
+    G_STEADY_ADVANCE,
+    G_STEADY_LIFT,
+    G_STEADY_X0,
+    G_STEADY_X_LO,
+    G_STEADY_TRAVEL,
+) = field_indices(TrotKernelParams)
+
+GAIT_PARAM_SIZE = len(field_indices(TrotKernelParams))
 """Length of TrotGait's kernel parameter vector."""
 
 
 @kernel
 def trot_half(g: np.ndarray, t: float) -> tuple[int, float]:
     """Half-cycle index k and time u [s] in it at time t [s]; k = -1 while standing."""
-    tau = t - g[1]
+    tau = t - g[G_STAND_TIME]
     if tau < 0.0:
         return -1, 0.0
-    T = g[0]
+    T = g[G_HALF_TIME]
     k = int(tau // T)
     u = tau - k * T
     if u < 0.0:
@@ -417,7 +469,14 @@ def trot_row(
     n = table.shape[0]
     if k < n:
         return table[k, 0], table[k, 1], table[k, 2], table[k, 3], table[k, 4], table[k, 5]
-    return g[5] + (k - n) * g[6], g[7], g[8], g[9], g[10], g[11]
+    return (
+        g[G_X_END] + (k - n) * g[G_STEP],
+        g[G_STEADY_ADVANCE],
+        g[G_STEADY_LIFT],
+        g[G_STEADY_X0],
+        g[G_STEADY_X_LO],
+        g[G_STEADY_TRAVEL],
+    )
 
 
 @kernel
@@ -427,8 +486,8 @@ def trot_body_profile(g: np.ndarray, u: float) -> tuple[float, float, float]:
     b(u) = u/T - alpha sin(2 pi u/T) / (2 pi): eq. (44)'s cycloid for alpha = 1, a
     constant speed for alpha = 0.
     """
-    T = g[0]
-    a = g[2]
+    T = g[G_HALF_TIME]
+    a = g[G_ALPHA]
     if a == 0.0:
         return u / T, 1.0 / T, 0.0
     w = _TWO_PI * u / T
@@ -449,7 +508,7 @@ def trot_body(g: np.ndarray, table: np.ndarray, t: float) -> tuple[float, float,
         return 0.0, 0.0, 0.0, 0.0
     X, A = trot_row(g, table, k)[:2]
     b, bd, bdd = trot_body_profile(g, u)
-    return X + A * b, A * bd, A * bdd, A / g[0]
+    return X + A * b, A * bd, A * bdd, A / g[G_HALF_TIME]
 
 
 @kernel
@@ -459,40 +518,6 @@ def trot_body_positions_into(
     """:func:`trot_body`'s position at each time of t (N,) [s] into out (N,) [m]."""
     for i in range(t.shape[0]):
         out[i] = trot_body(g, table, t[i])[0]
-
-
-@kernel
-def cycloid(u: float, T: float) -> tuple[float, float, float]:
-    """The compound cycloid c = u/T - sin(2 pi u/T) / (2 pi) of eq. (42) and (44), for
-    a time u in [0, T] [s] of a segment of duration T [s], and its derivatives
-    dc/du [1/s], d2c/du2 [1/s^2]. It runs from 0 to 1 with zero velocity and
-    acceleration at both ends."""
-    w = _TWO_PI * u / T
-    sw, cw = math.sin(w), math.cos(w)
-    return u / T - sw / _TWO_PI, (1.0 - cw) / T, _TWO_PI * sw / (T * T)
-
-
-@kernel
-def cycloid_lift(u: float, T: float, H: float) -> tuple[float, float, float]:
-    """The swing's lift z [m] of eq. (43) at a time u in [0, T] [s] of a swing of
-    duration T [s] and height H [m], with dz/du [m/s] and d2z/du2 [m/s^2]: with
-    r = u/T, 2 H (r - sin(4 pi r) / (4 pi)) up to r = 1/2, then
-    2 H (1 - r + sin(4 pi r) / (4 pi)) (0 -> H -> 0)."""
-    w = _TWO_PI * u / T
-    sw, cw = math.sin(w), math.cos(w)
-    s2, c2 = 2.0 * sw * cw, cw * cw - sw * sw  # sin, cos of 2w
-    r = u / T
-    if r <= 0.5:
-        return (
-            2.0 * H * (r - s2 / _FOUR_PI),
-            2.0 * H / T * (1.0 - c2),
-            2.0 * _FOUR_PI * H / (T * T) * s2,
-        )
-    return (
-        2.0 * H * (1.0 - r + s2 / _FOUR_PI),
-        -2.0 * H / T * (1.0 - c2),
-        -2.0 * _FOUR_PI * H / (T * T) * s2,
-    )
 
 
 @kernel
@@ -507,7 +532,7 @@ def trot_targets(
     less the body advance, lifted by eq. (43). Returns the half cycle k (-1 standing).
     """
     k, u = trot_half(g, t)
-    z0 = g[3]
+    z0 = g[G_Z_STANCE]
     if k < 0:
         for i in range(4):
             out[0, i, 0] = hips[i, 0]
@@ -519,7 +544,7 @@ def trot_targets(
         return k
     _, A, H, x0, x_lo, W = trot_row(g, table, k)
     b, bd, bdd = trot_body_profile(g, u)
-    T = g[0]
+    T = g[G_HALF_TIME]
     # stance pair: x = x0 - A b(u)
     st_x, st_v, st_a = x0 - A * b, -A * bd, -A * bdd
     # swing pair: world compound cycloid over W minus the body advance
@@ -549,13 +574,56 @@ def trot_targets(
     return k
 
 
+@kernel
+def trot_schedule_into(
+    g: np.ndarray,
+    table: np.ndarray,
+    hips: np.ndarray,
+    t: float,
+    planned_stance: np.ndarray,
+    values: np.ndarray,
+) -> int:
+    """The trot's schedule at time t [s] into (planned_stance (4,), values): the
+    :class:`~quadvmc.gait.base.GaitSchedule` fields of :meth:`TrotGait.in_stance`,
+    :meth:`TrotGait.swing_progress`, :meth:`TrotGait.foot_targets` (eq. (42)-(44)) and
+    :meth:`TrotGait.body_position` and its rates; no lateral motion, no yaw. Returns 0.
+    """
+    phase, phase_start, phase_length, clock, body_ref, velocity, feet = schedule_views(values)
+    k, u = trot_half(g, t)
+    T = g[G_HALF_TIME]
+    if k < 0:  # standing: one stance phase from 0 to stand_time > t
+        for i in range(4):
+            planned_stance[i] = True
+            phase[i] = t / g[G_STAND_TIME]
+            phase_start[i] = 0.0
+            phase_length[i] = g[G_STAND_TIME]
+        clock[0], clock[1] = -1.0, 0.0
+    else:
+        odd = k % 2 == 1
+        for i in range(4):
+            planned_stance[i] = (i == 0 or i == 2) == odd  # RF and LH swing in even ones
+            phase[i] = u / T
+            phase_start[i] = g[G_STAND_TIME] + k * T
+            phase_length[i] = T
+        ph = ((k % 2) * T + u) / (2.0 * T)
+        clock[0], clock[1] = float(k // 2), ph if ph < 1.0 else 0.0
+    x, v, a, v_cmd = trot_body(g, table, t)
+    for r in range(3):
+        for j in range(3):
+            body_ref[r, j] = 0.0
+    body_ref[0, 0], body_ref[1, 0], body_ref[2, 0] = x, v, a
+    velocity[0], velocity[1], velocity[2] = v_cmd, 0.0, 0.0
+    trot_targets(g, table, hips, t, feet)
+    return 0
+
+
 # ------------------------------------------------------------------------- gait
 def _smoothstep(x: float) -> float:
     x = min(1.0, max(0.0, x))
     return x * x * (3.0 - 2.0 * x)
 
 
-class TrotGait:
+class TrotGait(Gait):
     """Planned trot: foot targets in the walking frame {h} and the body plan.
 
     All time arguments are absolute times t [s] since the start (t = 0 begins the
@@ -565,19 +633,26 @@ class TrotGait:
     Args:
         gait: Gait parameters.
         robot: Robot parameters (hip positions, foot radius, leg lengths).
+        command: The commanded velocity; the paper's trot walks straight ahead at
+            S / T_m (:attr:`GaitParams.average_speed`), which None takes.
 
     Raises:
-        ParameterError: If the arguments have the wrong types, or the stance
-            height and step length put a foot out of the leg's reach.
+        ParameterError: If the arguments have the wrong types, the stance height and
+            step length put a foot out of the leg's reach, or the command asks for
+            another speed, a lateral speed or a yaw rate.
     """
 
-    def __init__(self, gait: GaitParams, robot: RobotParams) -> None:
+    def __init__(
+        self, gait: GaitParams, robot: RobotParams, command: GaitCommand | None = None
+    ) -> None:
         if not isinstance(gait, GaitParams):
             raise ParameterError("gait", gait, "expected a GaitParams")
         if not isinstance(robot, RobotParams):
             raise ParameterError("robot", robot, "expected a RobotParams")
         self.gait = gait
+        self.params = gait
         self.robot = robot
+        self.command = _trot_command(gait, command)
         _check_reach(gait, robot)
 
         self._T_half = gait.swing_time
@@ -635,10 +710,28 @@ class TrotGait:
         self._steady = (S, H, 0.5 * S, -0.5 * S, 2.0 * S)
         self._S = S
         self.kernel_table = np.array(table, dtype=float).reshape(n, 6)
-        self.kernel_params = np.array(
-            (T, gait.stand_time, self._alpha, self._z_stance, n, X, S, *self._steady), dtype=float
+        self.kernel_params = as_kernel_vector(
+            TrotKernelParams(
+                T, gait.stand_time, self._alpha, self._z_stance, n, X, S, *self._steady
+            )
         )
         self.kernel_hips = np.array(self._hips, dtype=float)
+
+    # ------------------------------------------------------------ interface
+    @property
+    def schedule_kernel(self) -> ScheduleKernel:
+        """:func:`trot_schedule_into`."""
+        return trot_schedule_into
+
+    @property
+    def cycle_time(self) -> float:
+        """Gait cycle T = swing_time + stance_time [s]."""
+        return self.gait.cycle_time
+
+    @property
+    def stand_time(self) -> float:
+        """Time [s] standing on four feet before walking."""
+        return self.gait.stand_time
 
     # ------------------------------------------------------------ internals
     def _half(self, t: float) -> tuple[int, float] | None:
@@ -762,6 +855,26 @@ class TrotGait:
         return p
 
 
+def _trot_command(gait: GaitParams, command: GaitCommand | None) -> GaitCommand:
+    """The trot's command: straight ahead at S / T_m; others are refused for now."""
+    own = GaitCommand(vx=gait.average_speed)
+    if command is None:
+        return own
+    if not isinstance(command, GaitCommand):
+        raise ParameterError("command", command, "expected a GaitCommand")
+    if command.vy != 0.0 or command.yaw_rate != 0.0:
+        field = "command.vy" if command.vy != 0.0 else "command.yaw_rate"
+        raise ParameterError(field, getattr(command, field[8:]), "the paper's trot walks straight")
+    if not math.isclose(command.vx, own.vx, rel_tol=1e-9, abs_tol=1e-12):
+        raise ParameterError(
+            "command.vx",
+            command.vx,
+            f"the paper's trot walks at step_length / swing_time = {own.vx} m/s "
+            "(set gait.step_length for another speed)",
+        )
+    return own
+
+
 def _check_reach(gait: GaitParams, robot: RobotParams) -> None:
     """Reject stance heights and steps that leave the leg's workspace.
 
@@ -790,3 +903,8 @@ def _check_reach(gait: GaitParams, robot: RobotParams) -> None:
             f"the lifted foot comes {near:.4f} m below the thigh joint, closer than the "
             f"leg's minimum reach {reach_min:.4f} m",
         )
+
+
+def make_trot(robot: RobotParams, params: GaitParams, command: GaitCommand | None) -> TrotGait:
+    """The registry's factory of the paper's trot."""
+    return TrotGait(params, robot, command)
