@@ -11,12 +11,13 @@ The body moves at the command (vx, vy in the heading frame [m/s], yaw rate [rad/
 ramped in by a smoothstep sigma over ``ramp_time`` after ``stand_time``: the heading
 is psi = yaw_rate s(tau) with s the integral of sigma, and the planned CoM follows the
 arc of that heading in closed form. The planned feet, relative to the planned CoM in
-the heading frame {h}, are the nominal ones: a stance foot moves back past its hip at
-the hip's commanded velocity v_i = sigma (vx - r y_hip, vy + r x_hip) from +v_i T_st/2
-to -v_i T_st/2; a swing foot flies from there to the next touchdown point on the
-compound cycloid (:func:`~quadvmc.gait.swing.swing_foot_into`), lifted by
-``lift_height``. A stance foot is world-fixed exactly at a constant command without
-yaw; a controller that places its feet from the measured velocity uses the schedule
+the heading frame {h}, are the nominal ones, scaled by the ramp sigma: at the full
+command a stance foot moves back past its hip at the hip's velocity
+v_i = (vx - r y_hip, vy + r x_hip) from +v_i T_st/2 to -v_i T_st/2, and a swing foot
+flies from there to the next touchdown point on the compound cycloid
+(:func:`~quadvmc.gait.swing.swing_foot_into`), lifted by ``lift_height``; velocities
+and accelerations are the plan's time derivatives, the ramp's included. A stance foot
+is world-fixed exactly at a constant command without yaw; a controller that places its feet from the measured velocity uses the schedule
 and the swing curve, not these points.
 """
 
@@ -166,16 +167,21 @@ TABLE_OFFSET = 0
 
 
 @kernel
-def ramp(tau: float, R: float) -> tuple[float, float, float]:
+def ramp(tau: float, R: float) -> tuple[float, float, float, float]:
     """The command's ramp at a time tau >= 0 [s] after the stand, over R [s]: the
-    smoothstep sigma = 3x^2 - 2x^3 (x = tau/R), its rate [1/s] and its integral
-    s(tau) [s]; (1, 0, tau) for R = 0."""
+    smoothstep sigma = 3x^2 - 2x^3 (x = tau/R), its first [1/s] and second [1/s^2]
+    rates and its integral s(tau) [s]; (1, 0, 0, tau) for R = 0."""
     if R <= 0.0:
-        return 1.0, 0.0, tau
+        return 1.0, 0.0, 0.0, tau
     if tau >= R:
-        return 1.0, 0.0, 0.5 * R + (tau - R)
+        return 1.0, 0.0, 0.0, 0.5 * R + (tau - R)
     x = tau / R
-    return x * x * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x) / R, R * x * x * x * (1.0 - 0.5 * x)
+    return (
+        x * x * (3.0 - 2.0 * x),
+        6.0 * x * (1.0 - x) / R,
+        (6.0 - 12.0 * x) / (R * R),
+        R * x * x * x * (1.0 - 0.5 * x),
+    )
 
 
 @kernel
@@ -215,7 +221,7 @@ def periodic_schedule_into(
     n = math.floor(cycles)
     clock[0], clock[1] = float(n), cycles - n
     # the body on the arc of the ramped command
-    sigma, sigma_dot, s = ramp(tau, p[P_RAMP_TIME])
+    sigma, sigma_dot, sigma_ddot, s = ramp(tau, p[P_RAMP_TIME])
     vx, vy, w = p[P_VX], p[P_VY], p[P_YAW_RATE]
     psi = w * s
     c, sn = math.cos(psi), math.sin(psi)
@@ -231,17 +237,17 @@ def periodic_schedule_into(
     body_ref[2, 1] = sigma_dot * uy + w * sigma * sigma * ux
     body_ref[2, 2] = sigma_dot * w
     velocity[0], velocity[1], velocity[2] = sigma * vx, sigma * vy, sigma * w
-    # the legs
+    # the legs: the horizontal plan is sigma(t) q(u), q the plan at the full command
     T_st, T_sw = duty * T, (1.0 - duty) * T
     lo = np.empty(3)
     td = np.empty(3)
     v_hip = np.empty(3)
-    swing = np.empty((3, 3))
+    q = np.empty((3, 3))  # q, dq/du, d2q/du2 (and the lift in z)
     for i in range(N_LEGS):
         ph = cycles + table[i, TABLE_OFFSET]
         ph -= math.floor(ph)
-        v_hip[0] = sigma * (vx - w * hips[i, 1])
-        v_hip[1] = sigma * (vy + w * hips[i, 0])
+        v_hip[0] = vx - w * hips[i, 1]
+        v_hip[1] = vy + w * hips[i, 0]
         v_hip[2] = 0.0
         if ph < duty:
             u = ph * T
@@ -250,12 +256,10 @@ def periodic_schedule_into(
             phase_start[i] = t - u
             phase_length[i] = T_st
             for j in range(2):
-                feet[0, i, j] = hips[i, j] + v_hip[j] * (0.5 * T_st - u)
-                feet[1, i, j] = -v_hip[j]
-                feet[2, i, j] = 0.0
-            feet[0, i, 2] = hips[i, 2] + p[P_Z_STANCE]
-            feet[1, i, 2] = 0.0
-            feet[2, i, 2] = 0.0
+                q[0, j] = v_hip[j] * (0.5 * T_st - u)
+                q[1, j] = -v_hip[j]
+                q[2, j] = 0.0
+            q[0, 2], q[1, 2], q[2, 2] = p[P_Z_STANCE], 0.0, 0.0
         else:
             u = (ph - duty) * T
             planned_stance[i] = False
@@ -266,11 +270,14 @@ def periodic_schedule_into(
                 lo[j] = -0.5 * T_st * v_hip[j]
                 td[j] = 0.5 * T_st * v_hip[j]
             lo[2], td[2] = p[P_Z_STANCE], p[P_Z_STANCE]
-            swing_foot_into(lo, td, v_hip, p[P_LIFT_HEIGHT], min(u, T_sw), T_sw, swing)
-            for j in range(3):
-                feet[0, i, j] = hips[i, j] + swing[0, j]
-                feet[1, i, j] = swing[1, j]
-                feet[2, i, j] = swing[2, j]
+            swing_foot_into(lo, td, v_hip, p[P_LIFT_HEIGHT], min(u, T_sw), T_sw, q)
+        for j in range(2):
+            feet[0, i, j] = hips[i, j] + sigma * q[0, j]
+            feet[1, i, j] = sigma_dot * q[0, j] + sigma * q[1, j]
+            feet[2, i, j] = sigma_ddot * q[0, j] + 2.0 * sigma_dot * q[1, j] + sigma * q[2, j]
+        feet[0, i, 2] = hips[i, 2] + q[0, 2]
+        feet[1, i, 2] = q[1, 2]
+        feet[2, i, 2] = q[2, 2]
     return 0
 
 
