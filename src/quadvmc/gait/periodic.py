@@ -17,8 +17,9 @@ v_i = (vx - r y_hip, vy + r x_hip) from +v_i T_st/2 to -v_i T_st/2, and a swing 
 flies from there to the next touchdown point on the compound cycloid
 (:func:`~quadvmc.gait.swing.swing_foot_into`), lifted by ``lift_height``; velocities
 and accelerations are the plan's time derivatives, the ramp's included. A stance foot
-is world-fixed exactly at a constant command without yaw; a controller that places its feet from the measured velocity uses the schedule
-and the swing curve, not these points.
+is world-fixed exactly at a constant command without yaw; a controller that places
+its feet from the measured velocity uses the schedule and the swing curve, not these
+points.
 """
 
 from __future__ import annotations
