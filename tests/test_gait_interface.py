@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
 import subprocess
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -269,3 +271,27 @@ def test_schedule_kernel_python_version_agrees(name: str) -> None:
         gait.schedule_into(t, ref)
         np.testing.assert_array_equal(s.planned_stance, ref.planned_stance)
         np.testing.assert_allclose(s.values, ref.values, rtol=1e-13, atol=1e-13)
+
+
+# ---------------------------------------------------------------------- example
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "custom_gait.py"
+
+
+def test_custom_gait_example_runs() -> None:
+    res = subprocess.run(
+        [sys.executable, str(EXAMPLE), "--duration", "2.0"], capture_output=True, text=True,
+        timeout=600,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+
+
+def test_custom_gait_example_registers_a_working_gait(monkeypatch: pytest.MonkeyPatch) -> None:
+    spec = importlib.util.spec_from_file_location("custom_gait_example", EXAMPLE)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, module)  # its dataclass looks itself up
+    spec.loader.exec_module(module)
+    assert "creep-trot" in gait_names()
+    stance = module.check_schedule("creep-trot", GaitCommand(vx=0.3), samples=400)
+    np.testing.assert_allclose(stance.mean(axis=0), 0.6, atol=1e-2)
+    assert stance.all(axis=1).any()  # four feet down while the pairs overlap
