@@ -12,7 +12,6 @@ a short closed loop in that gait (:func:`simulate`).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from dataclasses import dataclass
 
@@ -37,10 +36,12 @@ class CreepTrotParams:
     Attributes:
         cycle_time: Gait cycle [s].
         duty: Each leg's stance share of the cycle, in (0.5, 1): overlapping pairs.
+        speed: Forward speed [m/s] when the registry is given no command.
     """
 
     cycle_time: float = 1.0
     duty: float = 0.6
+    speed: float = 0.3
 
 
 def make_creep_trot(
@@ -50,7 +51,9 @@ def make_creep_trot(
     periodic = PeriodicParams(
         offsets=(0.0, 0.5, 0.0, 0.5), duty=params.duty, cycle_time=params.cycle_time
     )
-    return PeriodicGait(periodic, robot, command)
+    return PeriodicGait(
+        periodic, robot, GaitCommand(vx=params.speed) if command is None else command
+    )
 
 
 register_gait("creep-trot", CreepTrotParams, make_creep_trot, "example: a trot with duty 0.6")
@@ -81,31 +84,33 @@ def check_schedule(name: str, command: GaitCommand, samples: int = 1000) -> np.n
     return stance
 
 
-def simulate(name: str, duration: float = 4.0) -> dict[str, object] | None:
+def simulate(name: str, duration: float = 4.0) -> dict[str, object]:
     """A short closed-loop run of ``balance`` in the registered gait ``name``.
 
     Uses only public APIs: an :class:`~quadvmc.config.ExperimentConfig` whose gait
-    section names the gait (``[gait] name``), run by :func:`quadvmc.experiments.run`.
-    Returns the run's metrics, or None (saying why) while the configuration's gait
-    section cannot name a registered gait yet.
+    (``gait_name``, TOML ``[gait] name``) is the registered one, with its registered
+    default parameters, run by :func:`quadvmc.experiments.run`. Returns the run's
+    metrics.
     """
     from quadvmc.config import ExperimentConfig, SimParams
     from quadvmc.controllers import ControllerConfig
     from quadvmc.experiments import run
+    from quadvmc.gait import gait_spec
 
-    base = ExperimentConfig()
-    gait_section = base.gait
-    if not dataclasses.is_dataclass(gait_section) or not hasattr(gait_section, "name"):
-        print(f"simulate({name!r}): skipped, the configuration's gait section has no name yet")
-        return None
-    config = base.replace(
-        gait=dataclasses.replace(gait_section, name=name),
+    config = ExperimentConfig(
+        gait=gait_spec(name).defaults,
+        gait_name=name,
         controller=ControllerConfig(name="balance"),
         sim=SimParams(duration=duration),
     )
     result = run(config, figures=False)
     metrics: dict[str, object] = dict(result.metrics)
-    print(f"simulate({name!r}): {duration} s, fell: {metrics.get('fell')}")
+    x = result.series["x"]
+    metrics["distance_m"] = float(x[-1] - x[0])
+    print(
+        f"simulate({name!r}): {duration} s, fell: {metrics.get('fell')}, "
+        f"walked {metrics['distance_m']:.3f} m"
+    )
     return metrics
 
 
@@ -117,7 +122,10 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit("creep-trot is not registered")
     check_schedule("creep-trot", GaitCommand(vx=0.3))
     metrics = simulate("creep-trot", args.duration)
-    return 1 if metrics is not None and metrics.get("fell") else 0
+    if metrics.get("fell"):
+        print("the robot fell")
+        return 1
+    return 0
 
 
 if __name__ == "__main__":

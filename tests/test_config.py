@@ -222,3 +222,30 @@ def test_a_gait_the_robot_cannot_reach_is_refused_before_any_run(tmp_path: Path)
     # the same gait on a robot with long enough legs is accepted
     cfg = load(tmp_path, "[gait]\nstep_length = 0.4\n[robot]\nl2 = 0.5\nl3 = 0.5\n")
     assert cfg.gait.step_length == 0.4
+
+
+def test_gait_table_names_a_registered_gait_and_reloads_the_same(tmp_path: Path) -> None:
+    from quadvmc.gait import GaitParams, PeriodicParams
+
+    cfg = ExperimentConfig.from_dict({"gait": {"name": "walk", "duty": 0.7}})
+    assert cfg.gait_name == "walk"
+    assert isinstance(cfg.gait, PeriodicParams) and cfg.gait.duty == 0.7
+    assert cfg.gait.cycle_time == 1.2  # the walk's registered default, not the trot's
+    path = tmp_path / "c.toml"
+    path.write_text(cfg.to_toml())
+    assert 'name = "walk"' in path.read_text()
+    assert ExperimentConfig.from_toml(path) == cfg
+    default = ExperimentConfig.from_dict({"gait": {"step_length": 0.2}})
+    assert default.gait_name == "trot" and isinstance(default.gait, GaitParams)
+    assert ExperimentConfig().to_dict()["gait"]["name"] == "trot"
+
+
+def test_gait_table_errors_name_the_field() -> None:
+    with pytest.raises(ParameterError) as err:
+        ExperimentConfig.from_dict({"gait": {"name": "gallop-x"}})
+    assert err.value.field == "gait.name"
+    with pytest.raises(ParameterError) as err:
+        ExperimentConfig.from_dict({"gait": {"name": "walk", "step_length": 0.2}})
+    assert err.value.field == "gait.step_length"
+    with pytest.raises(ParameterError):
+        ExperimentConfig.from_dict({"gait_name": "walk"})

@@ -277,12 +277,19 @@ def test_schedule_kernel_python_version_agrees(name: str) -> None:
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "custom_gait.py"
 
 
+@pytest.mark.slow
 def test_custom_gait_example_runs() -> None:
     res = subprocess.run(
-        [sys.executable, str(EXAMPLE), "--duration", "2.0"], capture_output=True, text=True,
+        [sys.executable, str(EXAMPLE), "--duration", "4.0"], capture_output=True, text=True,
         timeout=600,
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
+    # balance walked its registered gait: it did not fall and went forward (0.3 m/s
+    # after a 1 s stand and a 1 s ramp: about 0.7 m)
+    line = next(ln for ln in res.stdout.splitlines() if ln.startswith("simulate("))
+    assert "fell: False" in line, line
+    walked = float(line.rsplit("walked", 1)[1].split()[0])
+    assert 0.4 < walked < 1.0, line
 
 
 def test_custom_gait_example_registers_a_working_gait(monkeypatch: pytest.MonkeyPatch) -> None:

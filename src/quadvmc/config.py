@@ -16,7 +16,7 @@ from typing import Any
 from quadvmc.controllers import ControllerConfig, controller_names, controller_spec
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
 from quadvmc.estimation import EstimatorParams
-from quadvmc.gait import GaitParams, TrotGait
+from quadvmc.gait import Gait, GaitParams, gait_spec, make_gait
 from quadvmc.model.params import RobotParams, paper_robot
 from quadvmc.sim.env import SensorNoise
 from quadvmc.sim.ground import FrictionPatch, TerrainParams
@@ -122,7 +122,11 @@ class ExperimentConfig:
 
     Attributes:
         robot: Robot parameters.
-        gait: Gait parameters.
+        gait: The gait's parameters: an instance of the registered gait ``gait_name``'s
+            parameters dataclass (TOML: the ``[gait]`` table, whose ``name`` picks the
+            gait and whose other fields are those parameters).
+        gait_name: A registered gait (:func:`quadvmc.gait.gait_names`); the default
+            ``"trot"`` is the paper's.
         controller: Controller settings (its ``name`` picks a registered controller,
             ``[controller.<name>]`` holds that controller's parameters).
         sim: Simulation settings.
@@ -131,7 +135,8 @@ class ExperimentConfig:
     """
 
     robot: RobotParams = field(default_factory=paper_robot)
-    gait: GaitParams = field(default_factory=default_gait)
+    gait: Any = field(default_factory=default_gait)
+    gait_name: str = "trot"
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     sim: SimParams = field(default_factory=SimParams)
     push: PushParams | None = None
@@ -140,13 +145,22 @@ class ExperimentConfig:
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError("seed", self.seed, "expected a non-negative integer")
+        spec = gait_spec(self.gait_name)
+        if not isinstance(self.gait, spec.params_type):
+            raise ParameterError(
+                "gait", self.gait, f"gait {self.gait_name!r} expects {spec.params_type.__name__}"
+            )
         # The gait must fit the robot (every planned foot within reach): check it
         # here, before a run directory is made.
         try:
-            TrotGait(self.gait, self.robot)
+            self.make_gait()
         except ParameterError as exc:
             name = exc.field if exc.field.startswith("gait.") else f"gait.{exc.field}"
             raise ParameterError(name, exc.value, exc.reason) from None
+
+    def make_gait(self) -> Gait:
+        """The configured gait, made by the gait registry's factory."""
+        return make_gait(self.gait_name, self.robot, self.gait)
 
     def replace(self, **changes: Any) -> ExperimentConfig:
         """A copy with some fields changed."""
@@ -156,6 +170,8 @@ class ExperimentConfig:
         """Plain data (None values dropped) for TOML."""
         data = dataclasses.asdict(self)
         data["controller"] = self.controller.to_dict()
+        # the tagged [gait] table: its name first, then that gait's parameters
+        data["gait"] = {"name": data.pop("gait_name"), **data["gait"]}
         return _drop_none(data)
 
     def to_toml(self) -> str:
@@ -229,6 +245,23 @@ def _build_controller(data: object, prefix: str, default: ControllerConfig | Non
         raise ParameterError(field_, exc.value, exc.reason) from None
 
 
+def _build_gait(data: object, prefix: str, base: ExperimentConfig) -> tuple[str, Any]:
+    """The tagged ``[gait]`` table: ``name`` picks a registered gait (default: the
+    enclosing configuration's), the other fields are its parameters dataclass's
+    (those not given keep the configuration's if the gait is the same, else the
+    registered gait's defaults)."""
+    where = prefix.rstrip(".")
+    if not isinstance(data, dict):
+        raise ParameterError(where, data, "expected a table")
+    fields = dict(data)
+    name = fields.pop("name", base.gait_name)
+    if not isinstance(name, str):
+        raise ParameterError(f"{prefix}name", name, "expected a gait name")
+    spec = gait_spec(name)
+    default = base.gait if name == base.gait_name else spec.defaults
+    return name, _build(spec.params_type, fields, prefix, default)
+
+
 def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
     """Build ``cls`` from a table; fields not given keep those of ``default``
     (the enclosing configuration's default), else the class defaults."""
@@ -240,10 +273,15 @@ def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
     if cls is ControllerConfig:
         return _build_controller(data, prefix, default)
     names = {f.name: f for f in dataclasses.fields(cls)}
+    if cls is ExperimentConfig:
+        names.pop("gait_name")  # given as [gait] name
     nested = _NESTED.get(cls, {})
     base = default if default is not None else _default_of(cls)
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
+        if cls is ExperimentConfig and key == "gait":
+            kwargs["gait_name"], kwargs["gait"] = _build_gait(value, f"{prefix}gait.", base)
+            continue
         if key not in names:
             raise ParameterError(
                 f"{prefix}{key}", value, f"unknown field (known: {', '.join(sorted(names))})"

@@ -56,7 +56,7 @@ from quadvmc.controllers.force_qp import (
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
-from quadvmc.gait import GaitParams, TrotGait, cycloid, cycloid_lift, trot_body, trot_half
+from quadvmc.gait import Gait, GaitSchedule, cycloid, cycloid_lift, schedule_views
 from quadvmc.interface import JointCommand, Observation, heading, matrix_rpy, split_readings
 from quadvmc.jit import index_names, kernel
 from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
@@ -702,7 +702,7 @@ def leg_phases(
 
 @kernel
 def balance_tick(
-    g: np.ndarray, table: np.ndarray, masks: np.ndarray, contact: np.ndarray,
+    planned_stance: np.ndarray, values: np.ndarray, contact: np.ndarray,
     thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
     planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
     swing_time: np.ndarray, lift: np.ndarray, bounced: np.ndarray, use_contact_events: bool,
@@ -722,7 +722,7 @@ def balance_tick(
     last (the controller keeps the first ones as one tuple).
 
     Args:
-        g, table, masks: The gait's kernel parameters and its (2, 4) stance masks.
+        planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
         contact, thresholds: Contact state (4,) (updated) and the (on, off)
             thresholds [N] of the foot sensors.
         P: The legs' kernel parameters.
@@ -746,17 +746,14 @@ def balance_tick(
         return -1, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0
     contact_update_into(contact, foot_force, thresholds[0], thresholds[1])
     legs_pj(P, q, fk)
-    k, _ = trot_half(g, t)
-    planned = np.ones(4, dtype=np.bool_)
-    if k >= 0:
-        planned[:] = masks[k % 2]
     delayed, early, late = leg_phases(
-        t, planned, contact, fk, phase, planned_prev, lift_due, t_event, swing_time, lift,
+        t, planned_stance, contact, fk, phase, planned_prev, lift_due, t_event, swing_time, lift,
         bounced, use_contact_events, timing, stance, loaded, still,
     )  # fmt: skip
     estimator_update(est_state, est_params, est_legs, R, gyro, acc, q, qd, still, t)
     dt = t - prev[1] if prev[0] != 0.0 else 0.0
-    v_cmd = trot_body(g, table, t)[3]
+    velocity = schedule_views(values)[5]
+    v_cmd = velocity[0]  # the commanded forward speed
     prev[2] += v_cmd * dt
     setpoint[Setpoint.v_cmd], setpoint[Setpoint.x_cmd] = v_cmd, prev[2]
     n_loaded = 0
@@ -841,7 +838,7 @@ def balance_commands(
 
 @kernel
 def balance_before_qp(
-    g: np.ndarray, table: np.ndarray, masks: np.ndarray, contact: np.ndarray,
+    planned_stance: np.ndarray, values: np.ndarray, contact: np.ndarray,
     thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
     planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
     swing_time: np.ndarray, lift: np.ndarray, bounced: np.ndarray, use_contact_events: bool,
@@ -858,7 +855,7 @@ def balance_before_qp(
     S on fewer than three feet, S_many on more) where the QP is used.
 
     Args:
-        g ... wrench: As :func:`balance_tick`.
+        planned_stance ... wrench: As :func:`balance_tick`.
         use_qp: The QP (else the fallback rule every tick).
         S, S_many, f_prev, qp_buf, qp_params: The QP's
             (:class:`~quadvmc.controllers.force_qp.ForceDistributionQP`).
@@ -868,7 +865,7 @@ def balance_before_qp(
         :func:`balance_tick`'s values.
     """
     out = balance_tick(
-        g, table, masks, contact, thresholds, P, fk, phase, planned_prev, lift_due, t_event,
+        planned_stance, values, contact, thresholds, P, fk, phase, planned_prev, lift_due, t_event,
         swing_time, lift, bounced, use_contact_events, timing, stance, loaded, still, est_state,
         est_params, est_legs, R, prev, G, setpoint, inertia, two_foot_lateral_scale,
         use_drift_correction, use_attitude, r_w, wrench, readings, t,
@@ -941,12 +938,14 @@ class BalanceController:
     )
 
     def __init__(
-        self, robot: RobotParams, gait: GaitParams, params: BalanceParams, cfg: ControllerConfig
+        self, robot: RobotParams, gait: Gait, params: BalanceParams, cfg: ControllerConfig
     ) -> None:
         self.name = cfg.name
         self.robot = robot
         self.params = params
-        self.gait = TrotGait(gait, robot)
+        self.gait = gait
+        self.schedule = GaitSchedule()  # this tick's, written once a tick
+        plan = gait.params  # swing and stance times, lift and stance height
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
         self.state = StateSource(robot, cfg.state_source, cfg.estimator)
         self.contacts = ContactDetector(params.contact)
@@ -958,12 +957,12 @@ class BalanceController:
         self.inertia = (
             params.inertia
             if params.inertia is not None
-            else composite_inertia(robot, gait.stance_height)
+            else composite_inertia(robot, plan.stance_height)
         )
-        self.z_des = self.gait.nominal_com_height
-        self.T_sw = gait.swing_time
-        self.T_st = gait.stance_time
-        self.H = gait.lift_height
+        self.z_des = gait.nominal_com_height
+        self.T_sw = plan.swing_time
+        self.T_st = plan.stance_time
+        self.H = plan.lift_height
         self.k_place = (
             params.placement_gain
             if params.placement_gain is not None
@@ -1000,8 +999,6 @@ class BalanceController:
         # the one-call tick (balance_tick, the QP, balance_commands) covers the
         # estimator's state; the ground truth runs the steps one by one (step_by_parts)
         self.fused = cfg.state_source == "estimator"
-        self._gait_k = (self.gait.kernel_params, self.gait.kernel_table)
-        self._masks = np.array(self.gait.stance_masks)
         self._thresholds = np.array((params.contact.on_force, params.contact.off_force))
         self._R = np.zeros((3, 3))
         self._prev = np.zeros(3)  # (has a previous tick, its time, x_cmd)
@@ -1066,7 +1063,8 @@ class BalanceController:
         place), as tuples; made again when :meth:`reset` replaces arrays."""
         p, est, qp = self.params, self.state.estimator, self.qp
         self._before_args = (
-            *self._gait_k, self._masks, self.contacts.state, self._thresholds, self._P,
+            self.schedule.planned_stance, self.schedule.values, self.contacts.state,
+            self._thresholds, self._P,
             self._fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
             self.swing_time, self._lift, self._bounced, p.use_contact_events, self._timing,
             self._stance, self._loaded, self._still, est.state, est.kernel_params,
@@ -1088,6 +1086,7 @@ class BalanceController:
             return self.step_by_parts(obs)
         t = float(obs.t)
         readings = obs.readings
+        self.gait.schedule_into(t, self.schedule)  # read by the tick through _before_args
         (status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt) = (
             balance_before_qp(*self._before_args, readings, t)
         )
@@ -1139,6 +1138,7 @@ class BalanceController:
         the same numbers)."""
         p = self.params
         t = obs.t
+        sched = self.gait.schedule_into(t, self.schedule)
         self.contacts.update(obs.foot_force)
         fk = self._fk
         legs_pj(self._P, obs.q, fk)
@@ -1146,7 +1146,7 @@ class BalanceController:
         stance_a, loaded_a, still_a = self._stance, self._loaded, self._still
         delayed, early, late = leg_phases(
             t,
-            self.gait.in_stance(t),
+            sched.planned_stance,
             self.contacts.state,
             fk,
             self.phase,
@@ -1172,7 +1172,7 @@ class BalanceController:
         G = p.gains
         prev = self._prev
         dt = t - prev[1] if prev[0] != 0.0 else 0.0
-        v_cmd = self.gait.commanded_speed(t)
+        v_cmd = float(sched.velocity[0])
         prev[2] += v_cmd * dt
         sp = self._setpoint
         sp[Setpoint.v_cmd], sp[Setpoint.x_cmd] = v_cmd, prev[2]

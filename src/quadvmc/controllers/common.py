@@ -11,7 +11,7 @@ import numpy as np
 
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import EstimatorParams, LegOdometryEstimator
-from quadvmc.gait import TrotGait, homogeneous_transform, trot_half, world_to_body
+from quadvmc.gait import Gait, GaitSchedule, homogeneous_transform, schedule_views, world_to_body
 from quadvmc.interface import BodyState, Observation, split_readings
 from quadvmc.jit import kernel
 from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
@@ -296,21 +296,26 @@ def set_point_rates_into(
 
 
 @kernel
-def trot_trusted(g: np.ndarray, t: float, lo: float, hi: float, cycle_time: float) -> bool:
-    """Whether the planned stance feet are trusted to be still at t [s]: always while
-    standing, else within the part (lo, hi) of each stance phase (away from touch-down
-    and lift-off). g: the gait's kernel parameters; cycle_time [s]."""
-    if t < g[1]:
-        return True
-    k, u = trot_half(g, t)
-    ph = ((k % 2) * g[0] + u) / cycle_time
-    ph = ph if ph < 1.0 else 0.0
-    r = (ph % 0.5) / 0.5
-    return lo <= r <= hi
+def trusted_stance_into(
+    planned_stance: np.ndarray, values: np.ndarray, lo: float, hi: float, out: np.ndarray
+) -> None:
+    """The planned stance feet trusted to be still, into out (4,) bool: every one while
+    standing (the schedule's clock is -1), else those within the part [lo, hi] of
+    their stance phase (away from touch-down and lift-off).
+
+    Args:
+        planned_stance, values: One tick's :class:`~quadvmc.gait.GaitSchedule`.
+        lo, hi: The trusted part of a stance phase [-].
+        out: (4,) bool, written.
+    """
+    phase, _, _, clock, _, _, _ = schedule_views(values)
+    standing = clock[0] < 0.0
+    for i in range(4):
+        out[i] = planned_stance[i] and (standing or lo <= phase[i] <= hi)
 
 
 class PlannedTrot:
-    """The planned trot (eq. 42-47) as joint set-points, by analytic IK per leg.
+    """The planned gait (for the trot eq. 42-47) as joint set-points, by analytic IK per leg.
 
     ``foot_frame``: "planned" uses the planned body pose (level, at the planned
     height), so p_s = p_h and the position servos hold the body's attitude through
@@ -320,7 +325,7 @@ class PlannedTrot:
     """
 
     def __init__(
-        self, robot: RobotParams, gait: TrotGait, foot_frame: str, swing_to_ground: bool = False
+        self, robot: RobotParams, gait: Gait, foot_frame: str, swing_to_ground: bool = False
     ) -> None:
         if foot_frame not in FOOT_FRAMES:
             raise ParameterError("foot_frame", foot_frame, f"expected one of {FOOT_FRAMES}")
@@ -385,8 +390,7 @@ class PlannedTrot:
         self, t: float, stance: np.ndarray, window: tuple[float, float]
     ) -> np.ndarray:
         """Planned stance feet trusted to be still: not near touch-down or lift-off."""
-        g = self.gait
-        lo, hi = window
-        if trot_trusted(g.kernel_params, t, lo, hi, g.gait.cycle_time):
-            return stance
-        return np.zeros(4, dtype=bool)
+        s = self.gait.schedule_into(t, GaitSchedule())
+        out = np.empty(4, dtype=bool)
+        trusted_stance_into(s.planned_stance, s.values, window[0], window[1], out)
+        return out & np.asarray(stance, dtype=bool)

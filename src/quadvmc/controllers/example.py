@@ -16,7 +16,7 @@ import numpy as np
 from quadvmc.controllers.common import foot_force_torques
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import check_nonnegative
-from quadvmc.gait import GaitParams
+from quadvmc.gait import Gait
 from quadvmc.interface import JointCommand, Observation
 from quadvmc.model.kinematics import LegKinematics
 from quadvmc.model.params import LEG_NAMES, RobotParams
@@ -43,11 +43,11 @@ class StandController:
     log_channels: tuple[str, ...] = ()
 
     def __init__(
-        self, robot: RobotParams, gait: GaitParams, params: StandParams, cfg: ControllerConfig
+        self, robot: RobotParams, gait: Gait, params: StandParams, cfg: ControllerConfig
     ) -> None:
         self.name = cfg.name
         quad = Quadruped(robot)
-        self.q_des = quad.ik(quad.nominal_feet(gait.stance_height))
+        self.q_des = quad.ik(quad.nominal_feet(gait.params.stance_height))
         g = cfg.estimator.gravity
         f_up = params.weight_share * robot.total_mass * g / 4.0
         legs = [LegKinematics(robot, n) for n in LEG_NAMES]

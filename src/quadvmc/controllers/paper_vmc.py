@@ -41,12 +41,12 @@ from quadvmc.controllers.common import (
     foot_force_torques,
     legs_ik_or_hold,
     set_point_rates_into,
-    trot_trusted,
+    trusted_stance_into,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.estimation import estimator_update, quat_to_matrix_into
-from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
+from quadvmc.gait import Gait, GaitSchedule, schedule_views
 from quadvmc.interface import JointCommand, Observation, heading, split_readings
 from quadvmc.jit import index_names, kernel
 from quadvmc.model.kinematics import LegKinematics, leg_pj
@@ -287,30 +287,29 @@ def vmc_leg_torques_into(
 VmcTick = index_names(
     "VmcTick",
     (
-        "on_force", "off_force", "late_swing", "trusted_lo", "trusted_hi", "cycle_time",
-        "z_des", "force_feet_planned", "desired_speed_planned", "acceleration_mass",
+        "on_force", "off_force", "late_swing", "trusted_lo", "trusted_hi", "z_des",
+        "force_feet_planned", "desired_speed_planned", "acceleration_mass",
     ),
 )  # fmt: skip
 """The settings array of :func:`paper_vmc_tick`: contact on/off force [N], the late
-swing share [-], the trusted stance window (low, high) [-], cycle time [s], desired
-height [m], force feet "planned" (1/0), desired speed "planned" (1/0), the accelerated
-mass s m [kg] of the acceleration feedforward."""
+swing share [-], the trusted stance window (low, high) [-], desired height [m], force
+feet "planned" (1/0), desired speed "planned" (1/0), the accelerated mass s m [kg] of
+the acceleration feedforward."""
 
 
 @kernel
 def paper_vmc_tick(
-    g: np.ndarray, table: np.ndarray, hips: np.ndarray, masks: np.ndarray, legs: np.ndarray,
-    params: np.ndarray, gains: np.ndarray, contact: np.ndarray, est_state: np.ndarray,
-    est_params: np.ndarray, q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray,
-    t: float, cmd: np.ndarray, misc: np.ndarray,
+    planned_stance: np.ndarray, values: np.ndarray, legs: np.ndarray, params: np.ndarray,
+    gains: np.ndarray, contact: np.ndarray, est_state: np.ndarray, est_params: np.ndarray,
+    q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray, t: float, cmd: np.ndarray,
+    misc: np.ndarray,
 ) -> int:  # fmt: skip
     """One ``paper-vmc`` tick in one call: the same kernels, in the order of
     :meth:`PaperVmcController.step` (estimator state, planned feet, the planned set-points
     by IK, the wrench of eq. (40), its stance-leg torques of eq. (41)).
 
     Args:
-        g, table, hips: The gait's kernel parameters (:class:`TrotGait`).
-        masks: (2, 4) bool planned stance in even / odd half cycles.
+        planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
         legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
         params: The settings (:data:`VmcTick`; the last: the accelerated mass s m [kg] of
             ``acceleration_feedforward``, 0 for none).
@@ -331,29 +330,25 @@ def paper_vmc_tick(
     R = misc[6:15].reshape(3, 3)
     if not quat_to_matrix_into(quat, R):
         return -1
-    k, u = trot_half(g, t)
-    T = g[0]
-    planned = np.ones(4, dtype=np.bool_)
-    if k >= 0:
-        planned[:] = masks[k % 2]
+    phase, _, _, _, body_ref, velocity, feet = schedule_views(values)
+    planned = planned_stance
     # the feet that carry the wrench
     stance = planned.copy()
     if params[VmcTick.force_feet_planned] == 0.0:
         on, off = params[VmcTick.on_force], params[VmcTick.off_force]
         contact_update_into(contact, foot_force, on, off)
         for i in range(4):
-            late = k >= 0 and not planned[i] and u / T >= params[VmcTick.late_swing]
+            late = not planned[i] and phase[i] >= params[VmcTick.late_swing]
             stance[i] = contact[i] != 0.0 and (planned[i] or late)
     # the planned stance feet trusted to be still (PlannedTrot.trusted_stance)
-    lo, hi = params[VmcTick.trusted_lo], params[VmcTick.trusted_hi]
-    trusted = trot_trusted(g, t, lo, hi, params[VmcTick.cycle_time])
     still = np.empty(4, dtype=np.bool_)
+    trusted_stance_into(
+        planned, values, params[VmcTick.trusted_lo], params[VmcTick.trusted_hi], still
+    )
     for i in range(4):
-        still[i] = trusted and planned[i] and stance[i]
+        still[i] = still[i] and stance[i]
     estimator_update(est_state, est_params, legs, R, gyro, acc, q, qd, still, t)
     # planned set-points (PlannedTrot.set_points, foot frame "planned")
-    feet = np.empty((3, 4, 3))
-    trot_targets(g, table, hips, t, feet)
     q_des = cmd[0]
     legs_ik_or_hold(legs, feet[0], q_prev, q_des)
     set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
@@ -361,8 +356,7 @@ def paper_vmc_tick(
     yaw = math.atan2(R[1, 0], R[0, 0])
     cy, sy = math.cos(yaw), math.sin(yaw)
     vx, vy, vz = est_state[3], est_state[4], est_state[5]
-    body = trot_body(g, table, t)
-    v_x_des = body[1] if params[VmcTick.desired_speed_planned] != 0.0 else body[3]
+    v_x_des = body_ref[1, 0] if params[VmcTick.desired_speed_planned] != 0.0 else velocity[0]
     m0, m1, m2, f0, f1, f2 = vmc_wrench(
         gains, cy * vx + sy * vy, -sy * vx + cy * vy, vz, est_state[2], v_x_des, 0.0, 0.0,
         params[VmcTick.z_des],
@@ -373,7 +367,7 @@ def paper_vmc_tick(
     vmc_leg_torques_into(F, R, legs, q, stance, cmd[2])
     s_m = params[VmcTick.acceleration_mass]
     if s_m != 0.0:  # none's acceleration feedforward on the planned stance legs
-        add_acceleration_feedforward(legs, q, planned, s_m * body[2], cmd[2])
+        add_acceleration_feedforward(legs, q, planned, s_m * body_ref[2, 0], cmd[2])
     n = 0
     for i in range(4):
         n += 1 if stance[i] else 0
@@ -418,11 +412,12 @@ class PaperVmcController:
     log_channels: tuple[str, ...] = (*STATE_CHANNELS, "body_fx", "body_fy", "body_fz")
 
     def __init__(
-        self, robot: RobotParams, gait: GaitParams, params: PaperVmcParams, cfg: ControllerConfig
+        self, robot: RobotParams, gait: Gait, params: PaperVmcParams, cfg: ControllerConfig
     ) -> None:
         self.name = cfg.name
         self.params = params
-        self.gait = TrotGait(gait, robot)
+        self.gait = gait
+        self.schedule = GaitSchedule()  # this tick's, written once a tick
         self.trot = PlannedTrot(robot, self.gait, params.foot_frame)
         self.state = StateSource(robot, cfg.state_source, cfg.estimator)
         self.contacts = ContactDetector(params.contact)
@@ -446,15 +441,14 @@ class PaperVmcController:
         tp[VmcTick.on_force], tp[VmcTick.off_force] = c.on_force, c.off_force
         tp[VmcTick.late_swing] = LATE_SWING
         tp[VmcTick.trusted_lo], tp[VmcTick.trusted_hi] = lo, hi
-        tp[VmcTick.cycle_time], tp[VmcTick.z_des] = gait.cycle_time, self.z_des
+        tp[VmcTick.z_des] = self.z_des
         tp[VmcTick.force_feet_planned] = 1.0 if params.force_feet == "planned" else 0.0
         tp[VmcTick.desired_speed_planned] = 1.0 if params.desired_speed == "planned" else 0.0
         tp[VmcTick.acceleration_mass] = params.acceleration_feedforward * robot.total_mass
-        self._masks = np.array(self.gait.stance_masks)
-        g = self.gait
+        sched = self.schedule
         self._consts = (
-            g.kernel_params, g.kernel_table, g.kernel_hips, self._masks, self.trot.kernel_legs,
-            self._tick_params, self.vmc.kernel_gains,
+            sched.planned_stance, sched.values, self.trot.kernel_legs, self._tick_params,
+            self.vmc.kernel_gains,
         )  # fmt: skip
         self._prev = np.zeros(2)
         self._bind_kernel_args()
@@ -482,8 +476,7 @@ class PaperVmcController:
         if self.params.force_feet == "planned":
             return planned
         touching = np.array(self.contacts.update(obs.foot_force))
-        # swing progress is NaN for stance legs: never late
-        late = self.gait.swing_progress(t) >= LATE_SWING
+        late = ~planned & (self.schedule.phase >= LATE_SWING)
         return touching & (planned | late)
 
     def step(self, obs: Observation) -> JointCommand:
@@ -498,6 +491,7 @@ class PaperVmcController:
         cmd = np.empty((3, 4, 3))
         readings = obs.readings
         q_from = obs.q if q_prev is None else q_prev
+        self.gait.schedule_into(t, self.schedule)  # read by the tick through _tick_args
         n = paper_vmc_tick(*self._tick_args, q_from, self._prev, readings, t, cmd, self._misc)
         if n < 0:  # a bad quaternion: the step by parts raises the error
             return self.step_by_parts(obs)
@@ -514,7 +508,8 @@ class PaperVmcController:
         """:meth:`step` one method at a time (any set-up; the reference of the one-call
         tick :func:`paper_vmc_tick`, which gives the same numbers)."""
         t = obs.t
-        planned = self.gait.in_stance(t)
+        sched = self.gait.schedule_into(t, self.schedule)
+        planned = sched.planned_stance.copy()
         stance = self.force_feet(t, obs, planned)
         still = self.trot.trusted_stance(t, planned, self._window) & stance
         state = self.state.update(obs, still)
@@ -526,9 +521,9 @@ class PaperVmcController:
         cy, sy = math.cos(yaw), math.sin(yaw)
         vx, vy, vz = state.v.tolist()
         if self.params.desired_speed == "commanded":
-            v_x_des = self.gait.commanded_speed(t)
+            v_x_des = float(sched.velocity[0])
         else:
-            v_x_des = self.gait.body_velocity(t)
+            v_x_des = float(sched.body_ref[1, 0])
         m0, m1, m2, f0, f1, f2 = self.vmc.wrench_scalar(
             cy * vx + sy * vy, -sy * vx + cy * vy, vz, float(state.p[2]), v_x_des, 0.0, 0.0,
             self.z_des,
@@ -542,7 +537,7 @@ class PaperVmcController:
         s_m = self._tick_params[VmcTick.acceleration_mass]
         if s_m != 0.0:  # none's acceleration feedforward
             add_acceleration_feedforward(
-                self.trot.kernel_legs, obs.q, planned, s_m * self.gait.body_acceleration(t), tau
+                self.trot.kernel_legs, obs.q, planned, s_m * float(sched.body_ref[2, 0]), tau
             )
         self._ticks += 1
         self._force_ticks += int(stance.sum())

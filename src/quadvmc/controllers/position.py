@@ -37,7 +37,7 @@ from quadvmc.controllers.common import (
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
-from quadvmc.gait import GaitParams, TrotGait, trot_body, trot_half, trot_targets
+from quadvmc.gait import Gait, GaitSchedule, schedule_views
 from quadvmc.interface import JointCommand, Observation, split_readings
 from quadvmc.jit import index_names, kernel
 from quadvmc.model.params import RobotParams
@@ -52,7 +52,7 @@ class PositionParams:
             "measured-attitude" needs the body state, so the estimator runs.
         weight_feedforward: Stance legs carry their weight share by feedforward.
         acceleration_feedforward: Share s >= 0 of the robot's mass m whose planned
-            fore-aft acceleration a_x (:meth:`TrotGait.body_acceleration`) the planned
+            fore-aft acceleration a_x (the gait schedule's ``body_ref``) the planned
             stance legs push by feedforward, s m a_x / n each; 0 turns it off. The
             default 0.6 is inside the range 0.5 ... 0.8 over which the robustness
             cases of ``docs/controllers.md`` walk; 1 (the whole mass) was worse.
@@ -84,16 +84,14 @@ the acceleration feedforward (0: none)."""
 
 @kernel
 def position_tick(
-    g: np.ndarray, table: np.ndarray, hips: np.ndarray, masks: np.ndarray, legs: np.ndarray,
-    params: np.ndarray, q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray, t: float,
-    cmd: np.ndarray,
+    planned_stance: np.ndarray, values: np.ndarray, legs: np.ndarray, params: np.ndarray,
+    q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray, t: float, cmd: np.ndarray,
 ) -> None:  # fmt: skip
     """One ``none`` tick (foot frame "planned") in one call: the same kernels, in the
     order of :meth:`PositionController.step_by_parts`.
 
     Args:
-        g, table, hips: The gait's kernel parameters (:class:`TrotGait`).
-        masks: (2, 4) bool planned stance in even / odd half cycles.
+        planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
         legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
         params: The settings (:data:`PositionTick`).
         q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
@@ -104,13 +102,9 @@ def position_tick(
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
     """
     q = split_readings(readings)[3]
-    k, _ = trot_half(g, t)
-    stance = np.ones(4, dtype=np.bool_)
-    if k >= 0:
-        stance[:] = masks[k % 2]
-    feet = np.empty((3, 4, 3))
-    trot_targets(g, table, hips, t, feet)
-    p_h = feet[0]
+    _, _, _, _, body_ref, _, feet = schedule_views(values)
+    stance = planned_stance
+    p_h = feet[0].copy()  # the schedule stays as the gait wrote it
     if params[PositionTick.swing_to_ground] != 0.0:
         swing_to_ground_into(p_h, stance, legs, q, params[PositionTick.sag_limit])
     q_des = cmd[0]
@@ -127,7 +121,7 @@ def position_tick(
     # the ground pushes each stance foot up with its share of the weight and forward
     # with its share of the planned body acceleration's force
     f_up = params[PositionTick.weight] / n if weight_ff else 0.0
-    f_x = s_m * trot_body(g, table, t)[2] / n if s_m != 0.0 else 0.0
+    f_x = s_m * body_ref[2, 0] / n if s_m != 0.0 else 0.0
     stance_force_torques_into(legs, q, stance, f_x, 0.0, f_up, cmd[2])
 
 
@@ -138,11 +132,12 @@ class PositionController:
     log_channels: tuple[str, ...] = ()
 
     def __init__(
-        self, robot: RobotParams, gait: GaitParams, params: PositionParams, cfg: ControllerConfig
+        self, robot: RobotParams, gait: Gait, params: PositionParams, cfg: ControllerConfig
     ) -> None:
         self.name = cfg.name
         self.params = params
-        self.gait = TrotGait(gait, robot)
+        self.gait = gait
+        self.schedule = GaitSchedule()  # this tick's, written once a tick
         self.trot = PlannedTrot(robot, self.gait, params.foot_frame, params.swing_to_ground)
         self.weight = robot.total_mass * cfg.estimator.gravity
         self._acc_mass = float(params.acceleration_feedforward) * robot.total_mass
@@ -157,12 +152,6 @@ class PositionController:
         tp[PositionTick.swing_to_ground] = 1.0 if params.swing_to_ground else 0.0
         tp[PositionTick.sag_limit] = SAG_LIMIT
         tp[PositionTick.acceleration_mass] = self._acc_mass
-        self._masks = np.array(self.gait.stance_masks)
-        g = self.gait
-        self._consts = (
-            g.kernel_params, g.kernel_table, g.kernel_hips, self._masks, self.trot.kernel_legs,
-            self._tick_params,
-        )  # fmt: skip
         self._prev = np.zeros(2)
 
     def reset(self, p0: np.ndarray) -> None:
@@ -179,7 +168,11 @@ class PositionController:
         prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
         q_from = obs.q if q_prev is None else q_prev
-        position_tick(*self._consts, q_from, prev, obs.readings, t, cmd)
+        sched = self.gait.schedule_into(t, self.schedule)
+        position_tick(
+            sched.planned_stance, sched.values, trot.kernel_legs, self._tick_params, q_from,
+            prev, obs.readings, t, cmd,
+        )  # fmt: skip
         q_des = cmd[0]
         trot.q_prev, trot.t_prev = q_des, t
         return JointCommand(q_des, cmd[1], cmd[2])
@@ -188,17 +181,19 @@ class PositionController:
         """:meth:`step` one method at a time (any set-up; the reference of the one-call
         tick :func:`position_tick`, which gives the same numbers)."""
         t = obs.t
+        sched = self.gait.schedule_into(t, self.schedule)
+        stance = sched.planned_stance.copy()
         rpy = None
         if self.params.foot_frame == "measured-attitude":
-            still = self.trot.trusted_stance(t, self.gait.in_stance(t), self._window)
+            still = self.trot.trusted_stance(t, stance, self._window)
             rpy = self.state.update(obs, still).rpy
         q_des, qd_des = self.trot.set_points(t, obs.q, rpy)
         if not self.params.weight_feedforward and self._acc_mass == 0.0:
             return JointCommand(q_des, qd_des, self._zero)
-        stance = self.gait.in_stance(t)
         n = int(stance.sum())
         f_up = self.weight / n if self.params.weight_feedforward else 0.0
-        f_x = self._acc_mass * self.gait.body_acceleration(t) / n if self._acc_mass else 0.0
+        a_x = float(sched.body_ref[2, 0])
+        f_x = self._acc_mass * a_x / n if self._acc_mass else 0.0
         tau = np.empty((4, 3))
         # the ground pushes each stance foot up with f_up and forward with f_x
         stance_force_torques_into(self.trot.kernel_legs, obs.q, stance, f_x, 0.0, f_up, tau)

@@ -15,11 +15,13 @@ from typing import Any
 
 from quadvmc.errors import ParameterError
 from quadvmc.estimation import EstimatorParams
-from quadvmc.gait import GaitParams
+from quadvmc.gait import Gait, make_gait
 from quadvmc.interface import Controller
 from quadvmc.model.params import RobotParams
 
-Factory = Callable[[RobotParams, GaitParams, Any, "ControllerConfig"], Controller]
+Factory = Callable[[RobotParams, Gait, Any, "ControllerConfig"], Controller]
+"""``factory(robot, gait, params, config) -> Controller``; ``gait`` is made by the gait
+registry (:func:`quadvmc.gait.make_gait`), so the controller never builds one."""
 
 
 @dataclass(frozen=True)
@@ -29,7 +31,8 @@ class ControllerSpec:
     Attributes:
         name: Registered name (``--controller NAME``, ``[controller] name``).
         params_type: Its parameters dataclass (``[controller.NAME]`` in TOML).
-        factory: ``factory(robot, gait, params, config) -> Controller``.
+        factory: ``factory(robot, gait, params, config) -> Controller`` (``gait`` a
+            :class:`~quadvmc.gait.Gait` from the gait registry).
         summary: One line for ``--help`` and the report.
     """
 
@@ -132,19 +135,23 @@ class ControllerConfig:
 def make_controller(
     name: str | None,
     robot: RobotParams,
-    gait: GaitParams,
+    gait: Gait | Any,
     config: ControllerConfig | None = None,
+    gait_name: str = "trot",
 ) -> Controller:
     """Build a registered controller.
 
     Args:
         name: Controller name; None takes ``config.name``.
         robot: Robot parameters.
-        gait: Gait parameters.
+        gait: The gait (made by :func:`quadvmc.gait.make_gait`), or a registered gait's
+            parameters, which ``make_gait(gait_name, robot, gait)`` makes.
         config: The ``[controller]`` settings (default: all defaults).
+        gait_name: The registered gait of parameters given as ``gait``.
     """
     base = config if config is not None else ControllerConfig()
     if name is not None and name != base.name:
         base = base.with_name(name)
     spec = controller_spec(base.name)
-    return spec.factory(robot, gait, base.params, base)
+    made = gait if isinstance(gait, Gait) else make_gait(gait_name, robot, gait)
+    return spec.factory(robot, made, base.params, base)

@@ -46,7 +46,7 @@ from quadvmc.experiments.scenarios import (
     build_controller,
     start_pose,
 )
-from quadvmc.gait import TrotGait
+from quadvmc.gait import GaitSchedule
 from quadvmc.interface import Controller
 from quadvmc.sim.env import MujocoSim
 
@@ -156,7 +156,8 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         self._ticks = int(round(ticks))
         self.dt = self._ticks * sim_p.control_period
         self.metadata = {**self.metadata, "render_fps": 1.0 / self.dt}
-        self._plan = TrotGait(self.config.gait, self.config.robot)
+        self._plan = self.config.make_gait()
+        self._schedule = GaitSchedule()
         self._q0, self._z0 = start_pose(self.config)
         self._fall_tilt = math.radians(sim_p.fall_tilt_deg)
         self.action_space = spaces.Box(-1.0, 1.0, (12,), dtype=np.float32)
@@ -232,7 +233,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         roll, pitch, yaw = obs.truth.rpy
         cy, sy = math.cos(yaw), math.sin(yaw)
         vx, vy, _ = obs.truth.v.tolist()
-        v_cmd = self._plan.body_velocity(obs.t)
+        v_cmd = float(self._plan.schedule_into(obs.t, self._schedule).body_ref[1, 0])
         err_v = (cy * vx + sy * vy - v_cmd) ** 2 + (-sy * vx + cy * vy) ** 2
         err_z = (float(obs.truth.p[2]) - self._z0) ** 2
         reward = (
@@ -264,8 +265,8 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         return None
 
     def _observation(self, obs: Observation) -> np.ndarray:
-        gait = self._plan
-        phi = 2.0 * math.pi * gait.phase(obs.t)
+        sched = self._plan.schedule_into(obs.t, self._schedule)
+        phi = 2.0 * math.pi * float(sched.clock[1])
         vec = np.concatenate(
             (
                 obs.quat,
@@ -273,7 +274,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
                 obs.acc,
                 obs.q.reshape(-1),
                 obs.qd.reshape(-1),
-                (math.sin(phi), math.cos(phi), gait.body_velocity(obs.t)),
+                (math.sin(phi), math.cos(phi), float(sched.body_ref[1, 0])),
             )
         ).astype(np.float32)
         return np.clip(vec, -OBS_HIGH, OBS_HIGH)
@@ -303,7 +304,11 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         contact = sim.contacts()
         f = sim.external_force
         text = overlay_text(
-            t, self._plan.phase(t), self.base_controller, contact, float(np.linalg.norm(f))
+            t,
+            float(self._plan.schedule_into(t, self._schedule).clock[1]),
+            self.base_controller,
+            contact,
+            float(np.linalg.norm(f)),
         )
         frame: np.ndarray = self._renderer.render(SceneMarks(t, f.copy(), contact, text))
         return frame

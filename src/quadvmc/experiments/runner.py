@@ -19,7 +19,7 @@ import numpy as np
 from quadvmc.config import ExperimentConfig, PushParams
 from quadvmc.controllers import make_controller
 from quadvmc.errors import ParameterError, RunInterrupted, SimulationError
-from quadvmc.gait import TrotGait
+from quadvmc.gait import Gait
 from quadvmc.interface import Controller, Observation
 from quadvmc.model.quadruped import Quadruped
 from quadvmc.outputs.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
@@ -78,9 +78,10 @@ class RunResult:
 def start_pose(config: ExperimentConfig) -> tuple[np.ndarray, float]:
     """Joint angles (4, 3) [rad] and trunk height [m] of a run's start: standing on
     the nominal feet at the planned CoM height, at rest."""
+    gait = config.make_gait()
     quad = Quadruped(config.robot)
-    q0 = quad.ik(quad.nominal_feet(config.gait.stance_height))
-    return q0, TrotGait(config.gait, config.robot).nominal_com_height
+    q0 = quad.ik(quad.nominal_feet(gait.params.stance_height))
+    return q0, gait.nominal_com_height
 
 
 @dataclass
@@ -92,7 +93,7 @@ class Episode:
 
     sim: Simulator
     ctrl: Controller
-    plan: TrotGait
+    plan: Gait
     z0: float
     disturbances: tuple[Disturbance, ...]
     push: Push | None
@@ -107,10 +108,10 @@ def set_up_episode(config: ExperimentConfig, extra: tuple[Disturbance, ...] = ()
     """Build and reset everything one episode of ``config`` needs (the push of the
     configuration first, then ``extra``); shared by :func:`run` and the speed
     benchmark, which times the same loop."""
-    robot, gait, sim_p = config.robot, config.gait, config.sim
+    robot, sim_p = config.robot, config.sim
     sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, config.seed, sim_p.control_period)
-    ctrl = make_controller(None, robot, gait, config.controller)
-    plan = TrotGait(gait, robot)
+    plan = config.make_gait()
+    ctrl = make_controller(None, robot, plan, config.controller)
     q0, z0 = start_pose(config)
     obs = sim.reset(q0, z0)
     push = config_push(config)
@@ -231,7 +232,7 @@ def _run_body(
     if rd is not None:
         rd.write_text("config.toml", config.to_toml())
     t_wall = time.perf_counter()
-    gait, sim_p = config.gait, config.sim
+    sim_p = config.sim
     ep = set_up_episode(config, extra)
     sim: Simulator = ep.sim
     ctrl, plan, z0, disturbances, push = ep.ctrl, ep.plan, ep.z0, ep.disturbances, ep.push
@@ -326,7 +327,7 @@ def _run_body(
             "pitch": ser[:, 5],
             "x_plan": plan.body_positions(ser[:, 0]),
             "yaw": ser[:, 6],
-            "y_plan": np.zeros(n_ser),
+            "y_plan": plan.lateral_positions(ser[:, 0]),
             "z_plan": np.full(n_ser, z0),
         }
         if writer is not None:
@@ -339,8 +340,8 @@ def _run_body(
     metrics = compute_metrics(
         s,
         metrics_start=sim_p.metrics_start,
-        cycle_time=gait.cycle_time,
-        steady_start=gait.stand_time + gait.ramp_time + gait.cycle_time,
+        cycle_time=plan.cycle_time,
+        steady_start=plan.stand_time + plan.params.ramp_time + plan.cycle_time,
         push=push_info,
         fell=fell,
         fall_time=fall_time,
@@ -415,7 +416,7 @@ def _log_statistics(
 def log_row(
     sim: Simulator,
     ctrl: Controller,
-    plan: TrotGait,
+    plan: Gait,
     rpy: tuple[float, float, float],
     z_plan: float,
 ) -> list[float]:

@@ -72,7 +72,7 @@ def build_controller(config: ExperimentConfig, name: str | None = None) -> Contr
     from quadvmc.controllers import make_controller
 
     chosen = name if name is not None else config.controller.name
-    return make_controller(chosen, config.robot, config.gait, config.controller)
+    return make_controller(chosen, config.robot, config.make_gait(), config.controller)
 
 
 # ------------------------------------------------------------------ the registry

@@ -268,6 +268,34 @@ class Gait(ABC):
         """The commanded (ramped) (vx [m/s], vy [m/s], yaw rate [rad/s]) at t [s]."""
         return self.schedule(t).velocity
 
+    def log_plan(self, t: float) -> tuple[float, float, tuple[float, ...]]:
+        """The plan's part of a log row at t [s]: the planned CoM's x [m] and x velocity
+        [m/s] in {w} and the planned contact (4,) as 1.0 / 0.0, from one schedule."""
+        s = self.schedule(t)
+        return (
+            float(s.body_ref[0, 0]),
+            float(s.body_ref[1, 0]),
+            tuple(1.0 if c else 0.0 for c in s.planned_stance.tolist()),
+        )
+
+    def body_positions(self, t: npt.ArrayLike) -> np.ndarray:
+        """The planned CoM's x [m] in {w} at every time of ``t`` [s] (any shape)."""
+        ts = np.asarray(t, dtype=float)
+        out = np.empty(ts.size)
+        s = GaitSchedule()
+        for i, ti in enumerate(ts.ravel().tolist()):
+            out[i] = self.schedule_into(ti, s).body_ref[0, 0]
+        return out.reshape(ts.shape)
+
+    def lateral_positions(self, t: npt.ArrayLike) -> np.ndarray:
+        """The planned CoM's y [m] in {w} at every time of ``t`` [s] (any shape)."""
+        ts = np.asarray(t, dtype=float)
+        out = np.empty(ts.size)
+        s = GaitSchedule()
+        for i, ti in enumerate(ts.ravel().tolist()):
+            out[i] = self.schedule_into(ti, s).body_ref[0, 1]
+        return out.reshape(ts.shape)
+
     def swing_trajectory(
         self,
         lift_off: npt.ArrayLike,

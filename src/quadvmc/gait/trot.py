@@ -836,6 +836,10 @@ class TrotGait(Gait):
         trot_body_positions_into(self.kernel_params, self.kernel_table, ts.ravel(), out)
         return out.reshape(ts.shape)
 
+    def lateral_positions(self, t: npt.ArrayLike) -> np.ndarray:
+        """The planned CoM's y [m] in {w}: zero (the trot walks straight along x_w)."""
+        return np.zeros(np.shape(np.asarray(t, dtype=float)))
+
     def commanded_speed(self, t: float) -> float:
         """Commanded (average) walking speed [m/s] at t: the body's advance in this
         half cycle over its duration, S_k / T_m, so it ramps with the step length
