@@ -7,6 +7,9 @@ No MuJoCo here: the controller is driven with synthetic observations.
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -471,3 +474,19 @@ def test_paper_vmc_at_the_desired_state_adds_no_torque(robot: RobotParams) -> No
     )
     cmd = ctrl.step(synthetic_obs(robot, t, truth))
     assert cmd.tau_ff == pytest.approx(np.zeros((4, 3)), abs=1e-9)
+
+
+CUSTOM_CONTROLLER = Path(__file__).resolve().parents[1] / "examples" / "custom_controller.py"
+
+
+@pytest.mark.slow
+def test_custom_controller_example_registers_and_runs_its_controller() -> None:
+    res = subprocess.run(
+        [sys.executable, str(CUSTOM_CONTROLLER), "--duration", "2.0", "--crouch", "0.06"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stdout + res.stderr
+    line = next(ln for ln in res.stdout.splitlines() if ln.startswith("crouch "))
+    assert "fell False" in line, line
+    start, final = (float(v.split()[0]) for v in line.split("height ", 1)[1].split("->"))
+    assert start - final == pytest.approx(0.06, abs=0.01), line
