@@ -89,6 +89,54 @@ class JointLimitError(QuadvmcError, ValueError):
         return (type(self), (self.leg, self.joint, self.angle, self.limits))
 
 
+class LogError(QuadvmcError, ValueError):
+    """A run's ``log.csv`` is damaged or inconsistent.
+
+    Attributes:
+        path: The log file.
+        row: The 1-based line of the file (1 = the header), or None for the whole file.
+        column: The column's name, or None.
+        reason: What is wrong there.
+    """
+
+    def __init__(
+        self, path: str, row: int | None, column: str | None, reason: str
+    ) -> None:
+        self.path = str(path)
+        self.row = row
+        self.column = column
+        self.reason = reason
+        where = "".join(
+            [f", line {row}" if row is not None else "", f", column {column}" if column else ""]
+        )
+        super().__init__(f"{self.path}{where}: {reason}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.path, self.row, self.column, self.reason))
+
+
+class SetupError(QuadvmcError, RuntimeError):
+    """The environment cannot do what was asked (display, GL, ffmpeg, a cluster, a disk).
+
+    Attributes:
+        cause: What failed, as the system reported it.
+        fix: What the user can do about it.
+    """
+
+    def __init__(self, cause: str, fix: str) -> None:
+        self.cause = cause
+        self.fix = fix
+        super().__init__(f"{cause}; {fix}")
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (type(self), (self.cause, self.fix))
+
+
+def readable(value: float) -> str:
+    """A number as a person reads it: ``1e+300`` rather than its 301 digits."""
+    return f"{float(value):.4g}"
+
+
 class SimulationError(QuadvmcError, RuntimeError):
     """A simulation diverged (NaN, MuJoCo warning).
 

@@ -19,6 +19,7 @@ into the same directory is refused. The lock dies with its process.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import signal
@@ -43,6 +44,9 @@ __all__ = [
     "STATUS_NAME",
     "RunDir",
     "SignalStop",
+    "absorb_signal",
+    "atomic_output",
+    "late_signal",
     "open_run_dir",
     "read_status",
 ]
@@ -61,6 +65,88 @@ FINAL_STATES: tuple[str, ...] = ("complete", "fell")
 
 _TMP_SUFFIX = ".tmp"
 _INTERNAL = (MANIFEST_NAME, STATUS_NAME)
+
+
+class _SignalHold:
+    """Between a run's final status and the release of its lock, SIGINT and SIGTERM
+    are noted, not acted on (the run is complete; stopping it there would leave a
+    status that lies). Handlers that quadvmc installs ask :meth:`absorb` first."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.late: int | None = None  # a signal that arrived while held
+
+    def enter(self) -> None:
+        self.depth += 1
+
+    def leave(self) -> None:
+        self.depth = max(0, self.depth - 1)
+
+    def absorb(self, signum: int) -> bool:
+        """True (and the signal noted) while a final status is being sealed."""
+        if self.depth > 0:
+            self.late = signum
+            return True
+        return False
+
+
+_HOLD = _SignalHold()
+
+
+def late_signal() -> int | None:
+    """A signal that arrived after a run's final status and before its lock was
+    released (ignored then, since the run was complete), or None."""
+    return _HOLD.late
+
+
+def absorb_signal(signum: int) -> bool:
+    """Whether a signal handler should ignore ``signum`` now (see :func:`late_signal`)."""
+    return _HOLD.absorb(signum)
+
+
+def _partial(path: Path) -> Path:
+    """The temporary name of an output being written (hidden, same suffix for ffmpeg
+    and matplotlib, which pick the format from it)."""
+    return path.with_name(f".{path.stem}.partial{path.suffix}")
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write to; renamed onto ``path`` only when
+    the block finishes without error, so a failure keeps the previous good file.
+
+    Raises:
+        SetupError: The directory is missing or not writable, or the disk is full.
+    """
+    from quadvmc.errors import SetupError
+
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise SetupError(
+            f"cannot write {path}: {parent} is not a directory",
+            "create the directory or choose another output path",
+        )
+    if path.is_dir():
+        raise SetupError(f"cannot write {path}: it is a directory", "name a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise SetupError(f"cannot write {path}: {parent} is not writable",
+                         "choose a writable output path")  # fmt: skip
+    tmp = _partial(path)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if exc.errno == errno.ENOSPC:
+            raise SetupError(f"cannot write {path}: the disk is full",
+                             "free space there or choose another output path") from None  # fmt: skip
+        raise
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 def _write_atomic(path: Path, text: str, durable: bool = True) -> None:
@@ -123,6 +209,7 @@ class RunDir:
         self.kind = kind
         self._files: list[str] = [str(f) for f in manifest.get("files", [])]
         self._dirs: list[str] = [str(d) for d in manifest.get("dirs", [])]
+        self._held = False
         self._write_manifest()
 
     # -------------------------------------------------------------- manifest
@@ -138,6 +225,11 @@ class RunDir:
         """
         if not _safe_relative(name):
             raise ParameterError("file", name, "expected a relative path inside the run")
+        if not _inside(self.path, self.path / name):
+            raise ParameterError(
+                "out", self.given, f"{self.path / name}'s directory is a symlink out of the run; "
+                "remove it or choose another --out",
+            )  # fmt: skip
         if name not in self._files:
             self._files.append(name)
             self._write_manifest()
@@ -152,6 +244,11 @@ class RunDir:
         for i in range(1, len(parts) + 1):
             rel = str(Path(*parts[:i]))
             d = self.path / rel
+            if d.is_symlink() and not _inside(self.path, d / "x"):
+                raise ParameterError(
+                    "out", self.given, f"{d} is a symlink out of the run; remove it or choose "
+                    "another --out (quadvmc writes only inside its run directory)",
+                )  # fmt: skip
             if not d.exists():
                 d.mkdir()
                 if rel not in self._dirs:
@@ -164,7 +261,7 @@ class RunDir:
     def write_text(self, name: str, text: str) -> Path:
         """Record and write a text file."""
         p = self.file(name)
-        p.write_text(text)
+        _write_atomic(p, text, durable=False)
         return p
 
     # ---------------------------------------------------------------- status
@@ -176,6 +273,10 @@ class RunDir:
         data = {"state": state, "time_s": time_s, "pid": os.getpid(), "updated": time.time()}
         data.update(extra)
         _write_atomic(self.path / STATUS_NAME, json.dumps(data) + "\n", state != "running")
+        if state in FINAL_STATES and not self._held:
+            # from here to close() a signal would make the status lie: it waits
+            self._held = True
+            _HOLD.enter()
 
     def status(self) -> dict[str, Any] | None:
         """The current ``status.json``."""
@@ -187,6 +288,9 @@ class RunDir:
         if self._fd is not None:
             os.close(self._fd)  # closing the descriptor releases the flock
             self._fd = None
+        if self._held:
+            self._held = False
+            _HOLD.leave()
 
     @contextlib.contextmanager
     def job(self) -> Iterator[RunDir]:
@@ -248,8 +352,17 @@ def _lock(fd: int) -> bool:
     return True
 
 
+def _inside(path: Path, p: Path) -> bool:
+    """``p``'s parent, symlinks resolved, is ``path`` or below it (a symlinked
+    ``figures/`` pointing at a user's folder is not)."""
+    parent = Path(os.path.realpath(p.parent))
+    return parent == path or path in parent.parents
+
+
 def _removals(path: Path, manifest: dict[str, Any]) -> tuple[list[Path], list[Path]]:
-    """Files and directories (deepest first) that clearing a run would remove."""
+    """Files and directories (deepest first) that clearing a run would remove; only
+    what lies inside the run, through no symlinked parent."""
+    path = Path(os.path.realpath(path))
     files: list[Path] = []
     dirs: list[Path] = []
     for sub in sorted(
@@ -258,7 +371,7 @@ def _removals(path: Path, manifest: dict[str, Any]) -> tuple[list[Path], list[Pa
         reverse=True,
     ):
         d = path / sub
-        if d.is_symlink() or not d.is_dir():
+        if d.is_symlink() or not d.is_dir() or not _inside(path, d):
             continue
         inner = _read_manifest(d)
         if inner is not None:
@@ -267,10 +380,11 @@ def _removals(path: Path, manifest: dict[str, Any]) -> tuple[list[Path], list[Pa
             dirs += d2
         dirs.append(d)
     names = [f for f in manifest.get("files", []) if _safe_relative(f)]
-    names += list(_INTERNAL) + [n + _TMP_SUFFIX for n in _INTERNAL]
+    names += list(_INTERNAL)
+    names += [n + _TMP_SUFFIX for n in names] + [str(_partial(Path(n))) for n in names]
     for name in names:
         p = path / name
-        if p.is_symlink() or p.is_file():
+        if (p.is_symlink() or p.is_file()) and _inside(path, p):
             files.append(p)
     return files, dirs
 
@@ -393,6 +507,8 @@ class SignalStop:
         self._old: dict[int, Any] = {}
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if absorb_signal(signum):
+            return
         if self.signum is None:
             self.signum = signum
 
