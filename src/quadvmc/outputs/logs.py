@@ -19,12 +19,14 @@ convert to degrees and millimetres. Columns, in order:
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
+from quadvmc.errors import LogError
 from quadvmc.model.params import JOINT_NAMES, LEG_NAMES
 
 
@@ -246,13 +248,76 @@ def _rows_array(rows: list[tuple[float, ...]], width: int) -> np.ndarray:
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a log written by :func:`write_csv` into a dict of columns."""
-    with open(path) as fh:
-        header = fh.readline().strip().split(",")
+    """Read a log written by :func:`write_csv` into a dict of columns.
+
+    The one reader of run logs: it refuses a damaged or inconsistent file rather
+    than return columns that would mislead (a video, a figure).
+
+    Raises:
+        LogError: Not UTF-8 text, an unexpected header, no rows, a row with another
+            number of fields or a field that is not a finite number (naming its line
+            and column), or times that do not increase.
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise LogError(str(path), None, None, f"not a text file ({exc.reason} at byte "
+                       f"{exc.start}); the log is damaged: rerun the simulation") from None  # fmt: skip
+    lines = text.splitlines()
+    if not lines or not lines[0].strip():
+        raise LogError(str(path), None, None, "empty file; rerun the simulation")
+    header = lines[0].strip().split(",")
     extra = header[len(COLUMNS) :]
     if tuple(header[: len(COLUMNS)]) != COLUMNS or not all(
         c.startswith(CONTROLLER_PREFIX) for c in extra
     ):
-        raise ValueError(f"{path}: not a quadvmc log (unexpected header)")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        bad = next(
+            (i for i, (a, b) in enumerate(zip(header, COLUMNS, strict=False)) if a != b),
+            min(len(header), len(COLUMNS)),
+        )
+        got = header[bad] if bad < len(header) else "(missing)"
+        want = COLUMNS[bad] if bad < len(COLUMNS) else f"a {CONTROLLER_PREFIX}... column"
+        raise LogError(str(path), 1, got,
+                       f"not a quadvmc log (header field {bad + 1} is {got!r}, expected "
+                       f"{want!r})")  # fmt: skip
+    if len(set(header)) != len(header):
+        raise LogError(str(path), 1, None, "a column name appears twice in the header")
+    width = len(header)
+    body = [(n, line) for n, line in enumerate(lines[1:], start=2) if line.strip()]
+    if not body:
+        raise LogError(str(path), None, None, "a header and no rows; rerun the simulation")
+    try:  # numpy's parser for a sound file; the slow scan below only names a fault
+        data = np.loadtxt([line for _, line in body], delimiter=",", ndmin=2)
+    except ValueError:
+        data = None
+    if data is None or data.shape[1] != width:
+        _find_bad_row(str(path), header, body)
+        raise LogError(str(path), None, None, "unreadable rows")  # pragma: no cover
+    finite = np.isfinite(data)
+    if not finite.all():
+        k, i = (int(v[0]) for v in np.nonzero(~finite))
+        raise LogError(str(path), body[k][0], header[i], "not a finite number (NaN or inf)")
+    dt = np.diff(data[:, 0])
+    if np.any(dt <= 0.0):
+        k = int(np.argmax(dt <= 0.0))
+        raise LogError(str(path), body[k + 1][0], "time",
+                       f"time {data[k + 1, 0]:g} s does not follow {data[k, 0]:g} s "
+                       "(rows out of order)")  # fmt: skip
     return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def _find_bad_row(path: str, header: list[str], body: list[tuple[int, str]]) -> None:
+    """Raise :class:`LogError` for the first row with a wrong field count or a field
+    that is not a number."""
+    width = len(header)
+    for n, line in body:
+        fields = line.split(",")
+        if len(fields) != width:
+            raise LogError(path, n, None,
+                           f"{len(fields)} fields, expected {width} (a cut or damaged row)")  # fmt: skip
+        for name, f in zip(header, fields, strict=True):
+            try:
+                float(f)
+            except ValueError:
+                raise LogError(path, n, name, f"{f.strip()!r} is not a number") from None
