@@ -99,9 +99,7 @@ class LogError(QuadvmcError, ValueError):
         reason: What is wrong there.
     """
 
-    def __init__(
-        self, path: str, row: int | None, column: str | None, reason: str
-    ) -> None:
+    def __init__(self, path: str, row: int | None, column: str | None, reason: str) -> None:
         self.path = str(path)
         self.row = row
         self.column = column

@@ -19,7 +19,6 @@ convert to degrees and millimetres. Columns, in order:
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -262,8 +261,13 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise LogError(str(path), None, None, f"not a text file ({exc.reason} at byte "
-                       f"{exc.start}); the log is damaged: rerun the simulation") from None  # fmt: skip
+        raise LogError(
+            str(path),
+            None,
+            None,
+            f"not a text file ({exc.reason} at byte "
+            f"{exc.start}); the log is damaged: rerun the simulation",
+        ) from None
     lines = text.splitlines()
     if not lines or not lines[0].strip():
         raise LogError(str(path), None, None, "empty file; rerun the simulation")
@@ -278,9 +282,12 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
         )
         got = header[bad] if bad < len(header) else "(missing)"
         want = COLUMNS[bad] if bad < len(COLUMNS) else f"a {CONTROLLER_PREFIX}... column"
-        raise LogError(str(path), 1, got,
-                       f"not a quadvmc log (header field {bad + 1} is {got!r}, expected "
-                       f"{want!r})")  # fmt: skip
+        raise LogError(
+            str(path),
+            1,
+            got,
+            f"not a quadvmc log (header field {bad + 1} is {got!r}, expected {want!r})",
+        )
     if len(set(header)) != len(header):
         raise LogError(str(path), 1, None, "a column name appears twice in the header")
     width = len(header)
@@ -301,9 +308,12 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     dt = np.diff(data[:, 0])
     if np.any(dt <= 0.0):
         k = int(np.argmax(dt <= 0.0))
-        raise LogError(str(path), body[k + 1][0], "time",
-                       f"time {data[k + 1, 0]:g} s does not follow {data[k, 0]:g} s "
-                       "(rows out of order)")  # fmt: skip
+        raise LogError(
+            str(path),
+            body[k + 1][0],
+            "time",
+            f"time {data[k + 1, 0]:g} s does not follow {data[k, 0]:g} s (rows out of order)",
+        )
     return {name: data[:, i] for i, name in enumerate(header)}
 
 
@@ -314,8 +324,9 @@ def _find_bad_row(path: str, header: list[str], body: list[tuple[int, str]]) -> 
     for n, line in body:
         fields = line.split(",")
         if len(fields) != width:
-            raise LogError(path, n, None,
-                           f"{len(fields)} fields, expected {width} (a cut or damaged row)")  # fmt: skip
+            raise LogError(
+                path, n, None, f"{len(fields)} fields, expected {width} (a cut or damaged row)"
+            )
         for name, f in zip(header, fields, strict=True):
             try:
                 float(f)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
 import json
 import os
 import signal
@@ -46,6 +47,7 @@ __all__ = [
     "SignalStop",
     "absorb_signal",
     "atomic_output",
+    "changed_since_written",
     "late_signal",
     "open_run_dir",
     "read_status",
@@ -130,9 +132,16 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
     if path.is_dir():
         raise SetupError(f"cannot write {path}: it is a directory", "name a file, not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise SetupError(f"cannot write {path}: {parent} is not writable",
-                         "choose a writable output path")  # fmt: skip
+        raise SetupError(
+            f"cannot write {path}: {parent} is not writable", "choose a writable output path"
+        )
     tmp = _partial(path)
+    try:
+        tmp.touch()  # the place is writable (not /proc, not a read-only mount)
+    except OSError as exc:
+        raise SetupError(
+            f"cannot write {path}: {exc.strerror}", "choose a writable output path"
+        ) from None
     try:
         yield tmp
         os.replace(tmp, path)
@@ -140,8 +149,10 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
         with contextlib.suppress(OSError):
             tmp.unlink()
         if exc.errno == errno.ENOSPC:
-            raise SetupError(f"cannot write {path}: the disk is full",
-                             "free space there or choose another output path") from None  # fmt: skip
+            raise SetupError(
+                f"cannot write {path}: the disk is full",
+                "free space there or choose another output path",
+            ) from None
         raise
     except BaseException:
         with contextlib.suppress(OSError):
@@ -185,6 +196,23 @@ def _read_manifest(path: Path) -> dict[str, Any] | None:
     return data
 
 
+def _digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def changed_since_written(run_dir: str | Path, name: str) -> bool:
+    """Whether a text file that quadvmc wrote into a run directory was changed since
+    (False when the manifest keeps no digest of it: a run from before digests)."""
+    manifest = _read_manifest(Path(run_dir))
+    digests = manifest.get("digests") if manifest is not None else None
+    if not isinstance(digests, dict) or name not in digests:
+        return False
+    try:
+        return _digest((Path(run_dir) / name).read_bytes()) != digests[name]
+    except OSError:
+        return True
+
+
 def _safe_relative(name: object) -> bool:
     """A manifest entry is a plain relative path inside the directory."""
     if not isinstance(name, str) or not name or os.path.isabs(name):
@@ -209,12 +237,21 @@ class RunDir:
         self.kind = kind
         self._files: list[str] = [str(f) for f in manifest.get("files", [])]
         self._dirs: list[str] = [str(d) for d in manifest.get("dirs", [])]
+        digests = manifest.get("digests", {})
+        self._digests: dict[str, str] = dict(digests) if isinstance(digests, dict) else {}
         self._held = False
         self._write_manifest()
 
     # -------------------------------------------------------------- manifest
     def _write_manifest(self) -> None:
-        data = {"quadvmc": 1, "kind": self.kind, "files": self._files, "dirs": self._dirs}
+        data: dict[str, Any] = {
+            "quadvmc": 1,
+            "kind": self.kind,
+            "files": self._files,
+            "dirs": self._dirs,
+        }
+        if self._digests:
+            data["digests"] = self._digests
         _write_atomic(self.path / MANIFEST_NAME, json.dumps(data, indent=1) + "\n")
 
     def file(self, name: str) -> Path:
@@ -227,9 +264,11 @@ class RunDir:
             raise ParameterError("file", name, "expected a relative path inside the run")
         if not _inside(self.path, self.path / name):
             raise ParameterError(
-                "out", self.given, f"{self.path / name}'s directory is a symlink out of the run; "
+                "out",
+                self.given,
+                f"{self.path / name}'s directory is a symlink out of the run; "
                 "remove it or choose another --out",
-            )  # fmt: skip
+            )
         if name not in self._files:
             self._files.append(name)
             self._write_manifest()
@@ -246,9 +285,11 @@ class RunDir:
             d = self.path / rel
             if d.is_symlink() and not _inside(self.path, d / "x"):
                 raise ParameterError(
-                    "out", self.given, f"{d} is a symlink out of the run; remove it or choose "
+                    "out",
+                    self.given,
+                    f"{d} is a symlink out of the run; remove it or choose "
                     "another --out (quadvmc writes only inside its run directory)",
-                )  # fmt: skip
+                )
             if not d.exists():
                 d.mkdir()
                 if rel not in self._dirs:
@@ -259,9 +300,12 @@ class RunDir:
         return self.path / name
 
     def write_text(self, name: str, text: str) -> Path:
-        """Record and write a text file."""
+        """Record and write a text file (its digest kept in the manifest, so that a
+        later edit of it can be told: :func:`changed_since_written`)."""
         p = self.file(name)
         _write_atomic(p, text, durable=False)
+        self._digests[name] = _digest(text.encode())
+        self._write_manifest()
         return p
 
     # ---------------------------------------------------------------- status

@@ -22,11 +22,15 @@ MuJoCo, imageio-ffmpeg and Pillow are imported inside the functions that use the
 
 from __future__ import annotations
 
+import errno
 import importlib
+import itertools
 import math
 import os
+import shutil
 import subprocess
 import sys
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +38,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from quadvmc.errors import ParameterError, QuadvmcError, check_positive
+from quadvmc.errors import ParameterError, QuadvmcError, SetupError, check_positive
 from quadvmc.model.params import JOINT_NAMES, LEG_NAMES
 
 if TYPE_CHECKING:
@@ -83,6 +87,15 @@ X264_PRESET = "veryfast"  # half the encoder's CPU of "medium", files as small h
 FRAME_TIME_TOLERANCE = 1e-6  # [frames]
 
 _PROBE_TIMEOUT = 60.0  # [s] a backend probe that takes longer counts as failed
+
+MAX_FPS = 240.0
+"""Largest video frame rate [1/s] (beyond it a frame shows nothing the last did not)."""
+
+MAX_SIZE = 4096
+"""Largest video width or height [px] (MuJoCo's offscreen buffers, encoder memory)."""
+
+KNOWN_GL: tuple[str, ...] = ("egl", "osmesa", "glfw")
+"""The values of ``MUJOCO_GL`` that MuJoCo accepts."""
 
 
 class RenderBackendError(QuadvmcError, RuntimeError):
@@ -133,9 +146,13 @@ class VideoOptions:
     def __post_init__(self) -> None:
         for name in ("width", "height"):
             v = getattr(self, name)
-            if not isinstance(v, int) or v < 16 or v % 2:
-                raise ParameterError(f"video.{name}", v, "expected an even integer >= 16 [px]")
+            if isinstance(v, bool) or not isinstance(v, int) or v < 16 or v % 2 or v > MAX_SIZE:
+                raise ParameterError(
+                    f"video.{name}", v, f"expected an even integer, 16 ... {MAX_SIZE} [px]"
+                )
         check_positive("video.fps", self.fps)
+        if self.fps > MAX_FPS:
+            raise ParameterError("video.fps", self.fps, f"expected at most {MAX_FPS:g} [1/s]")
         check_positive("video.arrow_scale", self.arrow_scale)
         if not 0.0 <= self.quality <= 10.0:
             raise ParameterError("video.quality", self.quality, "expected 0 ... 10")
@@ -208,6 +225,13 @@ def select_gl_backend() -> str:
     requested = os.environ.get("MUJOCO_GL", "").strip().lower()
     if _selected is not None and requested == _selected:
         return _selected
+    if requested and requested not in KNOWN_GL:
+        raise SetupError(
+            f"MUJOCO_GL = {os.environ['MUJOCO_GL']!r} is not a GL backend MuJoCo knows "
+            f"({', '.join(KNOWN_GL)})",
+            "unset MUJOCO_GL (quadvmc then picks a headless backend that works) or set it "
+            "to one of those",
+        )
     if requested:
         choice = requested
     elif not sys.platform.startswith("linux"):
@@ -322,12 +346,20 @@ class FrameRenderer:
             model.light_castshadow[track_light] = 0
         model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), opt.width)
         model.vis.global_.offheight = max(int(model.vis.global_.offheight), opt.height)
-        try:
-            self.renderer = mujoco.Renderer(model, opt.height, opt.width)
-        except Exception as exc:  # the backend failed at context creation
-            raise RenderBackendError(
-                [(os.environ.get("MUJOCO_GL", ""), f"{type(exc).__name__}: {exc}")]
-            ) from exc
+        with warnings.catch_warnings(record=True) as said:  # GLFW warns, then fails
+            warnings.simplefilter("always")
+            try:
+                self.renderer = mujoco.Renderer(model, opt.height, opt.width)
+            except Exception as exc:  # the backend failed at context creation
+                why = "; ".join(str(w.message) for w in said[:1])
+                raise RenderBackendError(
+                    [
+                        (
+                            os.environ.get("MUJOCO_GL", ""),
+                            f"{type(exc).__name__}: {exc}" + (f" ({why})" if why else ""),
+                        )
+                    ]
+                ) from None
         cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, opt.camera)
         if cam < 0:
             raise ParameterError("video.camera", opt.camera, "no such camera in the model")
@@ -549,9 +581,64 @@ def write_mp4(
         options: Frame rate and quality (and the size, unless given).
         size: (width, height) [px] of the frames, default the options' size.
     """
+    from quadvmc.outputs.rundir import atomic_output
+
+    with atomic_output(path) as tmp:
+        return _encode(tmp, Path(path), frames, options, size)
+
+
+def _encode(
+    tmp: Path,
+    path: Path,
+    frames: Iterator[np.ndarray],
+    options: VideoOptions,
+    size: tuple[int, int] | None,
+) -> int:
+    """Encode into ``tmp`` (renamed onto ``path`` by the caller); ffmpeg's failures as
+    :class:`SetupError` naming the cause."""
+    try:
+        return _ffmpeg(tmp, frames, options, size)
+    except OSError as exc:
+        raise SetupError(_ffmpeg_cause(path, exc), _FFMPEG_FIX) from None
+    except RuntimeError as exc:  # imageio-ffmpeg: no ffmpeg binary, or ffmpeg exited
+        if isinstance(exc, QuadvmcError):
+            raise
+        raise SetupError(_ffmpeg_cause(path, exc), _FFMPEG_FIX) from None
+
+
+_FULL_DISK = 1 << 20  # [bytes] less free space than this after a failed encode: a full disk
+
+_FFMPEG_FIX = (
+    "choose a writable --video-out on a disk with free space; if ffmpeg itself is "
+    "missing, reinstall imageio-ffmpeg (pip install --force-reinstall imageio-ffmpeg)"
+)
+
+
+def _ffmpeg_cause(path: Path, exc: BaseException) -> str:
+    """The cause of an encoding failure in one line: ffmpeg's own last message when
+    it printed one (imageio-ffmpeg appends its stderr to the error)."""
+    text = str(exc)
+    try:
+        full = shutil.disk_usage(path.parent).free < _FULL_DISK
+    except OSError:
+        full = False
+    if full or "No space left" in text or getattr(exc, "errno", None) == errno.ENOSPC:
+        return f"cannot write {path}: the disk is full"
+    tail = text.split("FFMPEG STDERR OUTPUT:", 1)
+    lines = [ln.strip() for ln in tail[-1].splitlines() if ln.strip()]
+    msg = lines[-1] if len(tail) > 1 and lines else text.splitlines()[0] if text else repr(exc)
+    return f"ffmpeg could not write {path}: {msg}"
+
+
+def _ffmpeg(
+    path: Path, frames: Iterator[np.ndarray], options: VideoOptions, size: tuple[int, int] | None
+) -> int:
     width, height = size if size is not None else (options.width, options.height)
     import imageio_ffmpeg
 
+    first = next(frames, None)  # the GL context made before ffmpeg starts: no empty file
+    if first is None:
+        raise ParameterError("video", str(path), "no frames to write")
     writer = imageio_ffmpeg.write_frames(
         str(path),
         (width, height),
@@ -566,7 +653,7 @@ def write_mp4(
     writer.send(None)
     n = 0
     try:
-        for frame in frames:
+        for frame in itertools.chain([first], frames):
             writer.send(np.ascontiguousarray(frame))
             n += 1
     finally:
@@ -616,6 +703,7 @@ def render_run(
     from quadvmc.outputs.rundir import MANIFEST_NAME, open_run_dir
 
     d = Path(run_dir)
+    select_gl_backend()  # a bad MUJOCO_GL named before the log is read
     replay = _load(d)
     if out is not None:
         return render_log(replay.config, replay.log, out, options, progress=progress)
@@ -638,6 +726,16 @@ def _load(run_dir: Path, label_by_dir: bool = False) -> LogReplay:
             raise ParameterError(
                 "run_dir", str(run_dir), f"no {name} (not a quadvmc run directory)"
             )
+    from quadvmc.outputs.rundir import changed_since_written
+
+    if changed_since_written(run_dir, "config.toml"):
+        raise ParameterError(
+            "run_dir",
+            str(run_dir),
+            "config.toml was changed after the run wrote log.csv (it differs from the "
+            "digest in the run's manifest), so its robot may not be the log's; restore "
+            "config.toml or rerun the simulation with the new one",
+        )
     config = ExperimentConfig.from_toml(run_dir / "config.toml")
     ctrl = config.controller.name
     label = f"{run_dir.name} ({ctrl})" if label_by_dir and run_dir.name != ctrl else None
