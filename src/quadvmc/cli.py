@@ -24,6 +24,30 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _out_path(given: str | None, default: Path) -> Path:
+    """``--out`` as a path; an empty or blank one is refused (it would mean the
+    working directory or the default, neither of which was asked for)."""
+    if given is None:
+        return default
+    if not given.strip():
+        raise ParameterError("--out", given, "expected a directory name (an empty one names none)")
+    return Path(given)
+
+
+def _warn_workers(workers: int | None) -> None:
+    """A note on stderr when ``--workers`` asks for more processes than cores (they are
+    taken, capped at the number of simulations, but share the cores)."""
+    import os
+
+    cores = os.cpu_count() or 1
+    if workers is not None and workers > cores:
+        print(
+            f"quadvmc: warning: --workers {workers} is more than the {cores} CPU core(s); "
+            "the extra processes share them (no faster, more memory)",
+            file=sys.stderr,
+        )
+
+
 def _parse_push(text: str) -> tuple[float, float]:
     try:
         force, start = text.split("@")
@@ -60,7 +84,7 @@ def _simulate(args: argparse.Namespace) -> int:
             f"the push would start after the run ends at {cfg.sim.duration:g} s",
         )
     name = cfg.controller.name
-    out = Path(args.out) if args.out else Path("runs") / name
+    out = _out_path(args.out, Path("runs") / name)
     if args.video:  # fail before simulating: the size and the GL backend
         from quadvmc.viz.render import select_gl_backend
 
@@ -138,7 +162,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     from quadvmc.experiments import reproduce
 
     cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
-    out = Path(args.out)
+    out = _out_path(args.out, Path("results"))
+    _warn_workers(args.workers)
     print(f"reproducing section 5 of the paper -> {out}", flush=True)
     summary = reproduce(
         out,
@@ -184,13 +209,14 @@ def _bench(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from quadvmc.experiments.bench import builtin_suite, run_bench, write_summary
+    from quadvmc.experiments.bench import builtin_suite, run_bench
 
     suite = builtin_suite(args.suite)
     controllers = _parse_controllers(args.controllers)
     if controllers:
         suite = dataclasses.replace(suite, controllers=controllers)
-    out = Path(args.out) if args.out else Path("bench") / suite.name
+    out = _out_path(args.out, Path("bench") / suite.name)
+    _warn_workers(args.workers)
     print(
         f"bench {suite.name}: controllers {', '.join(suite.controller_list())}, "
         f"engine {args.engine} -> {out}",
@@ -222,7 +248,7 @@ def _bench(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     wall = time.perf_counter() - t0
-    summary = write_summary(out, suite, rows, wall_s=wall)
+    summary = out / "summary.md"
     survived = sum(bool(r["survived"]) for r in rows.values())
     print(f"{len(rows)} episodes ({survived} survived) in {wall:.1f} s")
     print(f"table:   {out / 'episodes.parquet'}")
@@ -280,7 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     pw.add_argument("--push-force", type=float, default=100.0, help="push force [N] (default 100)")
     pw.set_defaults(func=_view)
     pr = sub.add_parser("reproduce", help="both experiments of section 5, both controllers")
-    pr.add_argument("--out", default="results", help="output directory (default results)")
+    pr.add_argument("--out", help="output directory (default results)")
     pr.add_argument("--config", help="TOML configuration file (base set-up)")
     pr.add_argument("--workers", type=int, help="processes, >= 1 (default: CPU count)")
     group = pr.add_mutually_exclusive_group()
@@ -339,7 +365,25 @@ class _Terminated(Exception):
 
 
 def _on_sigterm(signum: int, frame: object) -> None:
-    raise _Terminated
+    from quadvmc.outputs.rundir import absorb_signal
+
+    if not absorb_signal(signum):  # a run's final status is being sealed: it waits
+        raise _Terminated
+
+
+def _on_sigint(signum: int, frame: object) -> None:
+    from quadvmc.outputs.rundir import absorb_signal
+
+    if not absorb_signal(signum):
+        raise KeyboardInterrupt
+
+
+def _status_note(out_dir: str) -> str:
+    """What ``status.json`` in ``out_dir`` says, in a few words."""
+    from quadvmc.outputs.rundir import read_status
+
+    state = (read_status(out_dir) or {}).get("state", "nothing")
+    return f"status.json there says {state}"
 
 
 EXIT_ERROR = 2
@@ -358,11 +402,24 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     raw = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(_join_negative_values(raw))
-    old_term = None
+    old_term = old_int = None
     if threading.current_thread() is threading.main_thread():
         old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            old_int = signal.signal(signal.SIGINT, _on_sigint)
     try:
-        return int(args.func(args))
+        code = int(args.func(args))
+        from quadvmc.outputs.rundir import late_signal
+
+        late = late_signal()
+        if late is not None:
+            name = signal.Signals(late).name
+            print(
+                f"quadvmc: {name} arrived as the run finished; its results are whole "
+                "and its status true",
+                file=sys.stderr,
+            )
+        return code
     except RunInterrupted as exc:
         print(f"quadvmc: {exc}", file=sys.stderr)
         if exc.out_dir:
@@ -371,7 +428,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if args.command in ("reproduce", "bench")
                 else "rerun with --force to start it again"
             )
-            print(f"quadvmc: status.json there says interrupted; {hint}", file=sys.stderr)
+            print(f"quadvmc: {_status_note(exc.out_dir)}; {hint}", file=sys.stderr)
         return exc.exit_code
     except QuadvmcError as exc:
         print(f"quadvmc: error: {exc}", file=sys.stderr)
@@ -389,6 +446,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
+        if old_int is not None:
+            signal.signal(signal.SIGINT, old_int)
 
 
 if __name__ == "__main__":  # pragma: no cover

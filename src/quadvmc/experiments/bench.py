@@ -58,6 +58,7 @@ __all__ = [
     "Suite",
     "SuiteEntry",
     "builtin_suite",
+    "check_suite",
     "envelope_results",
     "episode_id",
     "load_suite",
@@ -104,6 +105,19 @@ BENCH_BASE: dict[str, Any] = {"gait": {"stand_time": 0.5}}
 before the 3 s ramp into the trot, to keep the episodes short."""
 
 
+MAX_DRAWS = 10_000
+"""Most seeded draws per grid point of an entry."""
+
+MAX_GRID_POINTS = 10_000
+"""Most parameter combinations in one entry's grid."""
+
+MAX_ITERATIONS = 30
+"""Most bisection steps of an envelope (2**-30 of the range: below any force resolution)."""
+
+MAX_EPISODES = 100_000
+"""Most episodes a suite may ask for in all (the table is kept in memory)."""
+
+
 # ------------------------------------------------------------------ suites
 @dataclass(frozen=True)
 class SuiteEntry:
@@ -136,9 +150,33 @@ class SuiteEntry:
             scenario_type(self.kind)  # ParameterError naming the known kinds
         if isinstance(self.draws, bool) or not isinstance(self.draws, int) or self.draws < 0:
             raise ParameterError(f"{self.label}.draws", self.draws, "expected an integer >= 0")
+        if self.draws > MAX_DRAWS:
+            raise ParameterError(f"{self.label}.draws", self.draws, f"expected at most {MAX_DRAWS}")
         for name, values in self.grid.items():
             if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not values:
                 raise ParameterError(f"{self.label}.grid.{name}", values, "expected a list")
+        points = math.prod(len(v) for v in self.grid.values())
+        if points > MAX_GRID_POINTS:
+            raise ParameterError(
+                f"{self.label}.grid",
+                f"{points} points",
+                f"expected at most {MAX_GRID_POINTS} combinations",
+            )
+        if self.kind in STUDIES and "iterations" in self.search:
+            it = self.search["iterations"]
+            if isinstance(it, bool) or not isinstance(it, int) or not 0 <= it <= MAX_ITERATIONS:
+                raise ParameterError(
+                    f"{self.label}.search.iterations",
+                    it,
+                    f"expected an integer 0 ... {MAX_ITERATIONS}",
+                )
+
+    def size(self, controllers: int) -> int:
+        """Most episodes this entry can ask for with ``controllers`` controllers."""
+        points = math.prod(len(v) for v in self.grid.values())
+        if self.kind in STUDIES:
+            return points * controllers * (int(self.search.get("iterations", 0)) + 1)
+        return points * max(self.draws, 1) * controllers
 
 
 @dataclass(frozen=True)
@@ -176,6 +214,9 @@ class Suite:
             except ParameterError as exc:
                 raise ParameterError("suite.controllers", name, exc.reason) from None
         ExperimentConfig.from_dict(dict(self.base))  # bad fields named now, not in a worker
+        n = sum(e.size(len(self.controller_list())) for e in self.entries)
+        if n > MAX_EPISODES:
+            raise ParameterError("suite", f"{n} episodes", f"expected at most {MAX_EPISODES}")
 
     def controller_list(self) -> tuple[str, ...]:
         """The controllers it compares (all registered if none named)."""
@@ -249,6 +290,12 @@ def suite_from_dict(data: Mapping[str, Any], where: str = "suite") -> Suite:
     controllers = data.get("controllers", ())
     if isinstance(controllers, str):
         controllers = [controllers]
+    if "controllers" in data and not controllers:
+        raise ParameterError(
+            f"{where}.controllers",
+            controllers,
+            "names no controller; name at least one, or leave the field out for all",
+        )
     return Suite(
         name=str(data.get("name", where)),
         entries=tuple(entries),
@@ -436,6 +483,7 @@ class GridStudy:
                     params = cls.draw(np.random.default_rng(seed), fixed).params()
                 else:
                     params = fixed
+                    make_scenario(entry.kind, params)  # bad values named now
                 for ctrl in suite.controller_list():
                     eps.append(make_episode(entry.label, entry.kind, params, seed, ctrl, base))
         self.episodes = eps
@@ -515,6 +563,24 @@ def suite_episodes(
     """The episodes the suite wants given the rows so far (every one, for a grid)."""
     rows = rows or {}
     return [ep for st in studies(suite) for ep in st.wanted(rows)]
+
+
+def check_suite(suite: Suite) -> list[Episode]:
+    """The suite's first episodes, each one's configuration built once, so that a bad
+    value (a duration, a slope, a height) is named before any directory is made.
+
+    Raises:
+        ParameterError: A value the scenario or the configuration refuses.
+    """
+    eps = suite_episodes(suite)
+    seen: set[tuple[str, str, str]] = set()
+    for ep in eps:
+        key = (ep.kind, ep.params, ep.base)
+        if key in seen:
+            continue
+        seen.add(key)
+        make_scenario(ep.kind, json.loads(ep.params)).configure(_base_config(ep.base))
+    return eps
 
 
 # ------------------------------------------------------------------ one episode
@@ -716,7 +782,10 @@ def run_bench(
         raise ParameterError("workers", workers, "expected a positive integer")
     if force and resume:
         raise ParameterError("resume", True, "--force and --resume exclude each other")
-    suite_episodes(suite)  # every parameter checked before a directory is made
+    t0 = time.perf_counter()
+    first = check_suite(suite)  # every parameter checked before a directory is made
+    if workers is not None:
+        workers = min(workers, max(1, len(first)))  # later rounds are never larger
     eng = engine_cls(workers=workers, address=address, batch_size=batch_size)
     rd = open_run_dir(out_dir, force=force, resume=resume, kind="bench")
     with rd.job():
@@ -751,7 +820,8 @@ def run_bench(
             wanted_ids = {ep.id for ep in suite_episodes(suite, rows)}
             final = {k: rows[k] for k in wanted_ids}
             store.compact(final)
-            rd.set_status("complete")
+            write_summary(rd.path, suite, final, wall_s=time.perf_counter() - t0, run_dir=rd)
+            rd.set_status("complete")  # last: every output is there
             return final
 
 
@@ -815,9 +885,11 @@ def write_summary(
     suite: Suite,
     rows: Mapping[str, Mapping[str, Any]],
     wall_s: float | None = None,
+    run_dir: RunDir | None = None,
 ) -> Path:
     """Write the bench directory's ``summary.md`` and figures
-    (:func:`quadvmc.outputs.bench_report.write_summary`); returns its path."""
+    (:func:`quadvmc.outputs.bench_report.write_summary`; :func:`run_bench` does, before
+    its final status); returns its path."""
     from quadvmc.outputs.bench_report import write_summary as write
 
     return write(
@@ -827,4 +899,5 @@ def write_summary(
         envelope=envelope_results(suite, rows),
         study_kinds=tuple(STUDIES),
         wall_s=wall_s,
+        run_dir=run_dir,
     )

@@ -11,6 +11,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from quadvmc.errors import SetupError
+
 __all__ = [
     "ENGINES",
     "PARENT_POLL_S",
@@ -251,7 +253,15 @@ class RayEngine:
             }
             if self.address is None:
                 kwargs["num_cpus"] = self.workers
-            ray.init(address=self.address, **kwargs)
+            try:
+                ray.init(address=self.address, **kwargs)
+            except Exception as exc:  # Ray raises plain Exception, ConnectionError, ...
+                where = f"at {self.address}" if self.address else "locally"
+                raise SetupError(
+                    f"Ray could not start {where}: {type(exc).__name__}: {exc}",
+                    "check the cluster address and that Ray's ports are free (ray stop "
+                    "ends a stale local instance), or run with --engine local",
+                ) from None
             self._started = True
 
     def run(

@@ -26,7 +26,14 @@ from quadvmc.experiments.scenarios import (
     TrotCase,
 )
 from quadvmc.model.quadruped import Quadruped
-from quadvmc.outputs.rundir import FINAL_STATES, RunDir, SignalStop, open_run_dir, read_status
+from quadvmc.outputs.rundir import (
+    FINAL_STATES,
+    RunDir,
+    SignalStop,
+    atomic_output,
+    open_run_dir,
+    read_status,
+)
 
 __all__ = [
     "PushScenario",
@@ -295,7 +302,7 @@ def _reproduce_in(
             d = rd.subdir(rel)
             minor = exp.startswith(("push_phase_", "trot_noise_", "push_noise_"))
             tasks[(exp, ctrl)] = (cfg, str(d), not minor)
-    n_workers = workers if workers is not None else max(1, os.cpu_count() or 1)
+    asked = workers if workers is not None else max(1, os.cpu_count() or 1)
     results: dict[tuple[str, str], dict[str, Any]] = {}
     say = progress or (lambda _m: None)
     if resume:
@@ -305,6 +312,7 @@ def _reproduce_in(
                 results[key] = m
         say(f"resuming: {len(results)} of {len(tasks)} runs already finished")
     todo = {key: task for key, task in tasks.items() if key not in results}
+    n_workers = min(asked, max(1, len(todo)))  # no process without a simulation
     say(f"running {len(todo)} simulations on {n_workers} process(es)")
     if n_workers == 1:
         for i, (key, task) in enumerate(todo.items()):
@@ -384,8 +392,8 @@ def _reproduce_in(
         rd.file(name)
     _figures_and_report(root, summary)
     summary["timing"]["wall_s"] = time.perf_counter() - t0
-    (root / "results.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
-    rd.set_status("complete")
+    rd.write_text("results.json", json.dumps(jsonable(summary), indent=2) + "\n")
+    rd.set_status("complete")  # last: every output is there
     return summary
 
 
@@ -411,7 +419,8 @@ def _figures_and_report(root: Path, summary: dict[str, Any]) -> None:
     save_figure_6(trot, figs / "fig6_com_trot.png")
     save_figure_7(push, figs / "fig7_attitude_push.png", window)
     save_figure_8(push, figs / "fig8_com_push.png", window)
-    (root / "report.md").write_text(build_report(summary, notes=report_notes(summary)))
+    with atomic_output(root / "report.md") as tmp:  # a failure keeps the previous report
+        tmp.write_text(build_report(summary, notes=report_notes(summary)))
 
 
 def _span(r: list[float] | None) -> float | None:

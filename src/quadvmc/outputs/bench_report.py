@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from quadvmc.outputs.metrics import wilson_interval
+from quadvmc.outputs.rundir import RunDir
 
 __all__ = ["ALPHA", "BASELINE", "holm", "survival_table", "write_summary"]
 
@@ -93,6 +94,7 @@ def write_summary(
     envelope: Sequence[Row],
     study_kinds: Collection[str],
     wall_s: float | None = None,
+    run_dir: RunDir | None = None,
 ) -> Path:
     """Write ``summary.md`` and its figures into a bench directory; returns its path.
 
@@ -104,14 +106,23 @@ def write_summary(
             (:func:`quadvmc.experiments.bench.envelope_results`).
         study_kinds: Entry kinds that are searches, not grids (left out of the tables).
         wall_s: The bench's wall time [s].
+        run_dir: The open bench directory, whose manifest then lists the summary and
+            figures (so that ``--force`` replaces them, and only them).
     """
     from scipy.stats import fisher_exact
 
     from quadvmc.outputs.plotting import save_bench_envelope, save_bench_heatmaps
+    from quadvmc.outputs.rundir import atomic_output
 
     root = Path(out_dir)
-    figs = root / "figures"
-    figs.mkdir(exist_ok=True)
+    if run_dir is not None:
+        figs = run_dir.subdir(FIGURES_DIR)
+        for name in _figure_names(suite, envelope):
+            run_dir.file(f"{FIGURES_DIR}/{name}")
+        run_dir.file(SUMMARY_NAME)
+    else:
+        figs = root / FIGURES_DIR
+        figs.mkdir(exist_ok=True)
     all_rows = list(rows.values())
     ctrls = list(suite.controller_list())
     base = BASELINE if BASELINE in ctrls else ctrls[0]
@@ -203,9 +214,27 @@ def write_summary(
         lines += _envelope_section(env, figs, save_bench_envelope, figures)
     if figures:
         lines += ["## Figures", ""] + [f"![{name}](figures/{name})" for name in figures] + [""]
-    path = root / "summary.md"
-    path.write_text("\n".join(lines))
+    path = root / SUMMARY_NAME
+    with atomic_output(path) as tmp:
+        tmp.write_text("\n".join(lines))
     return path
+
+
+SUMMARY_NAME = "summary.md"
+FIGURES_DIR = "figures"
+
+
+def _figure_names(suite: Suite, envelope: Sequence[Row]) -> list[str]:
+    """The figures :func:`write_summary` writes (as :func:`_heatmaps` and
+    :func:`_envelope_section` name them)."""
+    names = [
+        f"survival_{e.label}.png"
+        for e in suite.entries
+        if e.kind == "push" and {"direction_deg", "phase"} <= set(e.grid)
+    ]
+    return names + [
+        f"envelope_{entry}.png" for entry in dict.fromkeys(r["entry"] for r in envelope)
+    ]
 
 
 def _heatmaps(suite: Suite, rows: Sequence[Row], figs: Path, save: Any) -> list[str]:

@@ -372,8 +372,11 @@ def plot_com(
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
+    from quadvmc.outputs.rundir import atomic_output
+
     path = Path(path)
-    fig.savefig(path, dpi=DPI)
+    with atomic_output(path) as tmp:  # a failed save keeps the previous figure
+        fig.savefig(tmp, dpi=DPI, format=path.suffix.lstrip(".") or None)
     return path
 
 

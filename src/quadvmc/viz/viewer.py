@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import os
 import queue
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -39,7 +40,13 @@ from typing import Any
 import numpy as np
 
 from quadvmc.config import ExperimentConfig
-from quadvmc.errors import ParameterError, QuadvmcError, SimulationError, check_positive
+from quadvmc.errors import (
+    ParameterError,
+    QuadvmcError,
+    SetupError,
+    SimulationError,
+    check_positive,
+)
 from quadvmc.experiments.reproduce import PushScenario, bench_push_scenarios
 from quadvmc.experiments.scenarios import (
     build_controller,
@@ -140,6 +147,48 @@ def has_display() -> bool:
     if sys.platform.startswith("linux"):
         return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     return True
+
+
+_WINDOW_PROBE_S = 30.0  # [s] a display that does not answer in this time counts as unusable
+
+
+def _check_window() -> None:
+    """Open GLFW once in a child process, since MuJoCo's viewer ends the process with
+    exit status 1 (no error to catch) when it cannot.
+
+    Raises:
+        SetupError: GLFW cannot start on this display.
+    """
+    code = (
+        "import sys, warnings\n"
+        "warnings.simplefilter('ignore')\n"
+        "import glfw\n"
+        "msgs = []\n"
+        "glfw.set_error_callback(lambda c, d: msgs.append(d.decode(errors='replace')))\n"
+        "ok = glfw.init()\n"
+        "print(msgs[0] if msgs else '')\n"
+        "sys.exit(0 if ok else 1)\n"
+    )
+    where = os.environ.get("WAYLAND_DISPLAY") or os.environ.get("DISPLAY", "")
+    try:
+        res = subprocess.run(
+            [sys.executable, "-c", code],
+            capture_output=True,
+            text=True,
+            timeout=_WINDOW_PROBE_S,
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        why = f"no answer within {_WINDOW_PROBE_S:.0f} s"
+    else:
+        if res.returncode == 0:
+            return
+        why = res.stdout.strip() or (res.stderr.strip().splitlines() or ["GLFW failed"])[-1]
+    raise SetupError(
+        f"cannot open a window on display {where!r} (GLFW: {why})",
+        "check that the display server runs and lets this user in (DISPLAY, xhost), "
+        "or film a run instead: quadvmc simulate ... --video",
+    )
 
 
 class InteractiveSim:
@@ -291,6 +340,7 @@ def run_viewer(
     """
     if not has_display():
         raise NoDisplayError()
+    _check_window()
     import mujoco.viewer
 
     isim = InteractiveSim(config, controller, force=force)
