@@ -228,11 +228,19 @@ def as_array(x: object, shape: tuple[int, ...], name: str) -> np.ndarray:
     return arr
 
 
+_HUGE_INT = 10**300  # larger ints have no float (the largest float is 1.8e308)
+
+
 def check_finite(name: str, value: object) -> float:
     """``value`` as a float; :class:`ParameterError` unless it is a finite real number.
 
     Booleans are refused (``True`` is not a gain).
     """
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > _HUGE_INT:
+        # float() would overflow; the message says its size, not its digits
+        raise ParameterError(
+            name, f"an integer of {len(str(abs(value)))} digits", "expected a finite number"
+        )
     if (
         isinstance(value, bool)
         or not isinstance(value, (int, float, np.integer, np.floating))

@@ -89,6 +89,30 @@ def _three_numbers(v: object) -> bool:
     )
 
 
+MIN_MASS = 1e-3
+"""Smallest body mass [kg] (lighter bodies make MuJoCo's dynamics ill-conditioned)."""
+
+MAX_MASS = 1e4
+"""Largest body mass [kg] (beyond it the actuators' torques cannot move the robot)."""
+
+MAX_INERTIA = 1e4
+"""Largest principal moment [kg m^2] of a body."""
+
+MIN_LENGTH = 1e-3
+"""Shortest dimension [m] of the robot."""
+
+MAX_LENGTH = 10.0
+"""Longest dimension [m] of the robot (or a centre-of-mass offset)."""
+
+
+def _bounded(name: str, value: object, low: float, high: float, unit: str) -> float:
+    """``value`` as a float within [low, high]; the error prints it readably."""
+    v = check_positive(name, value)
+    if not low <= v <= high:
+        raise ParameterError(name, float(v), f"expected {low:g} ... {high:g} [{unit}]")
+    return v
+
+
 @dataclass(frozen=True)
 class LinkInertia:
     """Mass properties of one rigid link.
@@ -106,13 +130,22 @@ class LinkInertia:
     inertia: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        check_positive("mass", self.mass)
+        _bounded("mass", self.mass, MIN_MASS, MAX_MASS, "kg")
         if not _three_numbers(self.com) or not all(math.isfinite(c) for c in self.com):
             raise ParameterError("com", self.com, "expected three finite numbers [m]")
         if not _three_numbers(self.inertia) or not all(
             math.isfinite(i) and i > 0 for i in self.inertia
         ):
             raise ParameterError("inertia", self.inertia, "expected three positive numbers")
+        if max(self.inertia) > MAX_INERTIA or max(abs(c) for c in self.com) > MAX_LENGTH:
+            raise ParameterError(
+                "inertia" if max(self.inertia) > MAX_INERTIA else "com",
+                tuple(
+                    float(v)
+                    for v in (self.inertia if max(self.inertia) > MAX_INERTIA else self.com)
+                ),
+                f"expected moments up to {MAX_INERTIA:g} kg m^2 and offsets up to {MAX_LENGTH:g} m",
+            )
         ixx, iyy, izz = self.inertia
         if ixx + iyy < izz - 1e-12 or iyy + izz < ixx - 1e-12 or izz + ixx < iyy - 1e-12:
             raise ParameterError(
@@ -213,7 +246,7 @@ class RobotParams:
 
     def __post_init__(self) -> None:
         for name in ("a", "b", "h", "l1", "l2", "l3", "foot_radius"):
-            check_positive(name, getattr(self, name))
+            _bounded(name, getattr(self, name), MIN_LENGTH, MAX_LENGTH, "m")
         for name in ("trunk", "hip_link", "thigh", "calf"):
             if not isinstance(getattr(self, name), LinkInertia):
                 raise ParameterError(name, getattr(self, name), "expected a LinkInertia")

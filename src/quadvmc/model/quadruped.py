@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadvmc.errors import as_array, check_positive
+from quadvmc.errors import ParameterError, as_array, check_positive
 from quadvmc.model.dynamics import STANDARD_GRAVITY, LegDynamics
 from quadvmc.model.params import LEG_NAMES, RobotParams, paper_robot
 
@@ -20,6 +20,8 @@ class Quadruped:
     """
 
     def __init__(self, robot: RobotParams | None = None) -> None:
+        if robot is not None and not isinstance(robot, RobotParams):
+            raise ParameterError("robot", robot, "expected a RobotParams (or None: the paper's)")
         self.robot = robot if robot is not None else paper_robot()
         self.legs: dict[str, LegDynamics] = {n: LegDynamics(self.robot, n) for n in LEG_NAMES}
 
