@@ -166,6 +166,15 @@ def test_signal_after_the_final_status_is_noted_not_acted_on(tmp_path: Path) -> 
 
 
 # ---------------------------------------------- 9, 10, 11, 12, 14: bench and suites
+_BIG_GRID = (
+    '[[entry]]\nkind = "push"\ngrid = { force = ['
+    + ",".join(["1.0"] * 1000)
+    + "], phase = ["
+    + ",".join(["0.1"] * 1000)
+    + "] }\n"
+)  # 10**6 points
+
+
 def _suite(tmp_path: Path, body: str) -> Path:
     p = tmp_path / "s.toml"
     p.write_text('name = "s"\ncontrollers = ["none"]\n' + body)
@@ -177,8 +186,7 @@ def _suite(tmp_path: Path, body: str) -> Path:
     [
         ('[[entry]]\nkind = "payload"\ndraws = 1000000000\n', "draws"),
         (
-            '[[entry]]\nkind = "push"\ngrid = { force = [%s], phase = [%s] }\n'
-            % (",".join(["1.0"] * 1000), ",".join(["0.1"] * 1000)),
+            _BIG_GRID,
             "grid",
         ),
         (
