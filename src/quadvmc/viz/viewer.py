@@ -143,9 +143,16 @@ class NoDisplayError(QuadvmcError, RuntimeError):
 
 
 def has_display() -> bool:
-    """Whether a window can be opened (Linux: DISPLAY or WAYLAND_DISPLAY set)."""
+    """Whether a window can be opened (Linux: DISPLAY or WAYLAND_DISPLAY set, and GLFW
+    starts on it).
+
+    Raises:
+        SetupError: A display is named but GLFW cannot start on it.
+    """
     if sys.platform.startswith("linux"):
-        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            return False
+        _check_window()
     return True
 
 
@@ -340,7 +347,6 @@ def run_viewer(
     """
     if not has_display():
         raise NoDisplayError()
-    _check_window()
     import mujoco.viewer
 
     isim = InteractiveSim(config, controller, force=force)
