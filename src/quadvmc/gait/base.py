@@ -268,6 +268,11 @@ class Gait(ABC):
         """The commanded (ramped) (vx [m/s], vy [m/s], yaw rate [rad/s]) at t [s]."""
         return self.schedule(t).velocity
 
+    def phase(self, t: float) -> float:
+        """Phase in [0, 1) of the gait cycle at t [s] (0 while standing)."""
+        clock = self.schedule(t).clock
+        return float(clock[1]) if clock[0] >= 0.0 else 0.0
+
     def log_plan(self, t: float) -> tuple[float, float, tuple[float, ...]]:
         """The plan's part of a log row at t [s]: the planned CoM's x [m] and x velocity
         [m/s] in {w} and the planned contact (4,) as 1.0 / 0.0, from one schedule."""
