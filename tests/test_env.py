@@ -13,7 +13,7 @@ from quadvmc.errors import ParameterError, SimulationError
 from quadvmc.interface import READINGS_LAYOUT, JointCommand, Observation
 from quadvmc.model.params import RobotParams
 from quadvmc.model.quadruped import Quadruped
-from quadvmc.sim.env import MujocoSim, SensorNoise
+from quadvmc.sim.env import MujocoSim, SensorNoise, SimIndex
 from quadvmc.sim.mjcf import MjcfOptions
 
 STANCE_HEIGHT = 0.62  # [m]
@@ -378,7 +378,8 @@ def test_step_is_the_servo_law_written_then_mj_step(robot: RobotParams, n: int) 
         d.ctrl[aid] = servo_ctrl(cmd.q_des, cmd.qd_des, cmd.tau_ff, kp, kd).reshape(-1)
         mujoco.mj_step(m, d, nstep=n)
         assert obs.t == d.time
-        np.testing.assert_array_equal(obs.readings, d.sensordata[a._obs_index])
+        readings = a._index[SimIndex.readings : SimIndex.actuators]
+        np.testing.assert_array_equal(obs.readings, d.sensordata[readings])
         assert obs.truth is not None
         np.testing.assert_array_equal(obs.truth.p, d.qpos[b._root_q : b._root_q + 3])
         np.testing.assert_array_equal(a.data.qpos, d.qpos)

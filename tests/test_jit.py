@@ -28,7 +28,7 @@ from quadvmc.model import screws
 from quadvmc.model.dynamics import LegDynamics, rne_into
 from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj, leg_pose_jacobian
 from quadvmc.model.params import LEG_NAMES, RobotParams
-from quadvmc.sim.env import servo_ctrl_into
+from quadvmc.sim.env import SimIndex, servo_ctrl_into
 from quadvmc.sim.mjcf import servo_ctrl
 
 ROBOT = RobotParams()
@@ -171,12 +171,14 @@ def test_servo_ctrl_into_is_servo_ctrl(rng: np.random.Generator) -> None:
     q, qd, ff = rng.normal(size=(3, 4, 3))
     kp, kd = rng.uniform(0, 3000, (4, 3)), rng.uniform(0, 50, (4, 3))
     aid = np.arange(12)[::-1].copy()
-    buf, ctrl = np.empty(12), np.zeros(12)
-    assert servo_ctrl_into(q, qd, ff, kp, kd, aid, buf, ctrl)
+    index = np.zeros(SimIndex.size, dtype=np.int64)
+    index[SimIndex.actuators : SimIndex.actuators + 12] = aid
+    ctrl = np.zeros(12)
+    assert servo_ctrl_into(q, qd, ff, kp, kd, index, ctrl)
     assert np.array_equal(ctrl[aid], servo_ctrl(q, qd, ff, kp, kd).reshape(-1))
     q[1, 2] = math.nan
     ctrl2 = ctrl.copy()
-    assert not servo_ctrl_into(q, qd, ff, kp, kd, aid, buf, ctrl2)
+    assert not servo_ctrl_into(q, qd, ff, kp, kd, index, ctrl2)
     assert np.array_equal(ctrl, ctrl2)  # nothing written
 
 

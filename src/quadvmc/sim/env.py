@@ -7,6 +7,7 @@ here only read and write numpy views of MuJoCo's arrays.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -104,6 +105,31 @@ def compiled_model(xml: str) -> Any:
 _READING = {name: slice(start, stop) for name, start, stop, _ in READINGS_LAYOUT}
 """Each reading's slice of the readings (:data:`~quadvmc.interface.READINGS_LAYOUT`)."""
 
+WATCHED_WARNINGS = (
+    "mjWARN_BADCTRL",
+    "mjWARN_BADQACC",
+    "mjWARN_BADQVEL",
+    "mjWARN_BADQPOS",
+    "mjWARN_CONTACTFULL",
+    "mjWARN_CNSTRFULL",
+)
+"""MuJoCo's warnings (``mujoco.mjtWarning`` names) that make a physics step a divergence."""
+
+
+class SimIndex(enum.IntEnum):
+    """Offsets into a simulator's one int64 index array, the addresses every kernel
+    here reads by name (one array argument instead of one per kind of address)."""
+
+    root_q = 0  # the free joint's qpos address
+    root_v = 1  # the free joint's dof address
+    nv_check = 2  # the dofs whose velocities the divergence check sums (the trunk's too)
+    warnings = 3  # the watched warnings' ids (WATCHED_WARNINGS)
+    readings = warnings + len(WATCHED_WARNINGS)  # sensordata addresses, READINGS_LAYOUT's order
+    actuators = readings + READINGS_SIZE  # actuator ids, joints row-major
+    qpos_adr = actuators + 12  # joint angle addresses
+    dof_adr = qpos_adr + 12  # joint rate addresses
+    size = dof_adr + 12
+
 
 class MujocoSim:
     """MuJoCo simulation of a robot built from its parameters.
@@ -128,6 +154,7 @@ class MujocoSim:
         import mujoco
 
         self._mj = mujoco
+        self._mj_step = mujoco.mj_step
         self.robot = robot
         self.options = options if options is not None else MjcfOptions()
         self.noise = noise if noise is not None else SensorNoise()
@@ -189,9 +216,17 @@ class MujocoSim:
         self._ctrl = d.ctrl
         self._xfrc = d.xfrc_applied
         self._warning_number = d.warning.number
-        self._ctrl_buf = np.empty(12)
+        self._actuator_force = d.actuator_force
+        W = mujoco.mjtWarning
+        self._warnings = [(int(getattr(W, name)), name) for name in WATCHED_WARNINGS]
+        # every address the kernels read, at the offsets named by SimIndex
+        index = np.empty(SimIndex.size, dtype=np.int64)
+        index[SimIndex.root_q] = self._root_q
+        index[SimIndex.root_v] = self._root_v
+        index[SimIndex.nv_check] = self._root_v + 6  # the trunk's and the dofs before it
+        index[SimIndex.warnings : SimIndex.readings] = [k for k, _ in self._warnings]
         # the readings' sensor addresses in READINGS_LAYOUT's order
-        self._obs_index = np.concatenate(
+        index[SimIndex.readings : SimIndex.actuators] = np.concatenate(
             [
                 np.arange(self._s_quat, self._s_quat + 4),
                 np.arange(self._s_gyro, self._s_gyro + 3),
@@ -200,44 +235,15 @@ class MujocoSim:
                 self._s_qvel,
                 self._s_touch,
             ]
-        ).astype(np.int64)
-        assert len(self._obs_index) == READINGS_SIZE
+        )
+        index[SimIndex.actuators : SimIndex.qpos_adr] = self._aid
+        index[SimIndex.qpos_adr : SimIndex.dof_adr] = self._qadr
+        index[SimIndex.dof_adr : SimIndex.size] = self._dadr
+        self._index = index
         self._obs_size = READINGS_SIZE + PACKED_STATE_SIZE  # readings, the truth
         self._kp_all = np.full((4, 3), float(self._kp))
         self._kd_all = np.full((4, 3), float(self._kd))
-        self._aid_list = np.ascontiguousarray(self._aid, dtype=np.int64)
-        self._servo_args = (self._kp_all, self._kd_all, self._aid_list, self._ctrl_buf, self._ctrl)
         self._log_buf = np.empty(LOG_STATE_SIZE)
-        self._log_args = (
-            self._qpos, self._qvel, self._root_q, self._root_v,
-            np.ascontiguousarray(self._qadr, dtype=np.int64),
-            np.ascontiguousarray(self._dadr, dtype=np.int64), d.actuator_force,
-            self._aid_list, self._foot_of_geom,
-        )  # fmt: skip
-        W = mujoco.mjtWarning
-        self._warnings = [
-            (int(k), k.name)
-            for k in (
-                W.mjWARN_BADCTRL,
-                W.mjWARN_BADQACC,
-                W.mjWARN_BADQVEL,
-                W.mjWARN_BADQPOS,
-                W.mjWARN_CONTACTFULL,
-                W.mjWARN_CNSTRFULL,
-            )
-        ]
-        self._warning_ids = np.array([k for k, _ in self._warnings], dtype=np.int64)
-        self._nv_check = self._root_v + 6
-        self._check_args = (
-            self._warning_number, self._warning_ids, self._qpos, self._root_q + 2, self._qvel,
-            self._nv_check,
-        )  # fmt: skip
-        self._obs_args = (self._sd, self._obs_index, self._qpos, self._qvel, self._root_q,
-                          self._root_v)  # fmt: skip
-        self._check_obs_args = (
-            self._warning_number, self._warning_ids, self._root_q + 2, self._nv_check,
-            *self._obs_args,
-        )  # fmt: skip
 
     @property
     def time(self) -> float:
@@ -264,7 +270,7 @@ class MujocoSim:
         self.external_torque = np.zeros(3)
         mj.mj_forward(self.model, d)
         buf = np.empty(self._obs_size)
-        ok, roll, pitch, yaw = observe_into(*self._obs_args, buf)
+        ok, roll, pitch, yaw = observe_into(self._sd, self._qpos, self._qvel, self._index, buf)
         return self._observation(buf, ok, roll, pitch, yaw)
 
     def set_external_wrench(
@@ -295,44 +301,7 @@ class MujocoSim:
                 warning, with the time [s] of the failing step.
             ParameterError: A negative or non-finite gain.
         """
-        q_des, qd_des, tau_ff, kp, kd, mode = self._command(command)
-        if mode == 0:  # the model's gains in force: the set-points only
-            status = 0 if servo_ctrl_into(q_des, qd_des, tau_ff, *self._servo_args) else 2
-        else:
-            status = command_into(
-                q_des, qd_des, tau_ff, kp, kd, self._aid_list, self._ctrl_buf, self._ctrl,
-                self._biasprm,
-            )  # fmt: skip
-        if status != 0 or mode != 0:
-            self._commanded(status, mode, q_des, qd_des, tau_ff, kp, kd)
-        mj_step, m, d = self._mj.mj_step, self.model, self.data
-        # one mj_step per physics step: on a bad acceleration MuJoCo resets the data
-        # (time back to 0) inside the step, so the failing step's time is read before it
-        for _ in range(self.steps_per_tick - 1):
-            t_before = d.time
-            mj_step(m, d)
-            if state_check(*self._check_args):
-                raise self._divergence(t_before)
-        t_before = d.time
-        mj_step(m, d)
-        buf = np.empty(self._obs_size)
-        bad, ok, roll, pitch, yaw = check_observe_into(*self._check_obs_args, buf)
-        if bad:
-            raise self._divergence(t_before)
-        return self._observation(buf, ok, roll, pitch, yaw)
-
-    def close(self) -> None:
-        """Nothing to release: the model and data are freed with the simulator."""
-
-    def _command(
-        self, cmd: JointCommand
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-        """A command's arrays as the kernels take them (float (4, 3) each): q_des,
-        qd_des, tau_ff, kp, kd and the mode: 0 the model's gains, in force already
-        (only the set-points are written); 1 the command's own gains; 2 the model's
-        gains again, after a command with its own (gains and set-points written)."""
-        kp, kd = cmd.kp, cmd.kd
-        q_des, qd_des, tau_ff = cmd.q_des, cmd.qd_des, cmd.tau_ff
+        q_des, qd_des, tau_ff = command.q_des, command.qd_des, command.tau_ff
         if not (
             q_des.__class__ is np.ndarray
             and qd_des.__class__ is np.ndarray
@@ -345,12 +314,62 @@ class MujocoSim:
             and tau_ff.dtype is _F64
         ):
             q_des, qd_des, tau_ff = _joint_array(q_des), _joint_array(qd_des), _joint_array(tau_ff)
+        if command.kp is None and command.kd is None and self._gains_default:
+            # the model's gains in force already: the set-points only
+            kp, kd = self._kp_all, self._kd_all
+            if not servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, self._index, self._ctrl):
+                self._commanded(2, 0, q_des, qd_des, tau_ff, kp, kd)
+        else:
+            self._command_with_gains(command, q_des, qd_des, tau_ff)
+        d = self.data
+        if self.steps_per_tick > 1:
+            self._physics_steps(self.steps_per_tick - 1)
+        t_before = d.time  # on a bad acceleration MuJoCo resets the data, time included
+        self._mj_step(self.model, d)
+        buf = np.empty(self._obs_size)
+        status, roll, pitch, yaw = check_observe_into(
+            self._warning_number, self._sd, self._qpos, self._qvel, self._index, buf
+        )
+        if status:
+            raise self._divergence(t_before) if status == 1 else self._non_finite()
+        truth = BodyState.from_packed(buf[READINGS_SIZE:], (roll, pitch, yaw))
+        if self._noisy:
+            self._add_noise(buf)
+        return Observation.from_readings(d.time, buf[:READINGS_SIZE], truth)
+
+    def close(self) -> None:
+        """Nothing to release: the model and data are freed with the simulator."""
+
+    def _physics_steps(self, n: int) -> None:
+        """``n`` physics steps, each checked (:func:`state_check`).
+
+        One ``mj_step`` each, not one with ``nstep``: a warning that does not reset the
+        data (a full contact or constraint buffer, a bad control) leaves no trace of the
+        step it came from.
+        """
+        mj_step, m, d = self._mj_step, self.model, self.data
+        for _ in range(n):
+            t_before = d.time
+            mj_step(m, d)
+            if state_check(self._warning_number, self._qpos, self._qvel, self._index):
+                raise self._divergence(t_before)
+
+    def _command_with_gains(
+        self, cmd: JointCommand, q_des: np.ndarray, qd_des: np.ndarray, tau_ff: np.ndarray
+    ) -> None:
+        """A command that changes the gains in force written: its own gains (mode 1),
+        or the model's again after a command with its own (mode 2); then the set-points."""
+        kp, kd = cmd.kp, cmd.kd
         if kp is None and kd is None:
-            mode = 0 if self._gains_default else 2
-            return q_des, qd_des, tau_ff, self._kp_all, self._kd_all, mode
-        kp = self._kp_all if kp is None else _joint_array(kp)
-        kd = self._kd_all if kd is None else _joint_array(kd)
-        return q_des, qd_des, tau_ff, kp, kd, 1
+            mode, kp_a, kd_a = 2, self._kp_all, self._kd_all
+        else:
+            mode = 1
+            kp_a = self._kp_all if kp is None else _joint_array(kp)
+            kd_a = self._kd_all if kd is None else _joint_array(kd)
+        status = command_into(
+            q_des, qd_des, tau_ff, kp_a, kd_a, self._index, self._ctrl, self._biasprm
+        )
+        self._commanded(status, mode, q_des, qd_des, tau_ff, kp_a, kd_a)
 
     def _commanded(
         self, status: int, mode: int, q_des: np.ndarray, qd_des: np.ndarray,
@@ -381,7 +400,7 @@ class MujocoSim:
     def _set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float) -> None:
         kp_a, kd_a = _joint_array(kp), _joint_array(kd)
         # negative or non-finite gains are refused (NaN fails >= 0)
-        if not gains_into(kp_a, kd_a, self._aid_list, self._biasprm):
+        if not gains_into(kp_a, kd_a, self._index, self._biasprm):
             raise _bad_gains(kp_a, kd_a)
 
     def servo_gains(self) -> tuple[np.ndarray, np.ndarray]:
@@ -394,22 +413,30 @@ class MujocoSim:
     ) -> Observation:
         """The observation of a gather into ``buf`` (:func:`observe_into`)."""
         if not ok:
-            raise SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
+            raise self._non_finite()
         truth = BodyState.from_packed(buf[READINGS_SIZE:], (roll, pitch, yaw))
-        if self._noisy:  # into the fresh readings themselves (the truth lies after them)
-            nz, r, at = self.noise, self.rng, _READING
-            buf[at["gyro"]] += r.normal(0.0, nz.gyro, 3)
-            buf[at["acc"]] += r.normal(0.0, nz.acc, 3)
-            buf[at["q"]] += r.normal(0.0, nz.joint_pos, (4, 3)).reshape(-1)
-            buf[at["qd"]] += r.normal(0.0, nz.joint_vel, (4, 3)).reshape(-1)
-            if nz.foot_force > 0:
-                f = buf[at["foot_force"]]
-                np.maximum(0.0, f + r.normal(0.0, nz.foot_force, 4), out=f)
-            if nz.orientation > 0:
-                half = r.normal(0.0, nz.orientation, 3) / 2.0
-                dq = np.array((1.0, *half))
-                buf[at["quat"]] = _quat_mul(buf[at["quat"]], dq / np.linalg.norm(dq))
+        if self._noisy:
+            self._add_noise(buf)
         return Observation.from_readings(self.data.time, buf[:READINGS_SIZE], truth)
+
+    def _non_finite(self) -> SimulationError:
+        """The error for a zero or non-finite trunk quaternion, at the time now."""
+        return SimulationError(f"non-finite state at t = {self.time:.3f} s", self.time)
+
+    def _add_noise(self, buf: np.ndarray) -> None:
+        """Sensor noise into the fresh readings of a gather (the truth lies after them)."""
+        nz, r, at = self.noise, self.rng, _READING
+        buf[at["gyro"]] += r.normal(0.0, nz.gyro, 3)
+        buf[at["acc"]] += r.normal(0.0, nz.acc, 3)
+        buf[at["q"]] += r.normal(0.0, nz.joint_pos, (4, 3)).reshape(-1)
+        buf[at["qd"]] += r.normal(0.0, nz.joint_vel, (4, 3)).reshape(-1)
+        if nz.foot_force > 0:
+            f = buf[at["foot_force"]]
+            np.maximum(0.0, f + r.normal(0.0, nz.foot_force, 4), out=f)
+        if nz.orientation > 0:
+            half = r.normal(0.0, nz.orientation, 3) / 2.0
+            dq = np.array((1.0, *half))
+            buf[at["quat"]] = _quat_mul(buf[at["quat"]], dq / np.linalg.norm(dq))
 
     def truth(self) -> BodyState:
         """Ground-truth trunk state from the free joint.
@@ -438,7 +465,10 @@ class MujocoSim:
         rates and actuator torques (12 each, as :meth:`joint_state`); the feet's
         contacts (4, 1.0 or 0.0, as :meth:`contacts`)."""
         out = self._log_buf
-        log_state_into(*self._log_args, self.data.contact.geom, out)
+        log_state_into(
+            self._qpos, self._qvel, self._actuator_force, self._index, self._foot_of_geom,
+            self.data.contact.geom, out,
+        )  # fmt: skip
         return out.tolist()
 
     @property
@@ -525,25 +555,25 @@ def servo_ctrl_into(
     tau_ff: np.ndarray,
     kp: np.ndarray,
     kd: np.ndarray,
-    actuator: np.ndarray,
-    buf: np.ndarray,
+    index: np.ndarray,
     ctrl: np.ndarray,
 ) -> bool:
     """:func:`~quadvmc.sim.mjcf.servo_ctrl` for the (4, 3) joints, written to ``ctrl``.
 
-    ``ctrl[actuator[k]] = kp q_des + kd qd_des + tau_ff`` of joint k (row-major), through
-    ``buf`` (12,): nothing is written, and False returned, if any value is not finite.
+    ``ctrl[a_k] = kp q_des + kd qd_des + tau_ff`` of joint k (row-major), ``a_k`` its
+    actuator (``index``: :class:`SimIndex`). Nothing is written, and False returned, if
+    any value is not finite (the values are computed twice: cheaper than a buffer).
     """
     total = 0.0
     for i in range(4):
         for j in range(3):
-            v = kp[i, j] * q_des[i, j] + kd[i, j] * qd_des[i, j] + tau_ff[i, j]
-            buf[3 * i + j] = v
-            total += v
+            total += kp[i, j] * q_des[i, j] + kd[i, j] * qd_des[i, j] + tau_ff[i, j]
     if not math.isfinite(total):
         return False
-    for k in range(12):
-        ctrl[actuator[k]] = buf[k]
+    for i in range(4):
+        for j in range(3):
+            v = kp[i, j] * q_des[i, j] + kd[i, j] * qd_des[i, j] + tau_ff[i, j]
+            ctrl[index[SimIndex.actuators + 3 * i + j]] = v
     return True
 
 
@@ -583,25 +613,23 @@ def foot_contacts_into(geom: np.ndarray, foot_of_geom: np.ndarray, out: np.ndarr
 def log_state_into(
     qpos: np.ndarray,
     qvel: np.ndarray,
-    root_q: int,
-    root_v: int,
-    qadr: np.ndarray,
-    dadr: np.ndarray,
     actuator_force: np.ndarray,
-    actuator: np.ndarray,
+    index: np.ndarray,
     foot_of_geom: np.ndarray,
     geom: np.ndarray,
     out: np.ndarray,
 ) -> None:
-    """:meth:`MujocoSim.log_state` into out (:data:`LOG_STATE_SIZE`,)."""
+    """:meth:`MujocoSim.log_state` into out (:data:`LOG_STATE_SIZE`,); ``index`` as
+    :class:`SimIndex` lays it out, ``geom`` the contacts' geom pairs."""
+    root_q, root_v = index[SimIndex.root_q], index[SimIndex.root_v]
     for i in range(7):
         out[_LOG_QPOS + i] = qpos[root_q + i]
     for i in range(6):
         out[_LOG_QVEL + i] = qvel[root_v + i]
     for k in range(12):
-        out[_LOG_Q + k] = qpos[qadr[k]]
-        out[_LOG_QD + k] = qvel[dadr[k]]
-        out[_LOG_TAU + k] = actuator_force[actuator[k]]
+        out[_LOG_Q + k] = qpos[index[SimIndex.qpos_adr + k]]
+        out[_LOG_QD + k] = qvel[index[SimIndex.dof_adr + k]]
+        out[_LOG_TAU + k] = actuator_force[index[SimIndex.actuators + k]]
     contact = out[_LOG_CONTACT : _LOG_CONTACT + 4]
     for i in range(4):
         contact[i] = 0.0
@@ -615,8 +643,7 @@ def command_into(
     tau_ff: np.ndarray,
     kp: np.ndarray,
     kd: np.ndarray,
-    actuator: np.ndarray,
-    buf: np.ndarray,
+    index: np.ndarray,
     ctrl: np.ndarray,
     biasprm: np.ndarray,
 ) -> int:
@@ -624,9 +651,9 @@ def command_into(
     gains first (:func:`gains_into`), then the set-points (:func:`servo_ctrl_into`).
     Returns 0; 1 (nothing written) for a negative or non-finite gain; 2 (the gains
     written, no set-point) for a non-finite set-point."""
-    if not gains_into(kp, kd, actuator, biasprm):
+    if not gains_into(kp, kd, index, biasprm):
         return 1
-    return 0 if servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, actuator, buf, ctrl) else 2
+    return 0 if servo_ctrl_into(q_des, qd_des, tau_ff, kp, kd, index, ctrl) else 2
 
 
 _TRUTH_P, _TRUTH_V, _TRUTH_R = 0, 3, 9
@@ -636,23 +663,22 @@ _TRUTH_P, _TRUTH_V, _TRUTH_R = 0, 3, 9
 @kernel
 def observe_into(
     sensordata: np.ndarray,
-    index: np.ndarray,
     qpos: np.ndarray,
     qvel: np.ndarray,
-    root_q: int,
-    root_v: int,
+    index: np.ndarray,
     out: np.ndarray,
 ) -> tuple[bool, float, float, float]:
-    """Gather the readings ``sensordata[index]``, then the trunk's state packed as
+    """Gather the readings (``sensordata`` at the addresses of ``index``'s readings,
+    :class:`SimIndex`), then the trunk's state packed as
     :meth:`~quadvmc.interface.BodyState.from_packed` takes it: position, linear and
     angular velocity (the free joint's qpos[0:3], qvel[0:6]) and R_ws (9, row by row,
     from the free joint's quaternion), into out. Returns (False, 0, 0, 0) for a zero
     or non-finite quaternion, else True and R's roll, pitch, yaw [rad]
     (:func:`~quadvmc.interface.matrix_rpy`)."""
-    n = index.shape[0]
-    for i in range(n):
-        out[i] = sensordata[index[i]]
-    truth = out[n:]
+    for i in range(READINGS_SIZE):
+        out[i] = sensordata[index[SimIndex.readings + i]]
+    root_q, root_v = index[SimIndex.root_q], index[SimIndex.root_v]
+    truth = out[READINGS_SIZE:]
     for i in range(3):
         truth[_TRUTH_P + i] = qpos[root_q + i]
     for i in range(6):  # the linear velocity, then the angular: the free joint's qvel
@@ -665,10 +691,11 @@ def observe_into(
 
 
 @kernel
-def gains_into(kp: np.ndarray, kd: np.ndarray, actuator: np.ndarray, biasprm: np.ndarray) -> bool:
+def gains_into(kp: np.ndarray, kd: np.ndarray, index: np.ndarray, biasprm: np.ndarray) -> bool:
     """Servo gains kp [N m/rad], kd [N m s/rad] (4, 3) into the actuators' bias
-    (biasprm[a, 1] = -kp, biasprm[a, 2] = -kd, see build_mjcf). Returns False, writing
-    nothing, unless every gain is finite and >= 0."""
+    (biasprm[a, 1] = -kp, biasprm[a, 2] = -kd, see build_mjcf; the actuators from
+    ``index``, :class:`SimIndex`). Returns False, writing nothing, unless every gain is
+    finite and >= 0."""
     for i in range(4):
         for j in range(3):
             a, b = kp[i, j], kd[i, j]
@@ -676,7 +703,7 @@ def gains_into(kp: np.ndarray, kd: np.ndarray, actuator: np.ndarray, biasprm: np
                 return False
     for i in range(4):
         for j in range(3):
-            k = actuator[3 * i + j]
+            k = index[SimIndex.actuators + 3 * i + j]
             biasprm[k, 1] = -kp[i, j]
             biasprm[k, 2] = -kd[i, j]
     return True
@@ -684,20 +711,16 @@ def gains_into(kp: np.ndarray, kd: np.ndarray, actuator: np.ndarray, biasprm: np
 
 @kernel
 def state_check(
-    warning_number: np.ndarray,
-    warning_ids: np.ndarray,
-    qpos: np.ndarray,
-    z_adr: int,
-    qvel: np.ndarray,
-    nv: int,
+    warning_number: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, index: np.ndarray
 ) -> int:
-    """0 if the state is sound: none of the watched MuJoCo warnings has fired and the
-    trunk height ``qpos[z_adr]`` and ``qvel[:nv]`` are finite; 1 otherwise."""
-    for k in warning_ids:
-        if warning_number[k] > 0:
+    """0 if the state is sound: none of the watched MuJoCo warnings (``index``,
+    :class:`SimIndex`) has fired and the trunk height and the first ``nv_check`` dofs'
+    velocities are finite; 1 otherwise."""
+    for k in range(SimIndex.readings - SimIndex.warnings):
+        if warning_number[index[SimIndex.warnings + k]] > 0:
             return 1
-    total = qpos[z_adr]
-    for i in range(nv):
+    total = qpos[index[SimIndex.root_q] + 2]
+    for i in range(index[SimIndex.nv_check]):
         total += qvel[i]
     return 0 if math.isfinite(total) else 1
 
@@ -705,23 +728,19 @@ def state_check(
 @kernel
 def check_observe_into(
     warning_number: np.ndarray,
-    warning_ids: np.ndarray,
-    z_adr: int,
-    nv: int,
     sensordata: np.ndarray,
-    index: np.ndarray,
     qpos: np.ndarray,
     qvel: np.ndarray,
-    root_q: int,
-    root_v: int,
+    index: np.ndarray,
     out: np.ndarray,
-) -> tuple[int, bool, float, float, float]:
-    """:func:`state_check`, then (if sound) :func:`observe_into`: (the check, then
-    observe_into's four values; False and zeros after a failed check)."""
-    if state_check(warning_number, warning_ids, qpos, z_adr, qvel, nv):
-        return 1, False, 0.0, 0.0, 0.0
-    ok, roll, pitch, yaw = observe_into(sensordata, index, qpos, qvel, root_q, root_v, out)
-    return 0, ok, roll, pitch, yaw
+) -> tuple[int, float, float, float]:
+    """:func:`state_check`, then (if sound) :func:`observe_into`: the kernel after a
+    tick's last physics step. Returns (status, roll, pitch, yaw): status 0 sound, 1 the
+    check failed, 2 a zero or non-finite quaternion (the angles then 0)."""
+    if state_check(warning_number, qpos, qvel, index):
+        return 1, 0.0, 0.0, 0.0
+    ok, roll, pitch, yaw = observe_into(sensordata, qpos, qvel, index, out)
+    return (0 if ok else 2), roll, pitch, yaw
 
 
 def _joint_list() -> list[str]:
