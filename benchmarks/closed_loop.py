@@ -16,13 +16,17 @@ For each controller the benchmark runs the loop of ``quadvmc simulate``
    loads the kernels, left out): ``simulator`` (:meth:`MujocoSim.step`: the command
    written to MuJoCo, ``mujoco.mj_step``, the divergence check and the sensors'
    gather; the disturbances' ``observe``),
-   ``estimator`` (the controller's state estimate, where it is a call of its own),
-   ``controller`` (the rest of its tick), ``disturbance`` (the disturbances'
-   ``apply``: the push), ``logging`` (the per-tick series, the log rows, the CSV
-   writer) and ``loop`` (the loop's own bookkeeping: time, flush, fall and stop
-   checks, and the clocks' own cost). The simulator's part is split into the bare
-   step and the rest (the command, the check, the gather, the observation's objects,
-   and the slower ``mj_step`` of a loop whose Python has used the caches).
+   ``estimator`` (the state estimate, where it is a call of its own), ``gait`` (the
+   gait's calls from Python, where the tick makes them), ``controller`` (the rest of
+   its tick), ``disturbance`` (the disturbances' ``apply``: the push), ``logging``
+   (the per-tick series, the log rows, the CSV writer) and ``loop`` (the loop's own
+   bookkeeping: time, flush, fall and stop checks, and the clocks' own cost). A part
+   inside a one-call compiled tick is counted in ``controller`` (nan in its column).
+3. **replayed**: the bare step, and :meth:`MujocoSim.step` on the same states with the
+   same commands (:func:`bare_step`): their difference is the simulator's own fixed
+   cost (the command's checks and write, the divergence check, the gather, the
+   observation's objects); the rest of the ``simulator`` part over the bare step is
+   MuJoCo's step slowed by the caches that the loop's Python used.
 
 Step accounting (docs/speed.md): the controller ticks every ``n_sub`` physics steps
 (``sim.control_period / sim.mjcf.timestep``; 1 with the defaults); per-tick parts are
@@ -35,8 +39,9 @@ Also measured: the start-up of ``quadvmc simulate`` in a fresh process (imports,
 generation and compile, controller, first tick: numba's cache load) and a worker that
 runs several episodes in one process (episodes 2..N against the loop's own rate).
 
-Targets (issue 8): ratio <= 2 for ``none`` and ``paper-vmc``, <= 3 for ``balance``;
-``paper-vmc`` tick <= 10 us; a 20 s run <= 1 s after start-up.
+Targets: ratio <= 2 for ``none`` and ``paper-vmc``, <= 3 for ``balance``; the
+``paper-vmc`` tick <= 10 us, ``balance``'s (its force QP included) <= 60 us; a 20 s run
+<= 1 s after start-up.
 """
 
 from __future__ import annotations
@@ -56,9 +61,9 @@ from typing import Any
 import numpy as np
 
 RATIO_TARGETS = {"none": 2.0, "paper-vmc": 2.0, "balance": 3.0}
-TICK_TARGETS_US = {"paper-vmc": 10.0, "balance": 60.0}  # issue 8; balance: issue 6, QP in
+TICK_TARGETS_US = {"paper-vmc": 10.0, "balance": 60.0}
 SIMULATE_20S_TARGET_S = 1.0
-PARTS = ("simulator", "estimator", "controller", "disturbance", "logging", "loop")
+PARTS = ("simulator", "estimator", "gait", "controller", "disturbance", "logging", "loop")
 
 
 def _config(controller: str, duration: float) -> Any:
@@ -98,6 +103,11 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
 
         state.update = timed_update
 
+    gait_s = [0.0]
+    gait = getattr(ctrl, "gait", None)
+    if gait is not None and not getattr(ctrl, "fused", False):  # time the gait's calls
+        ctrl.gait = _TimedCalls(gait, gait_s)
+
     marks: list[tuple[float, ...]] = []
     log_rows = RowBuffer(len(columns))
     series = RowBuffer(7)
@@ -128,7 +138,7 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             px, py, pz = truth.p.tolist()
             series.append((t, px, py, pz, rpy[0], rpy[1], rpy[2]))
             c3 = clock()
-            e0 = est[0]
+            e0, g0 = est[0], gait_s[0]
             cmd = ctrl.step(obs)
             c4 = clock()
             if k % log_every == 0:
@@ -145,17 +155,18 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             obs = sim.step(cmd)
             c7 = clock()
             # raw marks only in the loop (the parts are worked out after it)
-            marks.append((t_top, c0, c1, c2, c3, c4, c5, c6, c7, est[0] - e0))
+            marks.append((t_top, c0, c1, c2, c3, c4, c5, c6, c7, est[0] - e0, gait_s[0] - g0))
             t_top = c7
         writer.close()
     # the first tick loads the kernels (start-up, measured apart)
-    M = np.array(marks[1:k_end]).reshape(-1, 10)
-    top, c0, c1, c2, c3, c4, c5, c6, c7, e = M.T
+    M = np.array(marks[1:k_end]).reshape(-1, 11)
+    top, c0, c1, c2, c3, c4, c5, c6, c7, e, g = M.T
     T = np.column_stack(
         [
             (c7 - c6) + (c2 - c1),  # simulator: command, physics, check, sensing
             e,  # estimator
-            (c4 - c3) - e,  # controller
+            g,  # gait
+            (c4 - c3) - e - g,  # controller
             c1 - c0,  # disturbance
             (c3 - c2) + (c5 - c4),  # logging
             # everything else between two loop tops (time, flush, fall checks, clocks)
@@ -165,11 +176,13 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     T = T / n_sub  # per physics step
     total = T.sum(axis=1)
     fused = bool(getattr(ctrl, "fused", False))  # estimator inside a one-call tick
-    tick_us = (T[:, 1] + T[:, 2]) * n_sub * 1e6
+    tick_us = (T[:, 1] + T[:, 2] + T[:, 3]) * n_sub * 1e6
     med = {n: float(np.median(T[:, i]) * 1e6) for i, n in enumerate(PARTS)}
     mean = {n: float(np.mean(T[:, i]) * 1e6) for i, n in enumerate(PARTS)}
     if fused or state is None:
         med["estimator"] = mean["estimator"] = math.nan  # counted in "controller"
+    if fused or gait is None:
+        med["gait"] = mean["gait"] = math.nan
     return {
         "n_sub": n_sub,
         "one_call_tick": fused,
@@ -183,6 +196,28 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
         "tick_p99_us": float(np.percentile(tick_us, 99)),
         "log": log_rows.array(),
     }
+
+
+class _TimedCalls:
+    """An object's stand-in that adds the time of each of its method calls to
+    ``total[0]`` [s]; other attributes are the object's own."""
+
+    def __init__(self, obj: Any, total: list[float]) -> None:
+        self._obj, self._total = obj, total
+
+    def __getattr__(self, name: str) -> Any:
+        value = getattr(self._obj, name)
+        if not callable(value):
+            return value
+        total, clock = self._total, time.perf_counter
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t0 = clock()
+            out = value(*args, **kwargs)
+            total[0] += clock() - t0
+            return out
+
+        return timed
 
 
 def as_is(controller: str, duration: float, runs: int = 3) -> dict[str, Any]:
@@ -212,14 +247,20 @@ def as_is(controller: str, duration: float, runs: int = 3) -> dict[str, Any]:
     }
 
 
-def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float, float]:
-    """MuJoCo's bare ``mj_step`` [us], (median, mean) over the steps (each the median
-    of ``rounds`` rounds), on the states of the same trajectory:
-    the episode is run once with its controller while its states are recorded
-    (``mj_getState``, full physics with the warm start, and the servo gains), then each
-    state is set and stepped in a tight loop, nothing else between the steps. In the
+def bare_step(controller: str, duration: float, rounds: int = 3) -> dict[str, float]:
+    """MuJoCo's bare ``mj_step`` [us] on the states of the same trajectory, and
+    :meth:`MujocoSim.step` on the same states with the same commands.
+
+    The episode is run once with its controller while its states are recorded
+    (``mj_getState``, full physics with the warm start, the servo gains, each tick's
+    command), then each state is set and stepped in a tight loop, nothing else between
+    the steps: by ``mujoco.mj_step`` (``bare``, per physics step) and by the simulator's
+    ``step`` (``sim``, per tick, divided by the physics steps of a tick). Each figure is
+    the median over ``rounds`` rounds of the median (or mean) over the steps. In the
     closed loop the same call takes longer, since the Python around it evicts MuJoCo's
-    data from the caches: that cost is the loop's, so the ratio's reference is this."""
+    data from the caches: that cost is the loop's, so the ratio's reference is ``bare``;
+    ``sim - bare`` is the simulator's own fixed cost (the command's checks and write,
+    the divergence check, the gather, the observation's objects)."""
     import mujoco
 
     from quadvmc.experiments.runner import set_up_episode
@@ -230,14 +271,16 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float,
     assert isinstance(sim, MujocoSim)
     m, d = sim.model, sim.data
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    states, gains = [], []
+    states, gains, ticks = [], [], []
     obs = ep.obs
     size = mujoco.mj_stateSize(m, spec)
-    start = np.empty(size)
     for _ in range(ep.n_ticks):
         cmd = ctrl.step(obs)
+        start = np.empty(size)
         mujoco.mj_getState(m, d, start, spec)
+        g0 = m.actuator_biasprm.copy()
         obs = sim.step(cmd)
+        ticks.append((start, g0, cmd))
         # the tick again from its start with the command's set-points and gains, each
         # physics step's state kept (the same steps: MuJoCo is deterministic)
         ctrl_set, g = d.ctrl.copy(), m.actuator_biasprm.copy()
@@ -252,7 +295,7 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float,
         if obs.truth is not None and obs.truth.p[2] < ep.z0 * 0.5:  # fallen: stop there
             break
     clock = time.perf_counter
-    medians, means = [], []
+    bare_med, bare_mean, sim_med, sim_mean = [], [], [], []
     for _ in range(rounds):
         ts = np.empty(len(states))
         for j, (st, g) in enumerate(zip(states, gains, strict=True)):
@@ -261,9 +304,24 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float,
             t0 = clock()
             mujoco.mj_step(m, d)
             ts[j] = clock() - t0
-        medians.append(float(np.median(ts)))
-        means.append(float(np.mean(ts)))
-    return float(np.median(medians) * 1e6), float(np.median(means) * 1e6)
+        bare_med.append(float(np.median(ts)))
+        bare_mean.append(float(np.mean(ts)))
+        ts = np.empty(len(ticks))
+        step = sim.step
+        for j, (st, g, cmd) in enumerate(ticks):
+            mujoco.mj_setState(m, d, st, spec)
+            m.actuator_biasprm[:] = g
+            t0 = clock()
+            step(cmd)
+            ts[j] = (clock() - t0) / n_sub
+        sim_med.append(float(np.median(ts)))
+        sim_mean.append(float(np.mean(ts)))
+    return {
+        "bare_median_us": float(np.median(bare_med) * 1e6),
+        "bare_mean_us": float(np.median(bare_mean) * 1e6),
+        "sim_median_us": float(np.median(sim_med) * 1e6),
+        "sim_mean_us": float(np.median(sim_mean) * 1e6),
+    }
 
 
 def measure(controller: str, duration: float) -> dict[str, Any]:
@@ -274,9 +332,14 @@ def measure(controller: str, duration: float) -> dict[str, Any]:
     n = min(len(a), len(b))
     if n == 0 or not np.array_equal(a[:n], b[:n]):
         raise AssertionError(f"{controller}: the instrumented loop logs other rows than run()")
-    bare, bare_mean = bare_step(controller, duration)
+    replay = bare_step(controller, duration)
+    bare, bare_mean = replay["bare_median_us"], replay["bare_mean_us"]
     ins["bare_mj_step_median_us"] = bare
     ins["bare_mj_step_mean_us"] = bare_mean
+    ins["sim_step_replay_median_us"] = replay["sim_median_us"]
+    ins["sim_step_replay_mean_us"] = replay["sim_mean_us"]
+    # the simulator's fixed cost beside MuJoCo's step, caches alike (medians both)
+    ins["sim_fixed_us"] = replay["sim_median_us"] - bare
     ins["run_step_us"] = ref["step_us"]
     ins["run_step_us_runs"] = ref["step_us_runs"]
     # the target's: run() itself, its mean step, over the bare step's mean (the same
@@ -411,14 +474,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     )
     print(
         "  (simulator: MujocoSim.step: the command, mujoco.mj_step, the divergence check and"
-        " the sensors' gather; estimator nan: not run, or inside the one-call tick)"
+        " the sensors' gather; estimator, gait nan: not run, or inside the one-call tick)"
     )
     for name in names:
         m = out["controllers"][name]
         print(
             f"  {name}: simulator {m['parts_median_us']['simulator']:.2f} = bare step "
-            f"{m['bare_mj_step_median_us']:.2f} + {m['simulator_over_bare_us']:.2f} (command,"
-            " check, gather, observation, and MuJoCo's step slowed by the loop's use of the caches)"
+            f"{m['bare_mj_step_median_us']:.2f} + {m['simulator_over_bare_us']:.2f}; on the"
+            f" bare step's states MujocoSim.step takes {m['sim_step_replay_median_us']:.2f}"
+            f" (+{m['sim_fixed_us']:.2f}: command, check, gather, observation), the rest is"
+            " MuJoCo's step slowed by the loop's use of the caches"
         )
     print("  means per step [us]:")
     for name in names:

@@ -72,10 +72,15 @@ def test_closed_loop_benchmark_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert m["simulator_over_bare_us"] == pytest.approx(
         m["parts_median_us"]["simulator"] - m["bare_mj_step_median_us"]
     )
+    # the simulator's step on the bare step's states does that step and more
+    assert m["sim_step_replay_median_us"] > m["bare_mj_step_median_us"]
+    assert m["sim_fixed_us"] == pytest.approx(
+        m["sim_step_replay_median_us"] - m["bare_mj_step_median_us"]
+    )
 
     # the controller's row: its ratio as printed, and PASS exactly when within the target
     row = next(line.split() for line in out.splitlines() if line.startswith("none "))
-    printed_ratio, words = float(row[12]), row[-2:]
+    printed_ratio, words = float(row[1 + len(module.PARTS) + 5]), row[-2:]
     assert printed_ratio == pytest.approx(m["ratio"], abs=0.006)
     assert words[0] == "ratio"
     assert words[1] == ("PASS" if m["ratio"] <= module.RATIO_TARGETS["none"] else "MISS")
