@@ -3,7 +3,8 @@
 The interface is :mod:`quadvmc.gait.base` (its docstring says how to add a gait), the
 registry :mod:`quadvmc.gait.registry`. Registered: ``trot``, the paper's trot (section
 4, eq. (42)-(47), :mod:`quadvmc.gait.trot`), and the periodic gaits ``periodic``,
-``walk``, ``pace``, ``bound`` and ``pronk`` (:mod:`quadvmc.gait.periodic`).
+``walk``, ``pace``, ``bound`` and ``pronk`` (:mod:`quadvmc.gait.periodic`). A run's
+velocity command over time is a :class:`CommandSchedule` (:mod:`quadvmc.gait.command`).
 """
 
 from quadvmc.gait.base import (
@@ -12,6 +13,13 @@ from quadvmc.gait.base import (
     GaitCommand,
     GaitSchedule,
     schedule_views,
+)
+from quadvmc.gait.command import (
+    COMMAND_FIELDS,
+    CommandSchedule,
+    CommandSegment,
+    CommandStep,
+    command_columns,
 )
 from quadvmc.gait.periodic import PRESETS, PeriodicGait, PeriodicParams, make_periodic
 from quadvmc.gait.registry import GaitSpec, gait_names, gait_spec, make_gait, register_gait
@@ -39,6 +47,11 @@ for _name, (_params, _description) in PRESETS.items():
     register_gait(_name, PeriodicParams, make_periodic, _description, _params)
 
 __all__ = [
+    "COMMAND_FIELDS",
+    "CommandSchedule",
+    "CommandSegment",
+    "CommandStep",
+    "command_columns",
     "PRESETS",
     "SCHEDULE_FIELDS",
     "STANCE_PROFILES",
