@@ -65,7 +65,7 @@ def test_ramp_starts_after_the_stand_and_is_continuous() -> None:
     cols = command_columns(c, ts, stand, R)
     assert (
         np.max(np.abs(np.diff(cols["cmd_vx"]))) < 2.5e-3
-    )  # no jump: 1.5 x 1.5 m/s over 1 s at most
+    )  # smoothstep slope 1.5 x 1.5 m/s
     for i in range(0, ts.size, 97):
         assert cols["cmd_vx"][i] == pytest.approx(c.ramped(ts[i], stand, R)[0], abs=1e-12)
         assert cols["cmd_yaw_rate"][i] == pytest.approx(c.ramped(ts[i], stand, R)[2], abs=1e-12)
