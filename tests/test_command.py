@@ -40,8 +40,8 @@ def test_times_not_increasing_named_with_index() -> None:
 
 def test_unknown_gait_and_non_finite_values_refused() -> None:
     with pytest.raises(ParameterError) as e:
-        CommandStep(1.0, gait="gallopp")
-    assert e.value.field == "gait" and "trot" in e.value.reason
+        CommandStep(1.0, gait=3)  # type: ignore[arg-type]
+    assert e.value.field == "gait"
     with pytest.raises(ParameterError) as e:
         CommandStep(1.0, vx=math.nan)
     assert e.value.field == "vx"

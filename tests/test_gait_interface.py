@@ -102,17 +102,30 @@ def test_command_checks_its_fields() -> None:
         assert err.value.field == f"command.{field}"
 
 
-def test_trot_takes_its_own_speed_and_refuses_others() -> None:
+def test_trot_takes_a_forward_command_and_refuses_others() -> None:
     assert TrotGait(GaitParams(), ROBOT).command == GaitCommand(vx=0.5)
-    assert TrotGait(GaitParams(), ROBOT, GaitCommand(vx=0.5)).command.vx == 0.5
+    own = TrotGait(GaitParams(), ROBOT, GaitCommand(vx=0.5))
+    assert own.params is own.gait and own.gait == GaitParams()  # its own speed: unchanged
+    fast = make_gait("trot", ROBOT, command=GaitCommand(vx=0.8))
+    assert fast.params.step_length == pytest.approx(0.8 * 0.5)  # S = vx T_m
+    assert fast.command.vx == pytest.approx(0.8)
+    assert fast.schedule(30.0).velocity[0] == pytest.approx(0.8)
     for command, field in (
-        (GaitCommand(vx=0.8), "command.vx"),
+        (GaitCommand(vx=-0.2), "command.vx"),
+        (GaitCommand(vx=3.0), "command.vx"),  # a step out of the leg's reach
         (GaitCommand(vx=0.5, vy=0.1), "command.vy"),
         (GaitCommand(vx=0.5, yaw_rate=0.2), "command.yaw_rate"),
     ):
         with pytest.raises(ParameterError) as err:
             make_gait("trot", ROBOT, command=command)
         assert err.value.field == field
+
+
+def test_trot_at_its_own_speed_gives_todays_numbers() -> None:
+    a = make_gait("trot", ROBOT)
+    b = make_gait("trot", ROBOT, command=GaitCommand(vx=0.5))
+    np.testing.assert_array_equal(a.kernel_params, b.kernel_params)
+    np.testing.assert_array_equal(a.kernel_table, b.kernel_table)
 
 
 # ----------------------------------------------------------- kernel parameters

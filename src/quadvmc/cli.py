@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 from quadvmc.errors import ParameterError, QuadvmcError, RunInterrupted
 
 if TYPE_CHECKING:
+    from quadvmc.config import ExperimentConfig
     from quadvmc.viz.render import VideoOptions
 
 
@@ -63,6 +64,40 @@ def _parse_push(text: str) -> tuple[float, float]:
         raise ParameterError("--push", text, "expected FORCE@TIME, e.g. 100@5.0") from None
 
 
+def _parse_command(text: str) -> dict[str, float]:
+    """``vx=0.8,vy=0.2,yaw_rate=0.5`` as {field: value}; fields not given are 0."""
+    from quadvmc.gait import COMMAND_FIELDS
+
+    values: dict[str, float] = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or key not in COMMAND_FIELDS:
+            raise ParameterError(
+                "--command", text, "expected vx=V,vy=V,yaw_rate=V ([m/s], [m/s], [rad/s])"
+            )
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise ParameterError(f"command.{key}", value, "expected a number") from None
+    return values
+
+
+def _with_gait_and_command(cfg: ExperimentConfig, args: argparse.Namespace) -> ExperimentConfig:
+    """``--gait`` and ``--command`` over the file's (a command flag replaces the file's
+    command, its schedule included)."""
+    from quadvmc.gait import CommandSchedule, gait_spec
+
+    gait_name = args.gait if args.gait is not None else cfg.gait_name
+    gait = cfg.gait if gait_name == cfg.gait_name else gait_spec(gait_name).defaults
+    command = cfg.command
+    if args.command_values is not None:
+        command = CommandSchedule(**_parse_command(args.command_values))
+    if (gait_name, command) == (cfg.gait_name, cfg.command):
+        return cfg
+    return cfg.replace(gait_name=gait_name, gait=gait, command=command)
+
+
 def _simulate(args: argparse.Namespace) -> int:
     import dataclasses
     import time
@@ -76,6 +111,7 @@ def _simulate(args: argparse.Namespace) -> int:
     cfg = ExperimentConfig.from_toml(args.config) if args.config else ExperimentConfig()
     if args.controller is not None:  # the flag overrides the file only when given
         cfg = cfg.replace(controller=cfg.controller.with_name(args.controller))
+    cfg = _with_gait_and_command(cfg, args)
     if args.duration is not None:
         cfg = cfg.replace(sim=dataclasses.replace(cfg.sim, duration=args.duration))
     if args.seed is not None:
@@ -272,6 +308,7 @@ def _video_arguments(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``quadvmc`` command."""
     from quadvmc.controllers import controller_names
+    from quadvmc.gait import gait_names
 
     p = argparse.ArgumentParser(
         prog="quadvmc",
@@ -290,6 +327,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--controller",
         choices=controller_names(),
         help="a registered controller (default: the config's, else none)",
+    )
+    ps.add_argument(
+        "--gait",
+        choices=gait_names(),
+        help="a registered gait (default: the config's [gait] name, else trot)",
+    )
+    ps.add_argument(
+        "--command",
+        dest="command_values",
+        metavar="vx=V,vy=V,yaw_rate=V",
+        help="constant velocity command in the heading frame [m/s, m/s, rad/s], ramped in "
+        "after the stand (replaces the config's [command]); the paper's trot takes vx only",
     )
     ps.add_argument("--duration", type=float, help="simulated time [s]")
     ps.add_argument("--push", help="FORCE@TIME, e.g. 100@5.0 (direction from the seed)")

@@ -16,7 +16,7 @@ from typing import Any
 from quadvmc.controllers import ControllerConfig, controller_names, controller_spec
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative, check_positive
 from quadvmc.estimation import EstimatorParams
-from quadvmc.gait import Gait, GaitParams, gait_spec, make_gait
+from quadvmc.gait import CommandSchedule, CommandStep, Gait, GaitParams, gait_spec, make_gait
 from quadvmc.model.params import RobotParams, paper_robot
 from quadvmc.sim.env import SensorNoise
 from quadvmc.sim.ground import FrictionPatch, TerrainParams
@@ -132,6 +132,10 @@ class ExperimentConfig:
         sim: Simulation settings.
         push: External push, or None.
         seed: Seed of the push direction and the sensor noise.
+        command: The velocity command (TOML: ``[command]`` with ``vx``, ``vy``,
+            ``yaw_rate``, and ``[[command.schedule]]`` steps with ``t`` and optionally
+            ``gait``), given to the gait; None: the gait's own (the paper's trot walks
+            at its S / T_m).
     """
 
     robot: RobotParams = field(default_factory=paper_robot)
@@ -141,10 +145,13 @@ class ExperimentConfig:
     sim: SimParams = field(default_factory=SimParams)
     push: PushParams | None = None
     seed: int = 0
+    command: CommandSchedule | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError("seed", self.seed, "expected a non-negative integer")
+        if self.command is not None and not isinstance(self.command, CommandSchedule):
+            raise ParameterError("command", self.command, "expected a CommandSchedule")
         spec = gait_spec(self.gait_name)
         if not isinstance(self.gait, spec.params_type):
             raise ParameterError(
@@ -155,12 +162,14 @@ class ExperimentConfig:
         try:
             self.make_gait()
         except ParameterError as exc:
-            name = exc.field if exc.field.startswith("gait.") else f"gait.{exc.field}"
+            named = exc.field.startswith(("gait.", "command."))
+            name = exc.field if named else f"gait.{exc.field}"
             raise ParameterError(name, exc.value, exc.reason) from None
 
     def make_gait(self) -> Gait:
-        """The configured gait, made by the gait registry's factory."""
-        return make_gait(self.gait_name, self.robot, self.gait)
+        """The configured gait, made by the gait registry's factory, driven by the
+        configured command."""
+        return make_gait(self.gait_name, self.robot, self.gait, self.command)
 
     def replace(self, **changes: Any) -> ExperimentConfig:
         """A copy with some fields changed."""
@@ -172,6 +181,8 @@ class ExperimentConfig:
         data["controller"] = self.controller.to_dict()
         # the tagged [gait] table: its name first, then that gait's parameters
         data["gait"] = {"name": data.pop("gait_name"), **data["gait"]}
+        if data.get("command") is not None and not data["command"]["schedule"]:
+            del data["command"]["schedule"]
         return _drop_none(data)
 
     def to_toml(self) -> str:
@@ -203,7 +214,7 @@ class ExperimentConfig:
 
 
 _NESTED: dict[type, dict[str, type]] = {
-    ExperimentConfig: {"push": PushParams},
+    ExperimentConfig: {"push": PushParams, "command": CommandSchedule},
     MjcfOptions: {"terrain": TerrainParams, "friction_patch": FrictionPatch},
 }
 """Nested tables whose default is None, so their type cannot be read off the default
@@ -262,6 +273,19 @@ def _build_gait(data: object, prefix: str, base: ExperimentConfig) -> tuple[str,
     return name, _build(spec.params_type, fields, prefix, default)
 
 
+def _build_steps(data: object, where: str) -> tuple[CommandStep, ...]:
+    """The ``[[command.schedule]]`` steps, each a table with ``t`` [s] and optionally
+    ``vx``, ``vy``, ``yaw_rate``, ``gait``; errors name ``command.schedule[i].field``."""
+    if not isinstance(data, (list, tuple)):
+        raise ParameterError(where, data, "expected an array of tables ([[command.schedule]])")
+    steps = []
+    for i, entry in enumerate(data):
+        if isinstance(entry, dict) and "t" not in entry:
+            raise ParameterError(f"{where}[{i}].t", None, "missing: the step's time [s]")
+        steps.append(_build(CommandStep, entry, f"{where}[{i}]."))
+    return tuple(steps)
+
+
 def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
     """Build ``cls`` from a table; fields not given keep those of ``default``
     (the enclosing configuration's default), else the class defaults."""
@@ -286,6 +310,9 @@ def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
             raise ParameterError(
                 f"{prefix}{key}", value, f"unknown field (known: {', '.join(sorted(names))})"
             )
+        if cls is CommandSchedule and key == "schedule":
+            kwargs[key] = _build_steps(value, f"{prefix}{key}")
+            continue
         child_default = getattr(base, key) if base is not None else None
         child_type = nested.get(key)
         if child_type is None and dataclasses.is_dataclass(child_default):
@@ -345,9 +372,12 @@ def dumps_toml(data: dict[str, Any], prefix: str = "") -> str:
     """A small TOML writer for nested tables of numbers, strings, booleans and lists."""
     lines: list[str] = []
     tables: list[tuple[str, dict[str, Any]]] = []
+    arrays: list[tuple[str, list[dict[str, Any]]]] = []
     for k, v in data.items():
         if isinstance(v, dict):
             tables.append((k, v))
+        elif isinstance(v, (list, tuple)) and v and all(isinstance(x, dict) for x in v):
+            arrays.append((k, list(v)))  # an array of tables of scalars
         else:
             lines.append(f"{k} = {_toml_value(v)}")
     out = ""
@@ -355,6 +385,11 @@ def dumps_toml(data: dict[str, Any], prefix: str = "") -> str:
         out += f"[{prefix}]\n"
     if lines:
         out += "\n".join(lines) + "\n\n"
+    for k, entries in arrays:
+        name = f"{prefix}.{k}" if prefix else k
+        for entry in entries:
+            out += f"[[{name}]]\n"
+            out += "".join(f"{ek} = {_toml_value(ev)}\n" for ek, ev in entry.items()) + "\n"
     for k, v in tables:
         out += dumps_toml(v, f"{prefix}.{k}" if prefix else k)
     return out

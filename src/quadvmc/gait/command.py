@@ -22,7 +22,6 @@ import numpy.typing as npt
 
 from quadvmc.errors import ParameterError, check_finite, check_nonnegative
 from quadvmc.gait.base import GaitCommand
-from quadvmc.gait.registry import gait_spec
 
 COMMAND_FIELDS: tuple[str, ...] = ("vx", "vy", "yaw_rate")
 """The commanded quantities: vx, vy [m/s] in the heading frame, yaw rate [rad/s]."""
@@ -37,11 +36,13 @@ class CommandStep:
         vx: Forward speed [m/s].
         vy: Lateral speed [m/s], positive to the left.
         yaw_rate: Turning rate [rad/s], counter-clockwise seen from above.
-        gait: A registered gait to switch to at ``t``; None keeps the current one.
+        gait: A registered gait to switch to at ``t`` (checked against the registry
+            when the gait is made, :func:`quadvmc.gait.make_gait`); None keeps the
+            current one.
 
     Raises:
         ParameterError: For a negative or non-finite time, a non-finite speed, or a
-            gait name that is not registered.
+            gait that is not a name.
     """
 
     t: float
@@ -54,13 +55,8 @@ class CommandStep:
         object.__setattr__(self, "t", check_nonnegative("t", self.t))
         for name in COMMAND_FIELDS:
             object.__setattr__(self, name, check_finite(name, getattr(self, name)))
-        if self.gait is not None:
-            if not isinstance(self.gait, str):
-                raise ParameterError("gait", self.gait, "expected a gait name")
-            try:
-                gait_spec(self.gait)
-            except ParameterError as exc:
-                raise ParameterError("gait", self.gait, exc.reason) from None
+        if self.gait is not None and (not isinstance(self.gait, str) or not self.gait):
+            raise ParameterError("gait", self.gait, "expected a gait name")
 
     @property
     def command(self) -> GaitCommand:

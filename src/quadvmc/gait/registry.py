@@ -14,6 +14,7 @@ from typing import Any
 
 from quadvmc.errors import ParameterError
 from quadvmc.gait.base import Gait, GaitCommand
+from quadvmc.gait.command import CommandSchedule
 from quadvmc.model.params import RobotParams
 
 GaitFactory = Callable[[RobotParams, Any, GaitCommand | None], Gait]
@@ -93,7 +94,7 @@ def make_gait(
     name: str,
     robot: RobotParams,
     params: Any = None,
-    command: GaitCommand | None = None,
+    command: GaitCommand | CommandSchedule | None = None,
 ) -> Gait:
     """Build a registered gait.
 
@@ -101,16 +102,29 @@ def make_gait(
         name: A registered gait name.
         robot: Robot parameters.
         params: Its parameters (None: the registered defaults).
-        command: The commanded velocity (None: the gait's own default).
+        command: The commanded velocity, constant (a GaitCommand, or a CommandSchedule
+            without steps) or a schedule; None: the gait's own default.
 
     Raises:
         ParameterError: For an unknown name (naming the known ones), parameters of
-            another type, or a command that is not a GaitCommand.
+            another type, a command that is neither, or a schedule's unknown gait
+            (``command.schedule[i].gait``).
     """
     spec = gait_spec(name)
     chosen = spec.defaults if params is None else params
     if not isinstance(chosen, spec.params_type):
         raise ParameterError(f"gait.{name}", params, f"expected a {spec.params_type.__name__}")
-    if command is not None and not isinstance(command, GaitCommand):
-        raise ParameterError("command", command, "expected a GaitCommand")
+    if command is not None and not isinstance(command, (GaitCommand, CommandSchedule)):
+        raise ParameterError("command", command, "expected a GaitCommand or a CommandSchedule")
+    if isinstance(command, CommandSchedule):
+        for i, step in enumerate(command.schedule):
+            if step.gait is not None and step.gait not in _REGISTRY:
+                raise ParameterError(
+                    f"command.schedule[{i}].gait", step.gait, f"expected one of {gait_names()}"
+                )
+        if not command.is_constant:
+            raise ParameterError(
+                "command.schedule", command.schedule, "schedules are not driven yet"
+            )
+        command = command.initial
     return spec.factory(robot, chosen, command)

@@ -67,6 +67,7 @@ Stance profiles
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -633,13 +634,14 @@ class TrotGait(Gait):
     Args:
         gait: Gait parameters.
         robot: Robot parameters (hip positions, foot radius, leg lengths).
-        command: The commanded velocity; the paper's trot walks straight ahead at
-            S / T_m (:attr:`GaitParams.average_speed`), which None takes.
+        command: The commanded velocity; the paper's trot walks straight ahead, at
+            vx >= 0 [m/s] with the step length S = vx T_m, or at its own
+            S / T_m (:attr:`GaitParams.average_speed`) for None.
 
     Raises:
         ParameterError: If the arguments have the wrong types, the stance height and
             step length put a foot out of the leg's reach, or the command asks for
-            another speed, a lateral speed or a yaw rate.
+            a backward or lateral speed or a yaw rate (naming that field).
     """
 
     def __init__(
@@ -649,11 +651,19 @@ class TrotGait(Gait):
             raise ParameterError("gait", gait, "expected a GaitParams")
         if not isinstance(robot, RobotParams):
             raise ParameterError("robot", robot, "expected a RobotParams")
+        gait = _trot_command(gait, command)
         self.gait = gait
         self.params = gait
         self.robot = robot
-        self.command = _trot_command(gait, command)
-        _check_reach(gait, robot)
+        self.command = GaitCommand(vx=gait.average_speed)
+        try:
+            _check_reach(gait, robot)
+        except ParameterError as exc:
+            if command is None or gait.step_length == 0.0:
+                raise
+            raise ParameterError(
+                "command.vx", command.vx, f"its step length is out of reach: {exc}"
+            ) from None
 
         self._T_half = gait.swing_time
         self._stand = gait.stand_time
@@ -859,24 +869,29 @@ class TrotGait(Gait):
         return p
 
 
-def _trot_command(gait: GaitParams, command: GaitCommand | None) -> GaitCommand:
-    """The trot's command: straight ahead at S / T_m; others are refused for now."""
-    own = GaitCommand(vx=gait.average_speed)
+def _trot_command(gait: GaitParams, command: GaitCommand | None) -> GaitParams:
+    """The trot's parameters for a command: straight ahead at vx >= 0 with the step
+    length S = vx T_m (eq. (42)-(47) move the body S per half cycle T_m); the gait's
+    own speed S / T_m (and None) keeps its parameters exactly."""
     if command is None:
-        return own
+        return gait
     if not isinstance(command, GaitCommand):
         raise ParameterError("command", command, "expected a GaitCommand")
-    if command.vy != 0.0 or command.yaw_rate != 0.0:
-        field = "command.vy" if command.vy != 0.0 else "command.yaw_rate"
-        raise ParameterError(field, getattr(command, field[8:]), "the paper's trot walks straight")
-    if not math.isclose(command.vx, own.vx, rel_tol=1e-9, abs_tol=1e-12):
+    for name in ("vy", "yaw_rate"):
+        if getattr(command, name) != 0.0:
+            raise ParameterError(
+                f"command.{name}",
+                getattr(command, name),
+                "the paper's trot walks straight ahead (a periodic gait such as "
+                "'periodic' takes a lateral speed and a yaw rate)",
+            )
+    if command.vx < 0.0:
         raise ParameterError(
-            "command.vx",
-            command.vx,
-            f"the paper's trot walks at step_length / swing_time = {own.vx} m/s "
-            "(set gait.step_length for another speed)",
+            "command.vx", command.vx, "the paper's trot walks forward: expected vx >= 0 [m/s]"
         )
-    return own
+    if math.isclose(command.vx, gait.average_speed, rel_tol=1e-9, abs_tol=1e-12):
+        return gait
+    return dataclasses.replace(gait, step_length=command.vx * gait.swing_time)
 
 
 def _check_reach(gait: GaitParams, robot: RobotParams) -> None:
