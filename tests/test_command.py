@@ -63,9 +63,7 @@ def test_ramp_starts_after_the_stand_and_is_continuous() -> None:
     assert c.ramped(3.5, stand, R) == pytest.approx([-0.5, 0.0, 0.4])
     ts = np.arange(0.0, 5.0, 1e-3)
     cols = command_columns(c, ts, stand, R)
-    assert (
-        np.max(np.abs(np.diff(cols["cmd_vx"]))) < 2.5e-3
-    )  # smoothstep slope 1.5 x 1.5 m/s
+    assert np.max(np.abs(np.diff(cols["cmd_vx"]))) < 2.5e-3  # smoothstep slope 1.5 x 1.5 m/s
     for i in range(0, ts.size, 97):
         assert cols["cmd_vx"][i] == pytest.approx(c.ramped(ts[i], stand, R)[0], abs=1e-12)
         assert cols["cmd_yaw_rate"][i] == pytest.approx(c.ramped(ts[i], stand, R)[2], abs=1e-12)

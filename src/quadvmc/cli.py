@@ -92,7 +92,8 @@ def _with_gait_and_command(cfg: ExperimentConfig, args: argparse.Namespace) -> E
     gait = cfg.gait if gait_name == cfg.gait_name else gait_spec(gait_name).defaults
     command = cfg.command
     if args.command_values is not None:
-        command = CommandSchedule(**_parse_command(args.command_values))
+        values = _parse_command(args.command_values)
+        command = CommandSchedule(*(values.get(k, 0.0) for k in ("vx", "vy", "yaw_rate")))
     if (gait_name, command) == (cfg.gait_name, cfg.command):
         return cfg
     return cfg.replace(gait_name=gait_name, gait=gait, command=command)

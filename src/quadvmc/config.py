@@ -327,7 +327,7 @@ def _build(cls: type, data: object, prefix: str, default: Any = None) -> Any:
         return cls(**kwargs)
     except ParameterError as exc:
         last = exc.field.rsplit(".", 1)[-1]
-        if last in names:
+        if last in names and not exc.field.startswith("command."):
             fieldname = f"{prefix}{last}"
         elif exc.field.startswith(prefix) and prefix:
             fieldname = exc.field

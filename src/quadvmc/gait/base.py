@@ -190,6 +190,26 @@ def check_time(t: object) -> float:
     return float(t)
 
 
+@dataclass(frozen=True)
+class GaitPattern:
+    """A gait as a periodic pattern (what a command schedule switches between).
+
+    Attributes:
+        offsets: Phase offset per leg in [0, 1), LEG_NAMES order: leg i stands for
+            frac(theta + offset_i) in [0, duty), theta the cycles since walking began.
+        duty: Each leg's stance share of the cycle, in (0, 1).
+        cycle_time: Gait cycle T [s].
+        lift_height: Swing lift H [m].
+        stance_height: S0 [m], hip joint to foot centre in stance.
+    """
+
+    offsets: tuple[float, float, float, float]
+    duty: float
+    cycle_time: float
+    lift_height: float
+    stance_height: float
+
+
 # ------------------------------------------------------------------------ gait
 class Gait(ABC):
     """A gait: contact schedule, foot trajectories and body plan, driven by a command.
@@ -225,6 +245,17 @@ class Gait(ABC):
     @abstractmethod
     def nominal_com_height(self) -> float:
         """Planned (constant) CoM height above the ground [m]."""
+
+    @property
+    def ramp_time(self) -> float:
+        """Time [s] over which a command is ramped in (the params' ``ramp_time``)."""
+        return float(getattr(self.params, "ramp_time", 0.0))
+
+    @property
+    def pattern(self) -> GaitPattern:
+        """The gait as a periodic pattern, for command schedules; a gait without one
+        cannot be switched to (ParameterError)."""
+        raise ParameterError("gait", type(self).__name__, "has no periodic pattern")
 
     @property
     def kernel_args(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -34,6 +34,7 @@ from quadvmc.gait.base import (
     N_LEGS,
     Gait,
     GaitCommand,
+    GaitPattern,
     ScheduleKernel,
     as_kernel_vector,
     field_indices,
@@ -335,6 +336,12 @@ class PeriodicGait(Gait):
     def nominal_com_height(self) -> float:
         """Planned CoM height above the ground, h + S0 + foot_radius [m]."""
         return float(self.robot.h + self.params.stance_height + self.robot.foot_radius)
+
+    @property
+    def pattern(self) -> GaitPattern:
+        """Its offsets, duty, cycle, lift and stance height."""
+        p = self.params
+        return GaitPattern(p.offsets, p.duty, p.cycle_time, p.lift_height, p.stance_height)
 
 
 def make_periodic(

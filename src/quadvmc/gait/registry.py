@@ -15,6 +15,7 @@ from typing import Any
 from quadvmc.errors import ParameterError
 from quadvmc.gait.base import Gait, GaitCommand
 from quadvmc.gait.command import CommandSchedule
+from quadvmc.gait.scheduled import ScheduledGait
 from quadvmc.model.params import RobotParams
 
 GaitFactory = Callable[[RobotParams, Any, GaitCommand | None], Gait]
@@ -123,8 +124,10 @@ def make_gait(
                     f"command.schedule[{i}].gait", step.gait, f"expected one of {gait_names()}"
                 )
         if not command.is_constant:
-            raise ParameterError(
-                "command.schedule", command.schedule, "schedules are not driven yet"
-            )
+            base = spec.factory(robot, chosen, None)
+            switches = [
+                (t, base if g == name else make_gait(g, robot)) for t, g in command.gait_changes
+            ]
+            return ScheduledGait(robot, base, command, switches)
         command = command.initial
     return spec.factory(robot, chosen, command)

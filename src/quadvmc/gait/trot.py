@@ -80,6 +80,7 @@ from quadvmc.errors import ParameterError, as_array, check_nonnegative, check_po
 from quadvmc.gait.base import (
     Gait,
     GaitCommand,
+    GaitPattern,
     ScheduleKernel,
     as_kernel_vector,
     field_indices,
@@ -742,6 +743,12 @@ class TrotGait(Gait):
     def stand_time(self) -> float:
         """Time [s] standing on four feet before walking."""
         return self.gait.stand_time
+
+    @property
+    def pattern(self) -> GaitPattern:
+        """The trot as a periodic pattern: RF+LH swing in the first half cycle."""
+        g = self.gait
+        return GaitPattern((0.5, 0.0, 0.5, 0.0), 0.5, g.cycle_time, g.lift_height, g.stance_height)
 
     # ------------------------------------------------------------ internals
     def _half(self, t: float) -> tuple[int, float] | None:
