@@ -174,3 +174,44 @@ def test_no_recovery_times_for_a_run_that_fell() -> None:
     m = metrics(s, push={"start_s": 4.0}, fell=True, fall_time=6.0, fall_reason="height")
     assert m["recovery_lateral_s"] is None and m["recovery_vertical_s"] is None
     assert m["push"] == {"start_s": 4.0}
+
+
+# -------------------------------------------------------------- command tracking
+def _circle_series(vx: float, vy: float, w: float, t_end: float = 12.0) -> dict:
+    """A body moving at (vx, vy) in its heading frame while turning at w, exactly."""
+    from quadvmc.gait import CommandSchedule, command_columns
+
+    t = np.arange(0.0, t_end, 1e-3)
+    yaw = w * t
+    # the closed-form arc of a constant heading-frame velocity
+    x = (vx * np.sin(yaw) + vy * (np.cos(yaw) - 1.0)) / w
+    y = (-vx * (np.cos(yaw) - 1.0) + vy * np.sin(yaw)) / w
+    cols = command_columns(CommandSchedule(vx, vy, w), t, 0.0, 0.0)
+    return {"t": t, "x": x, "y": y, "yaw": yaw, **cols}
+
+
+def test_tracking_of_a_perfect_follower_is_zero() -> None:
+    from quadvmc.outputs.metrics import tracking_errors
+
+    errs = tracking_errors(_circle_series(0.8, 0.2, 0.5), (0.0,), 0.5)
+    assert errs["tracking_vx_rms"] == pytest.approx(0.0, abs=1e-5)
+    assert errs["tracking_vy_rms"] == pytest.approx(0.0, abs=1e-5)
+    assert errs["tracking_yaw_rate_rms"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_tracking_gives_a_known_offset_and_skips_settling() -> None:
+    from quadvmc.outputs.metrics import (
+        tracking_vx_rms,
+        tracking_vy_rms,
+        tracking_yaw_rate_rms,
+    )
+
+    s = _circle_series(0.8, 0.2, 0.5)
+    s["cmd_vx"] = s["cmd_vx"] + 0.1
+    s["cmd_yaw_rate"] = s["cmd_yaw_rate"] - 0.05
+    # a wild start that the 2 s after the change at 3 s leaves out
+    s["x"] = np.where(s["t"] < 3.0, 0.0, s["x"])
+    assert tracking_vx_rms(s, (3.0,), 0.5) == pytest.approx(0.1, abs=1e-4)
+    assert tracking_vy_rms(s, (3.0,), 0.5) == pytest.approx(0.0, abs=1e-4)
+    assert tracking_yaw_rate_rms(s, (3.0,), 0.5) == pytest.approx(0.05, abs=1e-9)
+    assert tracking_vx_rms(s, (11.0,), 0.5) is None

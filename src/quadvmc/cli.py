@@ -93,7 +93,9 @@ def _with_gait_and_command(cfg: ExperimentConfig, args: argparse.Namespace) -> E
     command = cfg.command
     if args.command_values is not None:
         values = _parse_command(args.command_values)
-        command = CommandSchedule(*(values.get(k, 0.0) for k in ("vx", "vy", "yaw_rate")))
+        command = CommandSchedule(
+            vx=values.get("vx", 0.0), vy=values.get("vy", 0.0), yaw_rate=values.get("yaw_rate", 0.0)
+        )
     if (gait_name, command) == (cfg.gait_name, cfg.command):
         return cfg
     return cfg.replace(gait_name=gait_name, gait=gait, command=command)

@@ -27,6 +27,11 @@ Definitions (also in docs/experiments.md):
   The position-based figure is reported too, as ``recovery_lateral_position_s``
   (floor 5 mm), with the final offset ``lateral_offset_mm``. The vertical signal
   is z - z_plan (floor 2 mm): height is position controlled.
+* ``tracking_vx_rms``, ``tracking_vy_rms`` [m/s], ``tracking_yaw_rate_rms`` [rad/s]:
+  the RMS of the one-cycle centred moving mean of the body's velocity in the heading
+  frame (vx, vy: the CoM velocity turned by -yaw; the yaw rate) against the command
+  (``cmd_vx``, ``cmd_vy``, ``cmd_yaw_rate``), over the samples at least
+  ``TRACKING_SETTLE_S`` after the last command change (:func:`tracking_errors`).
 """
 
 from __future__ import annotations
@@ -44,6 +49,102 @@ BAND_MIN_LATERAL_VELOCITY = 0.02
 
 BAND_MIN_VERTICAL_MM = 2.0
 """Smallest half-width [mm] of the vertical recovery band."""
+
+
+TRACKING_SETTLE_S = 2.0
+"""Time [s] after a command change before its tracking error counts."""
+
+
+def heading_velocity(series: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The body's velocity in the heading frame from ``t``, ``x``, ``y``, ``yaw``.
+
+    Returns:
+        (vx [m/s] forward, vy [m/s] to the left, yaw rate [rad/s]), each of t's shape:
+        the CoM's world velocity (central differences) turned by -yaw, and the
+        unwrapped yaw's rate.
+    """
+    t = np.asarray(series["t"], dtype=float)
+    if t.size < 2:
+        return np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
+    yaw = np.unwrap(np.asarray(series["yaw"], dtype=float))
+    vx_w = np.gradient(np.asarray(series["x"], dtype=float), t)
+    vy_w = np.gradient(np.asarray(series["y"], dtype=float), t)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return c * vx_w + s * vy_w, -s * vx_w + c * vy_w, np.gradient(yaw, t)
+
+
+def tracking_rms(
+    t: np.ndarray,
+    value: np.ndarray,
+    command: np.ndarray,
+    change_times: tuple[float, ...],
+    cycle_time: float,
+    settle: float = TRACKING_SETTLE_S,
+) -> float | None:
+    """RMS of the one-cycle moving mean of ``value`` against ``command`` over the
+    samples at least ``settle`` [s] after the last of ``change_times`` [s] before
+    them; samples before the first change do not count (None without samples).
+    Uniformly sampled t [s]."""
+    t = np.asarray(t, dtype=float)
+    changes = np.sort(np.asarray(change_times, dtype=float))
+    last = np.full(t.shape, np.inf)
+    if changes.size:
+        idx = np.searchsorted(changes, t, side="right") - 1
+        last = np.where(idx >= 0, changes[np.maximum(idx, 0)], np.inf)
+    window = t - last >= settle
+    if not window.any():
+        return None
+    err = moving_mean(t, np.asarray(value, dtype=float), cycle_time) - np.asarray(command)
+    return float(np.sqrt(np.mean(err[window] ** 2)))
+
+
+def tracking_errors(
+    series: dict[str, np.ndarray],
+    change_times: tuple[float, ...],
+    cycle_time: float,
+    settle: float = TRACKING_SETTLE_S,
+) -> dict[str, float | None]:
+    """``tracking_vx_rms``, ``tracking_vy_rms`` [m/s] and ``tracking_yaw_rate_rms``
+    [rad/s] (module docstring).
+
+    Args:
+        series: ``t``, ``x``, ``y``, ``yaw`` and the command ``cmd_vx``, ``cmd_vy``,
+            ``cmd_yaw_rate`` (:func:`quadvmc.gait.command_columns`) at every tick.
+        change_times: When the command changed [s]: the end of the stand (where it
+            takes effect) and the schedule's step times.
+        cycle_time: The gait cycle [s], the moving mean's window.
+        settle: Time [s] after each change before the error counts.
+    """
+    vx, vy, wz = heading_velocity(series)
+    t = series["t"]
+    return {
+        "tracking_vx_rms": tracking_rms(t, vx, series["cmd_vx"], change_times, cycle_time, settle),
+        "tracking_vy_rms": tracking_rms(t, vy, series["cmd_vy"], change_times, cycle_time, settle),
+        "tracking_yaw_rate_rms": tracking_rms(
+            t, wz, series["cmd_yaw_rate"], change_times, cycle_time, settle
+        ),
+    }
+
+
+def tracking_vx_rms(
+    series: dict[str, np.ndarray], change_times: tuple[float, ...], cycle_time: float
+) -> float | None:
+    """Forward-speed tracking error [m/s] (:func:`tracking_errors`)."""
+    return tracking_errors(series, change_times, cycle_time)["tracking_vx_rms"]
+
+
+def tracking_vy_rms(
+    series: dict[str, np.ndarray], change_times: tuple[float, ...], cycle_time: float
+) -> float | None:
+    """Lateral-speed tracking error [m/s] (:func:`tracking_errors`)."""
+    return tracking_errors(series, change_times, cycle_time)["tracking_vy_rms"]
+
+
+def tracking_yaw_rate_rms(
+    series: dict[str, np.ndarray], change_times: tuple[float, ...], cycle_time: float
+) -> float | None:
+    """Yaw-rate tracking error [rad/s] (:func:`tracking_errors`)."""
+    return tracking_errors(series, change_times, cycle_time)["tracking_yaw_rate_rms"]
 
 
 def _range(x: np.ndarray, scale: float) -> list[float] | None:
