@@ -19,10 +19,12 @@ from quadvmc.errors import (
     ShapeError,
     SimulationError,
 )
+from quadvmc.model.description import RobotDescription
 from quadvmc.model.dynamics import LegDynamics
 from quadvmc.model.kinematics import LegKinematics
 from quadvmc.model.params import LEG_NAMES, LinkInertia, RobotParams, paper_robot, small_robot
 from quadvmc.model.quadruped import Quadruped
+from quadvmc.sim.robot_file import load_robot
 
 __version__ = "0.1.0"
 
@@ -36,10 +38,12 @@ __all__ = [
     "ParameterError",
     "Quadruped",
     "QuadvmcError",
+    "RobotDescription",
     "RobotParams",
     "RunInterrupted",
     "ShapeError",
     "SimulationError",
+    "load_robot",
     "paper_robot",
     "small_robot",
 ]

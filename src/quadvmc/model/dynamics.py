@@ -160,6 +160,25 @@ def rne_into(
         F_1[r] = F[r]
 
 
+def chain_frames(S_s: np.ndarray, M_links: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The RNE's frames of an n-joint chain (eq. 28-30) from its axes and link frames.
+
+    Args:
+        S_s: Screw axes (6, n) in {s}.
+        M_links: Home poses (n + 1, 4, 4) in {s} of the link frames 1..n and the tip.
+
+    Returns:
+        (A (n, 6): A_i = [Ad_{M_i^{-1}}] S_i in {i}; M_rel (n + 1, 4, 4): M_{i-1,i} =
+        M_{i-1}^{-1} M_i with M_0 = I; M_rel_inv: their inverses), contiguous.
+    """
+    n = S_s.shape[1]
+    A = np.array([screws.adjoint(screws.trans_inv(M_links[i])) @ S_s[:, i] for i in range(n)])
+    prev = [np.eye(4)] + [M_links[i] for i in range(n)]
+    M_rel = np.array([screws.trans_inv(prev[i]) @ M_links[i] for i in range(n + 1)])
+    M_rel_inv = np.array([screws.trans_inv(Mr) for Mr in M_rel])
+    return np.ascontiguousarray(A), M_rel, M_rel_inv
+
+
 class LegDynamics(LegKinematics):
     """Kinematics and Newton-Euler dynamics of one leg (trunk fixed).
 
@@ -182,16 +201,8 @@ class LegDynamics(LegKinematics):
             M[i, :3, 3] = joints[i] + np.asarray(link.com, dtype=float)
         M[3] = self.M_sb
         self.M_links = M
-        self.G = np.array([link.G for link in links])
-        self.A = np.array(
-            [screws.adjoint(screws.trans_inv(M[i])) @ self.S_s[:, i] for i in range(3)]
-        )
-        # M_{i-1,i} = M_{i-1}^{-1} M_i, with M_0 = I (the {s} frame).
-        prev = [np.eye(4), M[0], M[1], M[2]]
-        self._M_rel = np.array([screws.trans_inv(prev[i]) @ M[i] for i in range(4)])
-        self._M_rel_inv = np.array([screws.trans_inv(Mr) for Mr in self._M_rel])
-        self.A = np.ascontiguousarray(self.A)
-        self.G = np.ascontiguousarray(self.G, dtype=float)
+        self.G = np.ascontiguousarray(np.array([link.G for link in links]), dtype=float)
+        self.A, self._M_rel, self._M_rel_inv = chain_frames(self.S_s, M)
 
     # ---------------------------------------------------------------- RNE
     def _rne(
