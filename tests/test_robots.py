@@ -203,3 +203,14 @@ def test_bad_sources_are_refused(tmp_path: object) -> None:
     )
     with pytest.raises(ParameterError, match="four legs"):
         qv.load_robot(arm)
+
+
+@pytest.mark.slow
+def test_robots_command_lists_every_robot(capsys: pytest.CaptureFixture[str]) -> None:
+    from quadvmc.cli import main
+
+    assert main(["robots"]) == 0
+    rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()[1:]}
+    assert set(rows) == set(ROBOTS)
+    assert float(rows["hyq"][1]) == pytest.approx(86.77, abs=0.01)
+    assert 0.2 < float(rows["go1"][4]) < 0.4  # standing height [m]

@@ -25,6 +25,21 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robots(args: argparse.Namespace) -> int:
+    from quadvmc.model.robots import ROBOTS
+    from quadvmc.sim.robot_file import load_robot
+
+    print(f"{'name':10} {'mass [kg]':>9} {'thigh [m]':>9} {'shank [m]':>9} {'stand [m]':>9}  robot")
+    for name, entry in ROBOTS.items():
+        d = load_robot(name)
+        thigh, shank = d.segment_lengths()
+        print(
+            f"{name:10} {d.total_mass:9.2f} {thigh:9.3f} {shank:9.3f} "
+            f"{d.standing_height():9.3f}  {entry.text}"
+        )
+    return 0
+
+
 def _clear_cache(args: argparse.Namespace) -> int:
     from quadvmc.jit import clear_caches
 
@@ -321,6 +336,9 @@ def build_parser() -> argparse.ArgumentParser:
     pi = sub.add_parser("info", help="robot parameters, nominal stance, standing torques")
     pi.add_argument("--config", help="TOML configuration file")
     pi.set_defaults(func=_info)
+    sub.add_parser(
+        "robots", help="the registered robots: mass, leg segment lengths, standing height"
+    ).set_defaults(func=_robots)
     pc = sub.add_parser(
         "clear-cache", help="drop the compiled kernels' caches if any source changed"
     )

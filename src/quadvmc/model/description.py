@@ -165,6 +165,26 @@ class RobotDescription:
         """Mass [kg] of the base and the four legs."""
         return self.base.mass + sum(leg.mass for leg in self.legs)
 
+    def segment_lengths(self) -> tuple[float, float]:
+        """Mean thigh (joint 2 to 3) and shank (joint 3 to foot) lengths [m] at home."""
+        thigh, shank = [], []
+        for leg in self.legs:
+            q = leg.joint_points
+            w = leg.S[:3, 1]
+            # distances between the parallel axes' lines, and from the last one to the foot
+            d23 = q[2] - q[1]
+            d3f = leg.M[:3, 3] - q[2]
+            thigh.append(float(np.linalg.norm(d23 - (d23 @ w) * w)))
+            shank.append(float(np.linalg.norm(d3f - (d3f @ w) * w)))
+        return float(np.mean(thigh)), float(np.mean(shank))
+
+    def standing_height(self) -> float:
+        """Height [m] of the base origin over flat ground with the legs at theta_stand."""
+        from quadvmc.model.screws import poe_fk
+
+        z = [poe_fk(leg.S, leg.M, leg.theta_stand)[2, 3] for leg in self.legs]
+        return float(-np.mean(z) + self.foot_radius)
+
 
 # ------------------------------------------------------------------ from a tree
 
