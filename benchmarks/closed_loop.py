@@ -85,7 +85,7 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
     columns, n_sub, n_ticks, log_every = ep.columns, ep.n_sub, ep.n_ticks, ep.log_every
 
     est = [0.0]
-    state = getattr(ctrl, "state", None)
+    state = ep.estimator
     if state is not None:  # time the estimator inside the tick
         update = state.update
         clock_ = time.perf_counter
@@ -129,10 +129,10 @@ def instrumented(controller: str, duration: float) -> dict[str, Any]:
             series.append((t, px, py, pz, rpy[0], rpy[1], rpy[2]))
             c3 = clock()
             e0 = est[0]
-            cmd = ctrl.step(obs)
+            cmd = ep.control(obs)
             c4 = clock()
             if k % log_every == 0:
-                r = log_row(sim, ctrl, plan, rpy, z0)
+                r = log_row(sim, ctrl, plan, rpy, z0, ep.estimator)
                 log_rows.append(r)
                 writer.write(r)
             c5 = clock()
@@ -235,7 +235,7 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float,
     size = mujoco.mj_stateSize(m, spec)
     start = np.empty(size)
     for _ in range(ep.n_ticks):
-        cmd = ctrl.step(obs)
+        cmd = ep.control(obs)
         mujoco.mj_getState(m, d, start, spec)
         obs = sim.step(cmd)
         # the tick again from its start with the command's set-points and gains, each
@@ -307,9 +307,12 @@ from quadvmc.model.quadruped import Quadruped
 quad = Quadruped(cfg.robot)
 z0 = cfg.gait.nominal_com_height(cfg.robot)
 obs = sim.reset(quad.ik(quad.nominal_feet(cfg.gait.stance_height)), z0)
+from quadvmc.controllers import control_tick, controller_estimator
+est = controller_estimator(ctrl, cfg.robot, cfg.controller)
+est is None or est.reset(np.array([0.0, 0.0, z0]))
 ctrl.reset(np.array([0.0, 0.0, z0]))
 t3 = time.perf_counter()
-sim.step(ctrl.step(obs))  # first tick: kernels compiled or loaded
+sim.step(control_tick(est, ctrl, obs))  # first tick: kernels compiled or loaded
 t4 = time.perf_counter()
 import dataclasses
 from quadvmc.experiments import run

@@ -48,6 +48,7 @@ class CrouchController:
     """Lowers the body and holds it (module docstring)."""
 
     log_channels: tuple[str, ...] = ("crouch_m",)
+    estimator_name: str | None = None  # the servos hold the pose: no body state needed
 
     def __init__(
         self, robot: RobotParams, gait: Gait, params: CrouchParams, cfg: ControllerConfig
@@ -60,6 +61,7 @@ class CrouchController:
             raise ParameterError("crouch", params.crouch, f"expected < the stance height {self.S0}")
         self.g = cfg.estimator.gravity  # [m/s^2]
         self._depth = 0.0
+        self.stance_feet = np.ones(4, dtype=bool)  # read by an estimator (none here)
 
     def reset(self, p0: np.ndarray) -> None:
         self._depth = 0.0

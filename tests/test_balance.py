@@ -257,10 +257,10 @@ def test_balance_sets_soft_stance_and_stiff_swing_gains() -> None:
 
     cc = ControllerConfig(name="balance", state_source="ground-truth")
     ep = set_up_episode(ExperimentConfig(controller=cc))
-    sim, ctrl, obs = ep.sim, ep.ctrl, ep.obs
+    sim, obs = ep.sim, ep.obs
     p = BalanceParams()
     for _ in range(1250):  # into the first half cycle: RF and LH swing
-        cmd = ctrl.step(obs)
+        cmd = ep.control(obs)
         obs = sim.step(cmd)
     assert cmd.kp is not None and cmd.kd is not None
     swing = np.array([True, False, True, False])

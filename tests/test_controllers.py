@@ -14,7 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadvmc.controllers import ControllerConfig, controller_names, make_controller
+from quadvmc.controllers import (
+    ControllerConfig,
+    control_tick,
+    controller_estimator,
+    controller_names,
+    make_controller,
+)
 from quadvmc.controllers.paper_vmc import (
     PaperVmcController,
     PaperVmcParams,
@@ -258,7 +264,7 @@ def test_position_control_tracks_the_planned_feet(robot: RobotParams) -> None:
     assert isinstance(ctrl, PositionController)
     t_walk = gait.stand_time + 0.25
     for t in (0.0, 0.5, t_walk, t_walk + 0.001):
-        cmd = ctrl.step(synthetic_obs(robot, t))
+        cmd = ctrl.step(synthetic_obs(robot, t), None)
         assert np.all(cmd.tau_ff == 0.0)
         assert cmd.kp is None and cmd.kd is None  # the model's servo gains
         assert cmd.q_des == pytest.approx(planned_q(ctrl, t), abs=1e-12)
@@ -278,7 +284,7 @@ def test_position_control_feeds_the_weight_forward_on_the_stance_legs(
     ctrl = make_controller("none", robot, gait, cfg)
     t = gait.stand_time + 0.25
     stance = ctrl.gait.in_stance(t)  # type: ignore[attr-defined]
-    cmd = ctrl.step(synthetic_obs(robot, t))
+    cmd = ctrl.step(synthetic_obs(robot, t), None)
     assert np.all(cmd.tau_ff[~stance] == 0.0)
     q = nominal_q(robot)
     for i in np.nonzero(stance)[0]:
@@ -302,7 +308,7 @@ def test_position_control_feeds_the_planned_acceleration_forward(
     a_x = ctrl.gait.body_acceleration(t)  # type: ignore[attr-defined]
     assert a_x > 1.0
     stance = ctrl.gait.in_stance(t)  # type: ignore[attr-defined]
-    cmd = ctrl.step(synthetic_obs(robot, t))
+    cmd = ctrl.step(synthetic_obs(robot, t), None)
     assert np.all(cmd.tau_ff[~stance] == 0.0)
     q = nominal_q(robot)
     m = robot.total_mass
@@ -319,9 +325,8 @@ def test_position_params_check_the_acceleration_share() -> None:
             PositionParams(acceleration_feedforward=bad)  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("fused", [True, False])
 def test_paper_vmc_adds_nones_acceleration_feedforward_to_the_wrench(
-    robot: RobotParams, fused: bool
+    robot: RobotParams,
 ) -> None:
     """paper-vmc's torques are the wrench's (acceleration_feedforward 0) plus, on the
     planned stance legs, -J_v^T (0.6 m a_x / n, 0, 0): the position control it adds to
@@ -337,9 +342,12 @@ def test_paper_vmc_adds_nones_acceleration_feedforward_to_the_wrench(
             settings={"paper-vmc": PaperVmcParams(acceleration_feedforward=share)}
         )
         ctrl = make_controller("paper-vmc", robot, gait, cfg)
-        ctrl.reset(np.array([0.0, 0.0, gait.nominal_com_height(robot)]))
-        step = ctrl.step if fused else ctrl.step_by_parts  # type: ignore[attr-defined]
-        cmds.append(step(obs))
+        est = controller_estimator(ctrl, robot, cfg)
+        p0 = np.array([0.0, 0.0, gait.nominal_com_height(robot)])
+        assert est is not None
+        est.reset(p0)
+        ctrl.reset(p0)
+        cmds.append(control_tick(est, ctrl, obs))
     a_x = ctrl.gait.body_acceleration(t)  # type: ignore[attr-defined]
     assert a_x > 1.0
     stance = ctrl.gait.in_stance(t)  # type: ignore[attr-defined]
@@ -373,7 +381,7 @@ def test_swing_to_ground_lowers_the_swing_by_the_measured_sag(robot: RobotParams
     feet[:, 2] += 0.010
     obs = synthetic_obs(robot, t)
     obs.q = np.array([leg.ik(p) for leg, p in zip(legs, feet, strict=True)])
-    a, b = plain.step(obs), ground.step(obs)
+    a, b = plain.step(obs, None), ground.step(obs, None)
     for i in range(4):
         pa, pb = legs[i].foot_position(a.q_des[i]), legs[i].foot_position(b.q_des[i])
         dz = 0.0 if stance[i] else 0.010
@@ -412,7 +420,7 @@ def test_paper_vmc_pushes_back_with_the_stance_legs_only(
         omega=np.zeros(3),
     )
     # the foot sensors agree with the plan
-    cmd = ctrl.step(synthetic_obs(robot, t, truth, np.where(stance, 300.0, 0.0)))
+    cmd = ctrl.step(synthetic_obs(robot, t, truth, np.where(stance, 300.0, 0.0)), truth)
     assert np.all(cmd.tau_ff[~stance] == 0.0)
     assert np.all(np.abs(cmd.tau_ff[stance]).max(axis=1) > 1.0)
     # the wrench pushes the body right; the stance feet push the ground left (+y)
@@ -435,7 +443,7 @@ def test_paper_vmc_shares_the_wrench_over_the_feet_that_touch(robot: RobotParams
     truth = BodyState(np.array([0.0, 0.0, ctrl.z_des]), np.array([0.0, 0.3, 0.0]),
                       np.eye(3), np.zeros(3))  # fmt: skip
     # LF (1) and RH (3) are planned in stance; only RH touches
-    cmd = ctrl.step(synthetic_obs(robot, t, truth, np.array([0.0, 0.0, 0.0, 300.0])))
+    cmd = ctrl.step(synthetic_obs(robot, t, truth, np.array([0.0, 0.0, 0.0, 300.0])), truth)
     assert np.all(cmd.tau_ff[:3] == 0.0)
     _, J_v = ctrl.legs[3].foot_position_and_jacobian(nominal_q(robot)[3])
     g = np.linalg.solve(J_v.T, cmd.tau_ff[3])
@@ -448,7 +456,7 @@ def test_paper_vmc_damps_toward_the_commanded_or_the_planned_speed(robot: RobotP
     for option, speed in (("commanded", "commanded_speed"), ("planned", "body_velocity")):
         ctrl = paper_vmc(robot, gait, desired_speed=option)
         truth = BodyState(np.array([0.0, 0.0, ctrl.z_des]), np.zeros(3), np.eye(3), np.zeros(3))
-        ctrl.step(synthetic_obs(robot, t, truth))
+        ctrl.step(synthetic_obs(robot, t, truth), truth)
         v_des = getattr(ctrl.gait, speed)(t)
         assert ctrl.last_wrench[3] == pytest.approx(ctrl.params.gains.kd_x * v_des)
     assert ctrl.gait.commanded_speed(t) == pytest.approx(gait.average_speed)
@@ -457,8 +465,9 @@ def test_paper_vmc_damps_toward_the_commanded_or_the_planned_speed(robot: RobotP
 
 def test_paper_vmc_with_ground_truth_needs_the_truth(robot: RobotParams) -> None:
     ctrl = paper_vmc(robot, GaitParams())
+    est = controller_estimator(ctrl, robot, ControllerConfig(state_source="ground-truth"))
     with pytest.raises(ParameterError) as exc:
-        ctrl.step(synthetic_obs(robot, 0.1, truth=None))
+        control_tick(est, ctrl, synthetic_obs(robot, 0.1, truth=None))
     assert exc.value.field == "observation.truth"
 
 
@@ -472,7 +481,7 @@ def test_paper_vmc_at_the_desired_state_adds_no_torque(robot: RobotParams) -> No
         np.eye(3),
         np.zeros(3),
     )
-    cmd = ctrl.step(synthetic_obs(robot, t, truth))
+    cmd = ctrl.step(synthetic_obs(robot, t, truth), truth)
     assert cmd.tau_ff == pytest.approx(np.zeros((4, 3)), abs=1e-9)
 
 

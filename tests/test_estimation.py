@@ -240,7 +240,7 @@ def recorded_trot() -> tuple[list[Observation], list[np.ndarray]]:
     obs_list: list[Observation] = []
     still: list[np.ndarray] = []
     for _ in range(4000):
-        cmd = ctrl.step(obs)
+        cmd = ep.control(obs)
         obs_list.append(obs)
         flags = [ph == 0 and c for ph, c in zip(ctrl.phase, ctrl.contacts.contact, strict=True)]  # type: ignore[attr-defined]
         still.append(np.array(flags))

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from quadvmc.config import ExperimentConfig, PushParams, SimParams
-from quadvmc.controllers import make_controller
+from quadvmc.controllers import controller_estimator, make_controller
 from quadvmc.errors import ParameterError
 from quadvmc.experiments import (
     FRICTION_SPREAD,
@@ -31,6 +31,7 @@ from quadvmc.experiments import (
     run,
     variant_config,
 )
+from quadvmc.experiments.runner import tick_log_channels
 from quadvmc.outputs.logs import log_columns, read_csv
 from quadvmc.outputs.rundir import open_run_dir, read_status
 from quadvmc.sim.env import SensorNoise
@@ -73,7 +74,9 @@ def test_a_short_run_writes_its_directory(tmp_path: Path, controller: str) -> No
     assert ExperimentConfig.from_toml(out / "config.toml") == cfg
     # the log: header and one row per log period, first at 0, last at the end
     header = (out / "log.csv").read_text().splitlines()[0]
-    channels = make_controller(None, cfg.robot, cfg.gait, cfg.controller).log_channels
+    ctrl = make_controller(None, cfg.robot, cfg.gait, cfg.controller)
+    est = controller_estimator(ctrl, cfg.robot, cfg.controller)
+    channels = tick_log_channels(est, ctrl)
     columns = log_columns(channels)
     assert tuple(header.split(",")) == columns
     log = read_csv(out / "log.csv")
@@ -102,7 +105,7 @@ def test_a_short_run_writes_its_directory(tmp_path: Path, controller: str) -> No
     for leg in ("RF", "LF", "LH", "RH"):
         assert np.all(log[f"contact_{leg}"][1:100] == 1.0)
     assert np.all(np.abs(log["z"] - log["z_plan"]) < 0.05)
-    # the controller's own columns are what it describes
+    # the estimator's and the controller's own columns are what they describe
     assert [c for c in log if c.startswith("ctrl_")] == [f"ctrl_{c}" for c in channels]
     if "body_fy" in channels:
         assert np.any(log["ctrl_body_fy"] != 0.0) and np.all(np.isfinite(log["ctrl_est_vx"][1:]))

@@ -203,7 +203,9 @@ def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -
         ("none", {}),
         ("none", {"weight_feedforward": False, "swing_to_ground": False}),
         ("none", {"weight_feedforward": False}),
+        ("none", {"foot_frame": "measured-attitude"}),
         ("paper-vmc", {}),
+        ("paper-vmc", {"foot_frame": "measured-attitude"}),
         ("paper-vmc", {"force_feet": "planned", "desired_speed": "planned"}),
         ("paper-vmc", {"acceleration_feedforward": 0.0}),
         ("balance", {}),
@@ -212,13 +214,13 @@ def test_estimator_kernel_compiled_equal_interpreted(rng: np.random.Generator) -
         ("balance", {"use_position_placement": False}),
     ],
 )
-def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, object]) -> None:
-    """The fused tick (position_tick, paper_vmc_tick, balance_step) gives the commands,
-    bit for bit, that the controller's methods give one by one, over a noisy trot with
-    a push."""
+def test_a_reset_tick_replays_the_run_bit_for_bit(name: str, settings: dict[str, object]) -> None:
+    """Each controller set-up with its estimator in the loop (control_tick), over a noisy
+    trot with a push: after reset, the same observations give the same estimates and
+    commands bit for bit (the tick keeps no state that reset leaves behind)."""
     import dataclasses
 
-    from quadvmc.controllers import make_controller
+    from quadvmc.controllers import control_tick, controller_estimator, make_controller
     from quadvmc.controllers.registry import ControllerConfig, controller_spec
     from quadvmc.gait import GaitParams
     from quadvmc.model.quadruped import Quadruped
@@ -227,27 +229,38 @@ def test_one_call_tick_equals_the_step_by_parts(name: str, settings: dict[str, o
     params = dataclasses.replace(controller_spec(name).params_type(), **settings)
     cfg = ControllerConfig(name=name, settings={name: params})
     gait = GaitParams(stand_time=0.2, ramp_time=0.5)
-    fused = make_controller(None, ROBOT, gait, cfg)
-    parts = make_controller(None, ROBOT, gait, cfg)
-    assert fused.fused  # type: ignore[attr-defined]
+    ctrl = make_controller(None, ROBOT, gait, cfg)
+    est = controller_estimator(ctrl, ROBOT, cfg)
     noise = SensorNoise(gyro=0.01, acc=0.05, joint_pos=0.001, joint_vel=0.01, foot_force=2.0)
     sim = MujocoSim(ROBOT, noise=noise, seed=1)
     quad = Quadruped(ROBOT)
     z0 = gait.nominal_com_height(ROBOT)
+    p0 = np.array([0.0, 0.0, z0])
+
+    def reset() -> None:
+        if est is not None:
+            est.reset(p0)
+        ctrl.reset(p0)
+
     obs = sim.reset(quad.ik(quad.nominal_feet(gait.stance_height)), z0)
-    for c in (fused, parts):
-        c.reset(np.array([0.0, 0.0, z0]))
+    reset()
+    seen, commands, logs = [], [], []
     for k in range(1500):
         if k == 1000:
             sim.set_external_wrench(np.array([0.0, 100.0, 0.0]))
-        a, b = fused.step(obs), parts.step_by_parts(obs)  # type: ignore[attr-defined]
-        for x, y in ((a.q_des, b.q_des), (a.qd_des, b.qd_des), (a.tau_ff, b.tau_ff)):
-            assert np.array_equal(x, y), k
-        for x, y in ((a.kp, b.kp), (a.kd, b.kd)):
+        cmd = control_tick(est, ctrl, obs)
+        seen.append(obs.replace(quat=obs.quat.copy()))  # its own readings
+        commands.append([None if x is None else x.copy() for x in dataclasses.astuple(cmd)])
+        logs.append([*(est.log_values() if est is not None else []), *ctrl.log_values()])
+        obs = sim.step(cmd)
+    stats = ctrl.statistics()
+    reset()
+    for k, o in enumerate(seen):
+        cmd = control_tick(est, ctrl, o)
+        for x, y in zip(dataclasses.astuple(cmd), commands[k], strict=True):
             assert (x is None and y is None) or np.array_equal(x, y), k
-        assert fused.log_values() == parts.log_values()
-        obs = sim.step(a)
-    assert fused.statistics() == parts.statistics()
+        assert [*(est.log_values() if est is not None else []), *ctrl.log_values()] == logs[k]
+    assert ctrl.statistics() == stats
 
 
 def test_index_names_are_constants_in_compiled_code() -> None:

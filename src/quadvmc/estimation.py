@@ -18,7 +18,9 @@ is 0.5 m after 10 s). :class:`LegOdometryEstimator` therefore fuses
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -29,13 +31,59 @@ from quadvmc.model.kinematics import LegKinematics, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
 
 __all__ = [
+    "ESTIMATE_CHANNELS",
+    "STATE_SOURCES",
     "BodyState",
+    "Estimator",
     "EstimatorParams",
+    "GroundTruth",
     "LegOdometryEstimator",
     "Observation",
+    "estimator_names",
+    "make_estimator",
     "quat_to_matrix",
+    "register_estimator",
     "rpy_from_matrix",
 ]
+
+ESTIMATE_CHANNELS: tuple[str, ...] = ("est_vx", "est_vy", "est_vz", "est_z")
+"""Log channels of an estimate: its velocity (3,) [m/s] in {w} and height [m]."""
+
+STATE_SOURCES = ("estimator", "ground-truth")
+"""Where the controllers' body state comes from (``ControllerConfig.state_source``)."""
+
+
+@runtime_checkable
+class Estimator(Protocol):
+    """What the run loop needs of a state estimator: once a tick, before the controller,
+    ``update(obs, stance_feet)`` gives the estimate the controller acts on.
+
+    Attributes:
+        log_channels: Names of the logged signals (``ctrl_<channel>`` columns, before
+            the controller's), in the order of :meth:`log_values`.
+    """
+
+    log_channels: tuple[str, ...]
+
+    def reset(self, p0: np.ndarray) -> None:
+        """Start a new run with the CoM at p0 (3,) [m] in {w}, at rest."""
+        ...
+
+    def update(self, obs: Observation, stance_feet: np.ndarray) -> BodyState:
+        """The body state at the observation's time, the feet ``stance_feet`` (4,) bool
+        taken to be still on the ground (the controller's choice of the tick before)."""
+        ...
+
+    def log_values(self) -> list[float]:
+        """The current values of :attr:`log_channels` (NaN before the first update)."""
+        ...
+
+
+def _estimate_log_values(state: BodyState | None) -> list[float]:
+    if state is None:
+        return [math.nan] * len(ESTIMATE_CHANNELS)
+    vx, vy, vz = state.v.tolist()
+    return [vx, vy, vz, float(state.p[2])]
 
 
 @kernel
@@ -292,8 +340,21 @@ class LegOdometryEstimator:
         kp[EstParam.use_bias] = 0.0 if tb is None else 1.0
         kp[EstParam.bias_time_constant] = 1.0 if tb is None else tb
         self.state = np.zeros(ESTIMATOR_STATE_SIZE)
+        self.last: BodyState | None = None
         if p0 is not None:
             self.state[:3] = [float(v) for v in p0]
+
+    log_channels: tuple[str, ...] = ESTIMATE_CHANNELS
+
+    def reset(self, p0: np.ndarray) -> None:
+        """Start again with the CoM at p0 (3,) [m] in {w}, at rest (no bias)."""
+        self.state[:] = 0.0
+        self.state[:3] = [float(v) for v in p0]
+        self.last = None
+
+    def log_values(self) -> list[float]:
+        """Values of :data:`ESTIMATE_CHANNELS` of the last update (NaN before the first)."""
+        return _estimate_log_values(self.last)
 
     def update(self, obs: Observation, stance: np.ndarray) -> BodyState:
         """Advance the estimate to the observation's time.
@@ -301,6 +362,9 @@ class LegOdometryEstimator:
         Args:
             obs: Sensor readings.
             stance: (4,) bool, which feet are taken to be still on the ground.
+
+        Raises:
+            ParameterError: For a zero or non-finite IMU quaternion.
         """
         quat = obs.quat
         R = np.empty((3, 3))
@@ -316,7 +380,8 @@ class LegOdometryEstimator:
             s, self.kernel_params, self.kernel_legs, R, obs.gyro, obs.acc, obs.q, obs.qd,
             np.asarray(stance, dtype=bool), float(obs.t),
         )  # fmt: skip
-        return BodyState(s[0:3].copy(), s[3:6].copy(), R, obs.gyro)
+        self.last = BodyState(s[0:3].copy(), s[3:6].copy(), R, obs.gyro)
+        return self.last
 
     @property
     def p_list(self) -> tuple[float, float, float]:
@@ -345,3 +410,73 @@ class LegOdometryEstimator:
     def v(self) -> np.ndarray:
         """Estimated CoM velocity (3,) in {w} [m/s]."""
         return self.state[3:6].copy()
+
+
+class GroundTruth:
+    """The simulator's true body state as the estimate (``state_source = "ground-truth"``,
+    for studies): the observation's ``truth``, whatever the stance feet."""
+
+    log_channels: tuple[str, ...] = ESTIMATE_CHANNELS
+
+    def __init__(self) -> None:
+        self.last: BodyState | None = None
+
+    def reset(self, p0: np.ndarray) -> None:
+        self.last = None
+
+    def update(self, obs: Observation, stance_feet: np.ndarray) -> BodyState:
+        """The observation's truth.
+
+        Raises:
+            ParameterError: The observation has no ground truth.
+        """
+        if obs.truth is None:
+            raise ParameterError(
+                "observation.truth", None, "state_source 'ground-truth' needs a ground truth"
+            )
+        self.last = obs.truth
+        return obs.truth
+
+    def log_values(self) -> list[float]:
+        """Values of :data:`ESTIMATE_CHANNELS` of the last update (NaN before the first)."""
+        return _estimate_log_values(self.last)
+
+
+EstimatorFactory = Callable[[RobotParams, EstimatorParams], Estimator]
+"""``factory(robot, params) -> Estimator``."""
+
+_ESTIMATORS: dict[str, EstimatorFactory] = {"leg-odometry": LegOdometryEstimator}
+
+
+def register_estimator(name: str, factory: EstimatorFactory) -> None:
+    """Register an estimator under ``name`` (a controller names it in ``estimator_name``)."""
+    if name in _ESTIMATORS and _ESTIMATORS[name] is not factory:
+        raise ParameterError("estimator", name, "an estimator of this name is registered")
+    _ESTIMATORS[name] = factory
+
+
+def estimator_names() -> tuple[str, ...]:
+    """Names of the registered estimators."""
+    return tuple(_ESTIMATORS)
+
+
+def make_estimator(
+    name: str, robot: RobotParams, params: EstimatorParams, state_source: str = "estimator"
+) -> Estimator:
+    """The registered estimator ``name`` (``state_source`` "estimator"), or the
+    simulator's truth (:class:`GroundTruth`, "ground-truth").
+
+    Raises:
+        ParameterError: An unknown name or state source.
+    """
+    if state_source not in STATE_SOURCES:
+        raise ParameterError(
+            "controller.state_source", state_source, "expected 'estimator' or 'ground-truth'"
+        )
+    try:
+        factory = _ESTIMATORS[name]
+    except (KeyError, TypeError):
+        raise ParameterError("estimator", name, f"expected one of {estimator_names()}") from None
+    if state_source == "ground-truth":
+        return GroundTruth()
+    return factory(robot, params)

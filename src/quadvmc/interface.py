@@ -5,9 +5,12 @@ The simulator (:mod:`quadvmc.sim`) produces an :class:`Observation` and consumes
 other. Both import this module and neither imports the other.
 
 A controller is any object with the :class:`Controller` protocol: ``reset``,
-``step(observation) -> JointCommand``, and a description of the internal signals it
-logs (``log_channels`` and ``log_values``) and of its run statistics
-(``statistics``), which the logs, metrics and report take as they are.
+``step(observation, estimate) -> JointCommand``, the estimator it wants
+(``estimator_name``) and the feet that estimator is to trust (``stance_feet``), and a
+description of the internal signals it logs (``log_channels`` and ``log_values``) and
+of its run statistics (``statistics``), which the logs, metrics and report take as
+they are. The run loop runs the estimator (:mod:`quadvmc.estimation`) once a tick,
+before the controller.
 """
 
 from __future__ import annotations
@@ -315,22 +318,33 @@ class JointCommand:
 class Controller(Protocol):
     """What the run loop needs of a controller.
 
+    Each tick the loop calls ``estimate = estimator.update(obs, controller.stance_feet)``
+    (no estimator where ``estimator_name`` is None: the estimate is None), then
+    ``controller.step(obs, estimate)``.
+
     Attributes:
         name: The registered name.
         log_channels: Names of the internal signals logged each logged tick
-            (written as ``ctrl_<channel>`` columns), in the order of
-            :meth:`log_values`.
+            (written as ``ctrl_<channel>`` columns, after the estimator's), in the
+            order of :meth:`log_values`.
+        estimator_name: The registered estimator the controller acts on
+            (:func:`quadvmc.estimation.make_estimator`), or None for none.
+        stance_feet: (4,) bool, the feet the estimator is to take as still on the
+            ground at the next tick (written by :meth:`step`; all before the first).
     """
 
     name: str
     log_channels: tuple[str, ...]
+    estimator_name: str | None
+    stance_feet: np.ndarray
 
     def reset(self, p0: np.ndarray) -> None:
         """Start a new run with the CoM at p0 (3,) [m] in {w}, at rest."""
         ...
 
-    def step(self, obs: Observation) -> JointCommand:
-        """One control tick."""
+    def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:
+        """One control tick: the observation and the estimator's body state of it (None
+        without an estimator)."""
         ...
 
     def log_values(self) -> list[float]:

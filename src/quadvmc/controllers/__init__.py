@@ -10,6 +10,8 @@ from quadvmc.controllers import balance, example, paper_vmc, position
 from quadvmc.controllers.registry import (
     ControllerConfig,
     ControllerSpec,
+    control_tick,
+    controller_estimator,
     controller_names,
     controller_spec,
     make_controller,
@@ -20,6 +22,8 @@ __all__ = [
     "ControllerConfig",
     "ControllerSpec",
     "balance",
+    "control_tick",
+    "controller_estimator",
     "controller_names",
     "controller_spec",
     "example",

@@ -2,8 +2,9 @@
 
 Per tick:
 
-1. **State** from the robot's own sensors (IMU + leg odometry over the feet that
-   the foot sensors say are on the ground), or the true state for studies.
+1. **State**: the estimate the run loop gives (IMU + leg odometry over the feet
+   this controller found loaded and settled the tick before, ``stance_feet``), or the
+   true state for studies.
 2. **Contact-driven leg phases**: a leg lifts off when the clock ends its stance;
    a swinging foot that the sensor finds on the ground after ``early_touchdown`` of
    its swing lands early; one still in the air at the end of its swing keeps
@@ -36,10 +37,8 @@ from typing import Any
 import numpy as np
 
 from quadvmc.controllers.common import (
-    STATE_CHANNELS,
     ContactDetector,
     ContactParams,
-    StateSource,
     contact_update_into,
     foot_force_torques,
 )
@@ -48,16 +47,21 @@ from quadvmc.controllers.force_qp import (
     ForceDistributionQP,
     ForceQpParams,
     Qp,
-    fallback_forces,
     fallback_forces_into,
     qp_finish,
     qp_prepare,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative, check_positive
-from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import Gait, GaitSchedule, cycloid, cycloid_lift, schedule_views
-from quadvmc.interface import JointCommand, Observation, heading, matrix_rpy, split_readings
+from quadvmc.interface import (
+    BodyState,
+    JointCommand,
+    Observation,
+    heading,
+    matrix_rpy,
+    split_readings,
+)
 from quadvmc.jit import index_names, kernel
 from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
@@ -707,16 +711,15 @@ def balance_tick(
     planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
     swing_time: np.ndarray, lift: np.ndarray, bounced: np.ndarray, use_contact_events: bool,
     timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
-    still: np.ndarray, est_state: np.ndarray, est_params: np.ndarray, est_legs: np.ndarray,
-    R: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
+    still: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
     inertia: np.ndarray, two_foot_lateral_scale: float, use_drift_correction: bool,
     use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, readings: np.ndarray, t: float,
-) -> tuple[int, int, int, int, int, float, float, float, float, float]:  # fmt: skip
-    """Steps 1-3 of :meth:`BalanceController.step_by_parts` up to the force QP, in one
-    call and in its order: the contact state (:func:`contact_update_into`), the feet
-    (:func:`legs_pj`), the leg phases (:func:`leg_phases`), the estimator
-    (:func:`estimator_update`), the commanded speed and its integral, the desired
-    wrench (:func:`body_wrench`).
+    p: np.ndarray, v: np.ndarray, R: np.ndarray, omega: np.ndarray,
+) -> tuple[int, int, int, int, float, float, float, float, float]:  # fmt: skip
+    """Steps 1-3 of the module docstring up to the force QP: the contact state
+    (:func:`contact_update_into`), the feet (:func:`legs_pj`), the leg phases
+    (:func:`leg_phases`; ``still`` is the estimator's stance feet of the next tick), the
+    commanded speed and its integral, the desired wrench (:func:`body_wrench`).
 
     The arguments that do not change from tick to tick come first, the observation
     last (the controller keeps the first ones as one tuple).
@@ -727,30 +730,26 @@ def balance_tick(
             thresholds [N] of the foot sensors.
         P: The legs' kernel parameters.
         fk ... still: As :func:`leg_phases` (fk written by :func:`legs_pj`).
-        est_state, est_params, est_legs: The estimator's state (updated) and settings.
-        R: Output (3, 3), R_ws of the IMU quaternion ``quat``.
         prev: (has a previous tick 1/0, its time [s], the forward position x_cmd [m]
             the commanded speed integrates), updated.
         G ... wrench: As :func:`body_wrench` (setpoint's v_cmd and x_cmd written here).
         two_foot_lateral_scale: The lateral terms' share on fewer than three loaded feet.
         readings, t: The observation (:attr:`Observation.readings`) and its time [s].
+        p, v, R, omega: The estimate: CoM position (3,) [m] and velocity (3,) [m/s] in
+            {w}, orientation R_ws (3, 3), angular velocity (3,) [rad/s] in {s}.
 
     Returns:
-        (status: 0, or -1 for a zero or non-finite quaternion with nothing changed;
-        delayed lift-offs, early and late touchdowns of this tick, loaded feet, yaw
+        (delayed lift-offs, early and late touchdowns of this tick, loaded feet, yaw
         [rad], forward and lateral speed [m/s], the lateral speed command [m/s], the
         time since the last tick [s] (0 on the first)).
     """
-    quat, gyro, acc, q, qd, foot_force = split_readings(readings)
-    if not quat_to_matrix_into(quat, R):
-        return -1, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0
+    _, _, _, q, _, foot_force = split_readings(readings)
     contact_update_into(contact, foot_force, thresholds[0], thresholds[1])
     legs_pj(P, q, fk)
     delayed, early, late = leg_phases(
         t, planned_stance, contact, fk, phase, planned_prev, lift_due, t_event, swing_time, lift,
         bounced, use_contact_events, timing, stance, loaded, still,
     )  # fmt: skip
-    estimator_update(est_state, est_params, est_legs, R, gyro, acc, q, qd, still, t)
     dt = t - prev[1] if prev[0] != 0.0 else 0.0
     velocity = schedule_views(values)[5]
     v_cmd = velocity[0]  # the commanded forward speed
@@ -761,11 +760,13 @@ def balance_tick(
         n_loaded += 1 if loaded[i] else 0
     roll, pitch, _ = matrix_rpy(R)
     yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
-        R, est_state[0:3], est_state[3:6], gyro, roll, pitch, fk, G, setpoint, inertia,
+        R, p, v, omega, roll, pitch, fk, G, setpoint, inertia,
+        # on two diagonal feet a sideways force comes with a roll moment about the
+        # support line: the lateral terms act (scaled) only on more
         1.0 if n_loaded >= 3 else two_foot_lateral_scale, use_drift_correction, use_attitude,
         r_w, wrench,
     )  # fmt: skip
-    return 0, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt
+    return delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt
 
 
 @kernel
@@ -814,7 +815,7 @@ def balance_commands(
     gains: tuple[float, float, float, float], f: np.ndarray, t: float, yaw: float,
     q_prev: np.ndarray, dt: float, cmd: np.ndarray,
 ) -> int:  # fmt: skip
-    """Step 4 of :meth:`BalanceController.step_by_parts`: the foot placement offsets,
+    """Step 4 of the module docstring: the foot placement offsets,
     then :func:`leg_commands` into ``cmd`` (5, 4, 3): q_des, qd_des, tau, kp, kd.
 
     The arguments that do not change from tick to tick come first.
@@ -843,13 +844,13 @@ def balance_before_qp(
     planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
     swing_time: np.ndarray, lift: np.ndarray, bounced: np.ndarray, use_contact_events: bool,
     timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
-    still: np.ndarray, est_state: np.ndarray, est_params: np.ndarray, est_legs: np.ndarray,
-    R: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
+    still: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
     inertia: np.ndarray, two_foot_lateral_scale: float, use_drift_correction: bool,
     use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, use_qp: bool, S: np.ndarray,
     S_many: np.ndarray, f_prev: np.ndarray, qp_buf: np.ndarray, qp_params: np.ndarray,
-    readings: np.ndarray, t: float,
-) -> tuple[int, int, int, int, int, float, float, float, float, float]:  # fmt: skip
+    readings: np.ndarray, t: float, p: np.ndarray, v: np.ndarray, R: np.ndarray,
+    omega: np.ndarray,
+) -> tuple[int, int, int, int, float, float, float, float, float]:  # fmt: skip
     """A tick up to the force QP: :func:`balance_tick`, then the QP's problem over the
     loaded feet (:func:`~quadvmc.controllers.force_qp.qp_prepare`, with the row weights
     S on fewer than three feet, S_many on more) where the QP is used.
@@ -860,18 +861,19 @@ def balance_before_qp(
         S, S_many, f_prev, qp_buf, qp_params: The QP's
             (:class:`~quadvmc.controllers.force_qp.ForceDistributionQP`).
         readings, t: The observation.
+        p, v, R, omega: The estimate (:func:`balance_tick`).
 
     Returns:
         :func:`balance_tick`'s values.
     """
     out = balance_tick(
         planned_stance, values, contact, thresholds, P, fk, phase, planned_prev, lift_due, t_event,
-        swing_time, lift, bounced, use_contact_events, timing, stance, loaded, still, est_state,
-        est_params, est_legs, R, prev, G, setpoint, inertia, two_foot_lateral_scale,
-        use_drift_correction, use_attitude, r_w, wrench, readings, t,
+        swing_time, lift, bounced, use_contact_events, timing, stance, loaded, still, prev, G,
+        setpoint, inertia, two_foot_lateral_scale, use_drift_correction, use_attitude, r_w,
+        wrench, readings, t, p, v, R, omega,
     )  # fmt: skip
-    n_loaded = out[4]
-    if out[0] == 0 and use_qp and n_loaded > 0:
+    n_loaded = out[3]
+    if use_qp and n_loaded > 0:
         qp_prepare(
             r_w, loaded, n_loaded, S_many if n_loaded >= 3 else S, wrench, f_prev, qp_buf,
             qp_params,
@@ -882,13 +884,13 @@ def balance_before_qp(
 @kernel
 def balance_after_qp(
     flag: int, n_loaded: int, use_qp: bool, qp_buf: np.ndarray, qp_counts: np.ndarray,
-    qp_params: np.ndarray, f_prev: np.ndarray, P: np.ndarray, fk: np.ndarray, R: np.ndarray,
-    est_state: np.ndarray, stance: np.ndarray, loaded: np.ndarray, anchor: np.ndarray,
+    qp_params: np.ndarray, f_prev: np.ndarray, P: np.ndarray, fk: np.ndarray,
+    stance: np.ndarray, loaded: np.ndarray, anchor: np.ndarray,
     has_anchor: np.ndarray, t_event: np.ndarray, swing_time: np.ndarray, lift: np.ndarray,
     speeds: np.ndarray, placement: np.ndarray, reach_down: tuple[float, float],
     lift_height: float, shrink: np.ndarray, gains: tuple[float, float, float, float],
     wrench: np.ndarray, f: np.ndarray, t: float, yaw: float, q_prev: np.ndarray, dt: float,
-    cmd: np.ndarray,
+    p: np.ndarray, R: np.ndarray, cmd: np.ndarray,
 ) -> tuple[int, int]:  # fmt: skip
     """A tick after the force QP: the foot forces into ``f`` (the QP's solution, checked,
     :func:`~quadvmc.controllers.force_qp.qp_finish`, with DAQP's exit ``flag``; without
@@ -899,6 +901,7 @@ def balance_after_qp(
         use_qp ... f_prev: The QP's.
         P ... gains, t, yaw, q_prev, dt, cmd: As :func:`balance_commands` (``speeds``
             already written).
+        p, R: The estimate's CoM position (3,) [m] and orientation R_ws (3, 3).
         wrench: The desired wrench; f: (4, 3) out, the foot forces [N].
 
     Returns:
@@ -912,7 +915,7 @@ def balance_after_qp(
     else:
         fallback_forces_into(wrench[3:], loaded, qp_params[Qp.mu], lo, hi, f)
     unreachable = balance_commands(
-        P, fk, R, est_state[0:3], stance, loaded, anchor, has_anchor, t_event, swing_time,
+        P, fk, R, p, stance, loaded, anchor, has_anchor, t_event, swing_time,
         lift, speeds, placement, reach_down, lift_height, shrink, gains, f, t, yaw, q_prev,
         dt, cmd,
     )  # fmt: skip
@@ -923,7 +926,6 @@ class BalanceController:
     """The balance controller of the module docstring."""
 
     log_channels: tuple[str, ...] = (
-        *STATE_CHANNELS,
         "body_fx",
         "body_fy",
         "body_fz",
@@ -936,6 +938,7 @@ class BalanceController:
         "contact_RH",
         "qp_fallback",
     )
+    estimator_name: str | None = "leg-odometry"
 
     def __init__(
         self, robot: RobotParams, gait: Gait, params: BalanceParams, cfg: ControllerConfig
@@ -947,7 +950,6 @@ class BalanceController:
         self.schedule = GaitSchedule()  # this tick's, written once a tick
         plan = gait.params  # swing and stance times, lift and stance height
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
-        self.state = StateSource(robot, cfg.state_source, cfg.estimator)
         self.contacts = ContactDetector(params.contact)
         self.qp = ForceDistributionQP(params.qp)
         self._S_many = np.array((*params.qp.moment_weights, *params.many_feet_force_weights))
@@ -989,18 +991,16 @@ class BalanceController:
         self._has_anchor = np.zeros(4, dtype=bool)
         self._stance = np.ones(4, dtype=bool)
         self._loaded = np.ones(4, dtype=bool)
-        self._still = np.ones(4, dtype=bool)
+        # the loaded feet settled since touchdown: the estimator's stance feet of the
+        # next tick (written by the tick)
+        self.stance_feet = np.ones(4, dtype=bool)
         self._timing = (
             self.T_sw,
             params.max_liftoff_delay,
             params.early_touchdown,
             params.odometry_settle_time,
         )
-        # the one-call tick (balance_tick, the QP, balance_commands) covers the
-        # estimator's state; the ground truth runs the steps one by one (step_by_parts)
-        self.fused = cfg.state_source == "estimator"
         self._thresholds = np.array((params.contact.on_force, params.contact.off_force))
-        self._R = np.zeros((3, 3))
         self._prev = np.zeros(3)  # (has a previous tick, its time, x_cmd)
         self._speeds = np.zeros(4)
         kp_sw, kd_sw = params.swing_kp, params.swing_kd
@@ -1049,8 +1049,8 @@ class BalanceController:
         return float(self._prev[2])
 
     def reset(self, p0: np.ndarray) -> None:
-        self.state.reset(p0)
         self.contacts.reset()
+        self.stance_feet[:] = True
         self.qp.reset()
         self._reset_legs()
         self._prev[2] = float(p0[0])  # the forward position the commanded speed integrates from
@@ -1061,41 +1061,38 @@ class BalanceController:
     def _bind_kernel_args(self) -> None:
         """The two kernels' arguments that stay from tick to tick (arrays changed in
         place), as tuples; made again when :meth:`reset` replaces arrays."""
-        p, est, qp = self.params, self.state.estimator, self.qp
+        p, qp = self.params, self.qp
         self._before_args = (
             self.schedule.planned_stance, self.schedule.values, self.contacts.state,
             self._thresholds, self._P,
             self._fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
             self.swing_time, self._lift, self._bounced, p.use_contact_events, self._timing,
-            self._stance, self._loaded, self._still, est.state, est.kernel_params,
-            est.kernel_legs, self._R, self._prev, self._G, self._setpoint, self._inertia,
-            p.gains.two_foot_lateral_scale, p.use_drift_correction, p.use_attitude, self._r_w,
-            self._wrench, p.use_qp, qp.S, self._S_many, qp.f_prev, qp.buf, qp.kernel_params,
+            self._stance, self._loaded, self.stance_feet, self._prev, self._G, self._setpoint,
+            self._inertia, p.gains.two_foot_lateral_scale, p.use_drift_correction,
+            p.use_attitude, self._r_w, self._wrench, p.use_qp, qp.S, self._S_many, qp.f_prev,
+            qp.buf, qp.kernel_params,
         )  # fmt: skip
         self._after_args = (
             p.use_qp, qp.buf, qp.counts, qp.kernel_params, qp.f_prev, self._P, self._fk,
-            self._R, est.state, self._stance, self._loaded,
+            self._stance, self._loaded,
             self._anchor, self._has_anchor, self.t_event, self.swing_time, self._lift,
             self._speeds, self._placement, self._reach_down, self.H, self._shrink, self._gains,
             self._wrench, self._f,
         )  # fmt: skip
 
     # ------------------------------------------------------------------- tick
-    def step(self, obs: Observation) -> JointCommand:
-        if not self.fused:
-            return self.step_by_parts(obs)
+    def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:
+        if estimate is None:
+            raise ParameterError("estimate", None, "balance acts on a body state estimate")
         t = float(obs.t)
-        readings = obs.readings
+        p_est, R = estimate.p, estimate.R
         self.gait.schedule_into(t, self.schedule)  # read by the tick through _before_args
-        (status, delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt) = (
-            balance_before_qp(*self._before_args, readings, t)
+        (delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt) = balance_before_qp(
+            *self._before_args, obs.readings, t, p_est, estimate.v, R, estimate.omega
         )
-        if status < 0:  # a bad quaternion: the step by parts raises the error
-            return self.step_by_parts(obs)
         self._delayed += delayed
         self._early += early
         self._late += late
-        self.state.defer(self.state.estimator.state, self._R, readings)
         self.last_wrench = self._wrench.copy()
         use_qp = self.params.use_qp
         flag = self.qp.solve_prepared(n_loaded) if use_qp and n_loaded > 0 else 0
@@ -1104,7 +1101,7 @@ class BalanceController:
         cmd = np.empty((5, 4, 3))
         q_prev = obs.q if self.q_prev is None else self.q_prev
         code, unreachable = balance_after_qp(
-            flag, n_loaded, *self._after_args, t, yaw, q_prev, dt, cmd
+            flag, n_loaded, *self._after_args, t, yaw, q_prev, dt, p_est, R, cmd
         )
         if use_qp:
             self.qp.finished(n_loaded, code)
@@ -1115,141 +1112,10 @@ class BalanceController:
         prev[0], prev[1] = 1.0, t
         return JointCommand(q_des, cmd[1], cmd[2], cmd[3], cmd[4])
 
-    def _forces(self, loaded: np.ndarray, wrench: np.ndarray, n_loaded: int) -> np.ndarray:
-        """Step 3: the foot forces (4, 3) [N] of the QP (or of the fallback rule)."""
-        p = self.params
-        if p.use_qp:
-            f = self.qp.solve(
-                self._r_w,
-                loaded,
-                wrench,
-                weights=self._S_many if n_loaded >= 3 else None,
-                n_stance=n_loaded,
-            )
-            self.last_fallback = 1.0 if self.qp.last_status == "fallback" else 0.0
-            return f
-        q_ = p.qp
-        self.last_fallback = 0.0
-        return fallback_forces(wrench[3:], loaded, q_.mu, q_.fz_min, q_.fz_max)
-
-    def step_by_parts(self, obs: Observation) -> JointCommand:
-        """:meth:`step` one method at a time (any state source; the reference of the
-        one-call tick, :func:`balance_tick` and :func:`balance_commands`, which give
-        the same numbers)."""
-        p = self.params
-        t = obs.t
-        sched = self.gait.schedule_into(t, self.schedule)
-        self.contacts.update(obs.foot_force)
-        fk = self._fk
-        legs_pj(self._P, obs.q, fk)
-        # 1. leg phases: lift-off from the clock; touchdown from contact (or clock)
-        stance_a, loaded_a, still_a = self._stance, self._loaded, self._still
-        delayed, early, late = leg_phases(
-            t,
-            sched.planned_stance,
-            self.contacts.state,
-            fk,
-            self.phase,
-            self.planned_prev,
-            self.lift_due,
-            self.t_event,
-            self.swing_time,
-            self._lift,
-            self._bounced,
-            p.use_contact_events,
-            self._timing,
-            stance_a,
-            loaded_a,
-            still_a,
-        )
-        self._delayed += delayed
-        self._early += early
-        self._late += late
-        state = self.state.update(obs, still_a)
-        R = state.R
-
-        # 2. desired wrench (heading frame), then world axes
-        G = p.gains
-        prev = self._prev
-        dt = t - prev[1] if prev[0] != 0.0 else 0.0
-        v_cmd = float(sched.velocity[0])
-        prev[2] += v_cmd * dt
-        sp = self._setpoint
-        sp[Setpoint.v_cmd], sp[Setpoint.x_cmd] = v_cmd, prev[2]
-        n_loaded = int(np.count_nonzero(loaded_a))
-        roll, pitch, _ = state.rpy
-        yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
-            R,
-            state.p,
-            state.v,
-            state.omega,
-            roll,
-            pitch,
-            fk,
-            self._G,
-            sp,
-            self._inertia,
-            # on two diagonal feet a sideways force comes with a roll moment about
-            # the support line: the lateral terms act (scaled) only on more
-            1.0 if n_loaded >= 3 else G.two_foot_lateral_scale,
-            p.use_drift_correction,
-            p.use_attitude,
-            self._r_w,
-            self._wrench,
-        )
-        self.last_wrench = wrench = self._wrench.copy()
-
-        # 3. force distribution
-        f = self._forces(loaded_a, wrench, n_loaded)
-
-        # 4. set-points, gains and torques per leg
-        sp4 = self._speeds
-        sp4[0], sp4[1], sp4[2], sp4[3] = v_cmd, v_fwd, v_lat, v_lat_cmd
-        off_x, off_y = foot_offsets(self._placement, state.p, yaw, sp4)
-        drop = self.foot_radius - float(state.p[2]) - p.touchdown_depth
-        kp_sw, kd_sw = p.swing_kp, p.swing_kd
-        kp_st = p.stance_kp if p.use_compliant_stance else kp_sw
-        kd_st = p.stance_kd if p.use_compliant_stance else kd_sw
-        q_des, qd_des, tau = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
-        kp, kd = np.empty((4, 3)), np.empty((4, 3))
-        self._unreachable += leg_commands(
-            self._P,
-            fk,
-            R,
-            state.p,
-            stance_a,
-            loaded_a,
-            f,
-            self._anchor,
-            self._has_anchor,
-            t,
-            self.t_event,
-            self.swing_time,
-            self._lift,
-            (off_x, off_y),
-            yaw,
-            drop,
-            self._reach_down,
-            self.H,
-            self._shrink,
-            obs.q if self.q_prev is None else self.q_prev,
-            dt,
-            (kp_st, kd_st, kp_sw, kd_sw),
-            q_des,
-            qd_des,
-            tau,
-            kp,
-            kd,
-        )
-        self.q_prev = q_des
-        prev[0], prev[1] = 1.0, t
-        return JointCommand(q_des, qd_des, tau, kp, kd)
-
     def log_values(self) -> list[float]:
         W = self.last_wrench
         c = [float(self.phase[i] == STANCE) for i in range(4)]
         return [
-            *self.state.log_values(),
             float(W[3]),
             float(W[4]),
             float(W[5]),

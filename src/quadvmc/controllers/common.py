@@ -1,5 +1,5 @@
-"""Pieces several controllers share: the planned trot as joint set-points, the
-body state (estimated or true), and foot contact from the foot sensors."""
+"""Pieces several controllers share: the planned trot as joint set-points and foot
+contact from the foot sensors."""
 
 from __future__ import annotations
 
@@ -10,9 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadvmc.errors import ParameterError, check_nonnegative
-from quadvmc.estimation import EstimatorParams, LegOdometryEstimator
-from quadvmc.gait import Gait, GaitSchedule, homogeneous_transform, schedule_views, world_to_body
-from quadvmc.interface import BodyState, Observation, split_readings
+from quadvmc.gait import Gait, schedule_views
+from quadvmc.interface import matrix_rpy
 from quadvmc.jit import kernel
 from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
@@ -21,10 +20,7 @@ FOOT_FRAMES = ("planned", "measured-attitude")
 """How planned feet in {h} become targets in {s} (see :class:`PlannedTrot`)."""
 
 SAG_LIMIT = 0.05
-"""Largest swing-height correction [m] of :meth:`PlannedTrot._swing_to_ground`."""
-
-STATE_CHANNELS: tuple[str, ...] = ("est_vx", "est_vy", "est_vz", "est_z")
-"""Log channels of the body state a controller acts on."""
+"""Largest swing-height correction [m] of :func:`swing_to_ground_into`."""
 
 
 @dataclass(frozen=True)
@@ -91,72 +87,6 @@ class ContactDetector:
         return self.contact
 
 
-class StateSource:
-    """The body state a controller acts on: the estimator's, or the simulator's truth.
-
-    The estimator always runs (its inputs are the robot's own sensors), so a
-    ground-truth run logs what the estimator would have given.
-    """
-
-    def __init__(
-        self, robot: RobotParams, state_source: str, estimator_params: EstimatorParams
-    ) -> None:
-        self.robot = robot
-        self.source = state_source
-        self.estimator_params = estimator_params
-        self.estimator = LegOdometryEstimator(robot, estimator_params)
-        self._last: BodyState | None = None
-        self._deferred: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-
-    @property
-    def last(self) -> BodyState | None:
-        """The state of the last update (None before the first)."""
-        d = self._deferred
-        if d is not None:  # built when asked for (see defer)
-            s, R, readings = d
-            gyro = split_readings(readings)[1]
-            self._last = BodyState(s[0:3].copy(), s[3:6].copy(), R.copy(), gyro.copy())
-            self._deferred = None
-        return self._last
-
-    @last.setter
-    def last(self, state: BodyState | None) -> None:
-        self._last, self._deferred = state, None
-
-    def defer(self, est_state: np.ndarray, R: np.ndarray, readings: np.ndarray) -> None:
-        """Record an update made by a one-call tick: the estimator's state array
-        (position, velocity first), R_ws (3, 3) and the observation's readings
-        (:attr:`~quadvmc.interface.Observation.readings`: the angular velocity is the
-        gyro's); :attr:`last` is built from them (copied) when asked for, before the
-        next update (the arrays must not change until then)."""
-        self._deferred = (est_state, R, readings)
-
-    def reset(self, p0: np.ndarray) -> None:
-        """Start a new run with the CoM at p0 (3,) [m], at rest."""
-        self.estimator = LegOdometryEstimator(self.robot, self.estimator_params, p0)
-        self.last = None
-
-    def update(self, obs: Observation, still_feet: np.ndarray | list[bool]) -> BodyState:
-        """Advance the estimate with the feet taken to be still; return the state to use."""
-        est = self.estimator.update(obs, np.asarray(still_feet, dtype=bool))
-        if self.source == "ground-truth":
-            if obs.truth is None:
-                raise ParameterError(
-                    "observation.truth", None, "state_source 'ground-truth' needs a ground truth"
-                )
-            self.last = obs.truth
-        else:
-            self.last = est
-        return self.last
-
-    def log_values(self) -> list[float]:
-        """Values of :data:`STATE_CHANNELS` (NaN before the first update)."""
-        s = self.last
-        if s is None:
-            return [math.nan] * 4
-        return [*s.v.tolist(), float(s.p[2])]
-
-
 @kernel
 def foot_force_torques(
     jac: Sequence[float] | np.ndarray, fx: float, fy: float, fz: float
@@ -215,6 +145,9 @@ def swing_to_ground_into(
 ) -> None:
     """Raise the swing feet of p_h (4, 3) [m] by the stance legs' measured sag, in place.
 
+    A position servo carries the weight only with a position error, so the body stands
+    lower than planned and a swing planned to end at -S0 would meet the ground early,
+    still moving; raised by the sag, the swing ends where the foot meets the ground.
     The sag is the mean height [m] of the stance feet in {s} (forward kinematics of
     the measured angles q (4, 3), :func:`leg_pj`) above their planned height, clipped
     to +-limit [m]; nothing changes while every foot is in stance.
@@ -314,14 +247,33 @@ def trusted_stance_into(
         out[i] = planned_stance[i] and (standing or lo <= phase[i] <= hi)
 
 
+@kernel
+def feet_in_level_body_into(p_h: np.ndarray, R: np.ndarray, out: np.ndarray) -> None:
+    """Planned feet (4, 3) in {h} [m] into {s} of the planned body pose with the measured
+    roll and pitch of R (3, 3), into out (4, 3) [m]: p_s = R_rp^T p_h, R_rp = Ry(pitch)
+    Rx(roll), at the planned CoM (the origin of {h}).
+
+    Implements eq. (45)-(47) for the foot frame "measured-attitude".
+    """
+    roll, pitch, _ = matrix_rpy(R)
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    # R_rp = ((cp, sp sr, sp cr), (0, cr, -sr), (-sp, cp sr, cp cr)); out = R_rp^T p_h
+    for i in range(4):
+        x, y, z = p_h[i, 0], p_h[i, 1], p_h[i, 2]
+        out[i, 0] = cp * x - sp * z
+        out[i, 1] = sp * sr * x + cr * y + cp * sr * z
+        out[i, 2] = sp * cr * x - sr * y + cp * cr * z
+
+
 class PlannedTrot:
-    """The planned gait (for the trot eq. 42-47) as joint set-points, by analytic IK per leg.
+    """The planned gait (for the trot eq. 42-47) as joint set-points, by analytic IK per
+    leg: the legs' kernel parameters and the last set-points the compiled ticks keep.
 
     ``foot_frame``: "planned" uses the planned body pose (level, at the planned
     height), so p_s = p_h and the position servos hold the body's attitude through
     the legs; "measured-attitude" uses the measured roll and pitch,
-    p_s = R^T p_h (eq. 45-47), so the feet stay level in the world and attitude
-    errors are not resisted by the servos.
+    p_s = R^T p_h (eq. 45-47, :func:`feet_in_level_body_into`), so the feet stay level
+    in the world and attitude errors are not resisted by the servos.
     """
 
     def __init__(
@@ -334,63 +286,10 @@ class PlannedTrot:
         self.swing_to_ground = swing_to_ground
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
         self.kernel_legs = np.array([leg.kernel_params for leg in self.legs])
-        # the last set-points (4, 3) [rad] (None before the first) and their time [s];
-        # a caller that computes set-points itself (a one-call tick) sets both
+        # the last set-points (4, 3) [rad] (None before the first) and their time [s],
+        # set by the controller's tick
         self.q_prev: np.ndarray | None = None
         self.t_prev = 0.0
 
     def reset(self) -> None:
         self.q_prev = None
-
-    def set_points(
-        self, t: float, q_meas: np.ndarray, rpy: tuple[float, float, float] | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(q_des, qd_des) (4, 3) at time t; qd_des by differencing successive set-points."""
-        p_h, _, _ = self.gait.foot_targets(t)
-        if self.swing_to_ground:
-            p_h = self._swing_to_ground(t, p_h, q_meas)
-        if self.foot_frame == "measured-attitude" and rpy is not None:
-            roll, pitch, _ = rpy
-            cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-            # eq. (45)-(47): the planned body pose with the measured roll and pitch,
-            # R = Ry(pitch) Rx(roll), at the planned CoM (the origin of {h})
-            R = np.array(((cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)))
-            p_s = world_to_body(homogeneous_transform(R, np.zeros(3)), p_h)
-        else:
-            p_s = p_h
-        # keep the last reachable set-point rather than stopping the robot
-        hold = self.q_prev if self.q_prev is not None else q_meas
-        q_des = np.empty((4, 3))
-        legs_ik_or_hold(self.kernel_legs, p_s, hold, q_des)
-        qd_des = np.empty((4, 3))
-        q_prev = self.q_prev
-        set_point_rates_into(q_des, q_des if q_prev is None else q_prev, q_prev is not None,
-                             t - self.t_prev, qd_des)  # fmt: skip
-        self.q_prev = q_des
-        self.t_prev = t
-        return q_des, qd_des
-
-    def _swing_to_ground(self, t: float, p_h: np.ndarray, q_meas: np.ndarray) -> np.ndarray:
-        """Shift the swing feet by the stance legs' measured compression (encoders only).
-
-        A position servo carries the weight only with a position error, so the body
-        stands lower than planned (the sag) and a swing planned to end at -S0 meets
-        the ground early, while still moving. The sag is the mean height of the
-        stance feet in {s} above their planned height; the swing trajectory is raised
-        by it, so the swing ends where the foot really meets the ground.
-        """
-        stance = self.gait.in_stance(t)
-        if stance.all():
-            return p_h
-        out = p_h.copy()
-        swing_to_ground_into(out, stance, self.kernel_legs, q_meas, SAG_LIMIT)
-        return out
-
-    def trusted_stance(
-        self, t: float, stance: np.ndarray, window: tuple[float, float]
-    ) -> np.ndarray:
-        """Planned stance feet trusted to be still: not near touch-down or lift-off."""
-        s = self.gait.schedule_into(t, GaitSchedule())
-        out = np.empty(4, dtype=bool)
-        trusted_stance_into(s.planned_stance, s.values, window[0], window[1], out)
-        return out & np.asarray(stance, dtype=bool)

@@ -17,7 +17,7 @@ from quadvmc.controllers.common import foot_force_torques
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import check_nonnegative
 from quadvmc.gait import Gait
-from quadvmc.interface import JointCommand, Observation
+from quadvmc.interface import BodyState, JointCommand, Observation
 from quadvmc.model.kinematics import LegKinematics
 from quadvmc.model.params import LEG_NAMES, RobotParams
 from quadvmc.model.quadruped import Quadruped
@@ -41,6 +41,7 @@ class StandController:
     """Stands still on four feet (module docstring)."""
 
     log_channels: tuple[str, ...] = ()
+    estimator_name: str | None = None  # it reads the joint encoders only
 
     def __init__(
         self, robot: RobotParams, gait: Gait, params: StandParams, cfg: ControllerConfig
@@ -59,10 +60,12 @@ class StandController:
             ]
         )
 
+        self.stance_feet = np.ones(4, dtype=bool)
+
     def reset(self, p0: np.ndarray) -> None:
         pass
 
-    def step(self, obs: Observation) -> JointCommand:
+    def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:
         return JointCommand(self.q_des, np.zeros((4, 3)), self.tau)
 
     def log_values(self) -> list[float]:

@@ -30,14 +30,13 @@ import numpy as np
 
 from quadvmc.controllers.common import (
     FOOT_FRAMES,
-    STATE_CHANNELS,
     ContactDetector,
     ContactParams,
     PlannedTrot,
-    StateSource,
     add_acceleration_feedforward,
     check_share,
     contact_update_into,
+    feet_in_level_body_into,
     foot_force_torques,
     legs_ik_or_hold,
     set_point_rates_into,
@@ -45,9 +44,8 @@ from quadvmc.controllers.common import (
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
-from quadvmc.estimation import estimator_update, quat_to_matrix_into
 from quadvmc.gait import Gait, GaitSchedule, schedule_views
-from quadvmc.interface import JointCommand, Observation, heading, split_readings
+from quadvmc.interface import BodyState, JointCommand, Observation, heading, split_readings
 from quadvmc.jit import index_names, kernel
 from quadvmc.model.kinematics import LegKinematics, leg_pj
 from quadvmc.model.params import RobotParams
@@ -289,47 +287,45 @@ VmcTick = index_names(
     (
         "on_force", "off_force", "late_swing", "trusted_lo", "trusted_hi", "z_des",
         "force_feet_planned", "desired_speed_planned", "acceleration_mass",
+        "measured_attitude",
     ),
 )  # fmt: skip
 """The settings array of :func:`paper_vmc_tick`: contact on/off force [N], the late
 swing share [-], the trusted stance window (low, high) [-], desired height [m], force
 feet "planned" (1/0), desired speed "planned" (1/0), the accelerated mass s m [kg] of
-the acceleration feedforward."""
+the acceleration feedforward, the foot frame "measured-attitude" (1/0)."""
 
 
 @kernel
 def paper_vmc_tick(
     planned_stance: np.ndarray, values: np.ndarray, legs: np.ndarray, params: np.ndarray,
-    gains: np.ndarray, contact: np.ndarray, est_state: np.ndarray, est_params: np.ndarray,
-    q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray, t: float, cmd: np.ndarray,
-    misc: np.ndarray,
+    gains: np.ndarray, contact: np.ndarray, q_prev: np.ndarray, prev: np.ndarray,
+    readings: np.ndarray, t: float, p: np.ndarray, v: np.ndarray, R: np.ndarray,
+    cmd: np.ndarray, wrench: np.ndarray, still: np.ndarray,
 ) -> int:  # fmt: skip
-    """One ``paper-vmc`` tick in one call: the same kernels, in the order of
-    :meth:`PaperVmcController.step` (estimator state, planned feet, the planned set-points
-    by IK, the wrench of eq. (40), its stance-leg torques of eq. (41)).
+    """One ``paper-vmc`` tick: the feet that carry the wrench, the planned set-points by
+    IK, the wrench of eq. (40) in the heading frame, its stance-leg torques of eq. (41).
 
     Args:
         planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
         legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
-        params: The settings (:data:`VmcTick`; the last: the accelerated mass s m [kg] of
-            ``acceleration_feedforward``, 0 for none).
+        params: The settings (:data:`VmcTick`).
         gains: The virtual spring-damper's gains (:func:`vmc_wrench`).
         contact: (4,) contact state, updated (:func:`contact_update_into`).
-        est_state, est_params: The estimator's state (updated) and settings.
         q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
         prev: (has previous set-points 1/0, their time [s]), updated to (1, t).
         readings, t: The observation (:attr:`Observation.readings`) and its time [s].
+        p, v, R: The estimate: CoM position (3,) [m] and velocity (3,) [m/s] in {w},
+            orientation R_ws (3, 3).
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
-        misc: (15,) out: the wrench F (6,) in {w}, R_ws (9,).
+        wrench: (6,) out: the wrench F [m; f] in {w} [N m, N].
+        still: (4,) bool out: the carrying feet trusted to be still (the estimator's
+            stance feet of the next tick).
 
     Returns:
-        The number of feet carrying the wrench, or -1 (nothing changed) for a zero or
-        non-finite IMU quaternion.
+        The number of feet carrying the wrench.
     """
-    quat, gyro, acc, q, qd, foot_force = split_readings(readings)
-    R = misc[6:15].reshape(3, 3)
-    if not quat_to_matrix_into(quat, R):
-        return -1
+    _, _, _, q, _, foot_force = split_readings(readings)
     phase, _, _, _, body_ref, velocity, feet = schedule_views(values)
     planned = planned_stance
     # the feet that carry the wrench
@@ -340,28 +336,31 @@ def paper_vmc_tick(
         for i in range(4):
             late = not planned[i] and phase[i] >= params[VmcTick.late_swing]
             stance[i] = contact[i] != 0.0 and (planned[i] or late)
-    # the planned stance feet trusted to be still (PlannedTrot.trusted_stance)
-    still = np.empty(4, dtype=np.bool_)
+    # the planned stance feet trusted to be still, away from touch-down and lift-off
     trusted_stance_into(
         planned, values, params[VmcTick.trusted_lo], params[VmcTick.trusted_hi], still
     )
     for i in range(4):
         still[i] = still[i] and stance[i]
-    estimator_update(est_state, est_params, legs, R, gyro, acc, q, qd, still, t)
-    # planned set-points (PlannedTrot.set_points, foot frame "planned")
+    # planned set-points
+    p_s = feet[0]
+    if params[VmcTick.measured_attitude] != 0.0:
+        p_s = np.empty((4, 3))
+        feet_in_level_body_into(feet[0], R, p_s)
     q_des = cmd[0]
-    legs_ik_or_hold(legs, feet[0], q_prev, q_des)
+    legs_ik_or_hold(legs, p_s, q_prev, q_des)
     set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
-    # the wrench in the heading frame, eq. (40)
-    yaw = math.atan2(R[1, 0], R[0, 0])
+    # errors in the heading frame (the body's x and y axes projected on the ground,
+    # section 4.3): the plan walks along the body's own heading; eq. (40)
+    yaw = heading(R)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    vx, vy, vz = est_state[3], est_state[4], est_state[5]
+    vx, vy, vz = v[0], v[1], v[2]
     v_x_des = body_ref[1, 0] if params[VmcTick.desired_speed_planned] != 0.0 else velocity[0]
     m0, m1, m2, f0, f1, f2 = vmc_wrench(
-        gains, cy * vx + sy * vy, -sy * vx + cy * vy, vz, est_state[2], v_x_des, 0.0, 0.0,
+        gains, cy * vx + sy * vy, -sy * vx + cy * vy, vz, p[2], v_x_des, 0.0, 0.0,
         params[VmcTick.z_des],
     )  # fmt: skip
-    F = misc[0:6]
+    F = wrench
     F[0], F[1], F[2] = cy * m0 - sy * m1, sy * m0 + cy * m1, m2
     F[3], F[4], F[5] = cy * f0 - sy * f1, sy * f0 + cy * f1, f2
     vmc_leg_torques_into(F, R, legs, q, stance, cmd[2])
@@ -409,7 +408,8 @@ class PaperVmcParams:
 class PaperVmcController:
     """The planned trot by position control plus the virtual spring-damper's torques."""
 
-    log_channels: tuple[str, ...] = (*STATE_CHANNELS, "body_fx", "body_fy", "body_fz")
+    log_channels: tuple[str, ...] = ("body_fx", "body_fy", "body_fz")
+    estimator_name: str | None = "leg-odometry"
 
     def __init__(
         self, robot: RobotParams, gait: Gait, params: PaperVmcParams, cfg: ControllerConfig
@@ -419,23 +419,16 @@ class PaperVmcController:
         self.gait = gait
         self.schedule = GaitSchedule()  # this tick's, written once a tick
         self.trot = PlannedTrot(robot, self.gait, params.foot_frame)
-        self.state = StateSource(robot, cfg.state_source, cfg.estimator)
         self.contacts = ContactDetector(params.contact)
         self.vmc = VirtualSpringDamper(params.gains)
         self.legs = self.trot.legs
         self.z_des = self.gait.nominal_com_height
-        self._window = cfg.estimator.stance_window
+        self.stance_feet = np.ones(4, dtype=bool)
+        # the latest tick's wrench (overwritten by the next)
         self.last_wrench = np.zeros(6)
-        # the one-call tick's other outputs (paper_vmc_tick's misc), kept between ticks:
-        # the wrench and R are read until the next tick only
-        self._misc = np.zeros(15)
-        self._misc_wrench, self._misc_R = self._misc[0:6], self._misc[6:15].reshape(3, 3)
         self._force_ticks = 0
         self._ticks = 0
-        # the one-call tick (paper_vmc_tick) covers the estimator's state in the planned
-        # foot frame; the other set-ups run the steps one by one (step_by_parts)
-        self.fused = cfg.state_source == "estimator" and params.foot_frame == "planned"
-        lo, hi = self._window
+        lo, hi = cfg.estimator.stance_window
         c = params.contact
         tp = self._tick_params = np.zeros(len(VmcTick))
         tp[VmcTick.on_force], tp[VmcTick.off_force] = c.on_force, c.off_force
@@ -445,43 +438,27 @@ class PaperVmcController:
         tp[VmcTick.force_feet_planned] = 1.0 if params.force_feet == "planned" else 0.0
         tp[VmcTick.desired_speed_planned] = 1.0 if params.desired_speed == "planned" else 0.0
         tp[VmcTick.acceleration_mass] = params.acceleration_feedforward * robot.total_mass
+        tp[VmcTick.measured_attitude] = 1.0 if params.foot_frame == "measured-attitude" else 0.0
         sched = self.schedule
-        self._consts = (
+        # the tick's first arguments: the same arrays, changed in place, tick to tick
+        self._tick_args = (
             sched.planned_stance, sched.values, self.trot.kernel_legs, self._tick_params,
-            self.vmc.kernel_gains,
+            self.vmc.kernel_gains, self.contacts.state,
         )  # fmt: skip
         self._prev = np.zeros(2)
-        self._bind_kernel_args()
-
-    def _bind_kernel_args(self) -> None:
-        """The one-call tick's first arguments (the same arrays, changed in place, from
-        tick to tick), as one tuple; made again when :meth:`reset` replaces the
-        estimator."""
-        est = self.state.estimator
-        self._est_state = est.state
-        self._t_tick = math.nan  # the time of the last one-call tick (prev then (1, it))
-        self._tick_args = (*self._consts, self.contacts.state, est.state, est.kernel_params)
+        self._t_tick = math.nan  # the time of the last tick (prev is then (1, it))
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
-        self.state.reset(p0)
         self.contacts.reset()
-        self.last_wrench = np.zeros(6)
+        self.stance_feet[:] = True
+        self.last_wrench[:] = 0.0
         self._force_ticks = self._ticks = 0
-        self._bind_kernel_args()
+        self._t_tick = math.nan
 
-    def force_feet(self, t: float, obs: Observation, planned: np.ndarray) -> np.ndarray:
-        """Feet (4,) bool that carry the virtual wrench (see ``force_feet``), given the
-        planned stance (4,) bool at t."""
-        if self.params.force_feet == "planned":
-            return planned
-        touching = np.array(self.contacts.update(obs.foot_force))
-        late = ~planned & (self.schedule.phase >= LATE_SWING)
-        return touching & (planned | late)
-
-    def step(self, obs: Observation) -> JointCommand:
-        if not self.fused:
-            return self.step_by_parts(obs)
+    def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:
+        if estimate is None:
+            raise ParameterError("estimate", None, "paper-vmc acts on a body state estimate")
         t = float(obs.t)
         trot = self.trot
         q_prev, t_prev = trot.q_prev, trot.t_prev
@@ -489,63 +466,22 @@ class PaperVmcController:
             prev = self._prev
             prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
-        readings = obs.readings
         q_from = obs.q if q_prev is None else q_prev
         self.gait.schedule_into(t, self.schedule)  # read by the tick through _tick_args
-        n = paper_vmc_tick(*self._tick_args, q_from, self._prev, readings, t, cmd, self._misc)
-        if n < 0:  # a bad quaternion: the step by parts raises the error
-            return self.step_by_parts(obs)
+        n = paper_vmc_tick(
+            *self._tick_args, q_from, self._prev, obs.readings, t, estimate.p, estimate.v,
+            estimate.R, cmd, self.last_wrench, self.stance_feet,
+        )  # fmt: skip
         q_des = cmd[0]
         trot.q_prev = q_des
         trot.t_prev = self._t_tick = t  # the kernel has set prev to (1, t)
-        self.state.defer(self._est_state, self._misc_R, readings)
-        self.last_wrench = self._misc_wrench  # the latest tick's (overwritten by the next)
         self._ticks += 1
         self._force_ticks += n
         return JointCommand(q_des, cmd[1], cmd[2])
 
-    def step_by_parts(self, obs: Observation) -> JointCommand:
-        """:meth:`step` one method at a time (any set-up; the reference of the one-call
-        tick :func:`paper_vmc_tick`, which gives the same numbers)."""
-        t = obs.t
-        sched = self.gait.schedule_into(t, self.schedule)
-        planned = sched.planned_stance.copy()
-        stance = self.force_feet(t, obs, planned)
-        still = self.trot.trusted_stance(t, planned, self._window) & stance
-        state = self.state.update(obs, still)
-        q_des, qd_des = self.trot.set_points(t, obs.q, state.rpy)
-        # Errors in the heading frame (the body's x and y axes projected on the
-        # ground, section 4.3): the plan walks along the body's own heading.
-        R = state.R
-        yaw = heading(R)
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        vx, vy, vz = state.v.tolist()
-        if self.params.desired_speed == "commanded":
-            v_x_des = float(sched.velocity[0])
-        else:
-            v_x_des = float(sched.body_ref[1, 0])
-        m0, m1, m2, f0, f1, f2 = self.vmc.wrench_scalar(
-            cy * vx + sy * vy, -sy * vx + cy * vy, vz, float(state.p[2]), v_x_des, 0.0, 0.0,
-            self.z_des,
-        )  # fmt: skip
-        F = np.array(
-            (cy * m0 - sy * m1, sy * m0 + cy * m1, m2, cy * f0 - sy * f1, sy * f0 + cy * f1, f2)
-        )
-        self.last_wrench = F
-        tau = np.empty((4, 3))
-        vmc_leg_torques_into(F, R, self.trot.kernel_legs, obs.q, stance, tau)
-        s_m = self._tick_params[VmcTick.acceleration_mass]
-        if s_m != 0.0:  # none's acceleration feedforward
-            add_acceleration_feedforward(
-                self.trot.kernel_legs, obs.q, planned, s_m * float(sched.body_ref[2, 0]), tau
-            )
-        self._ticks += 1
-        self._force_ticks += int(stance.sum())
-        return JointCommand(q_des, qd_des, tau)
-
     def log_values(self) -> list[float]:
         W = self.last_wrench
-        return [*self.state.log_values(), float(W[3]), float(W[4]), float(W[5])]
+        return [float(W[3]), float(W[4]), float(W[5])]
 
     def statistics(self) -> dict[str, Any]:
         return {

@@ -28,17 +28,18 @@ from quadvmc.controllers.common import (
     FOOT_FRAMES,
     SAG_LIMIT,
     PlannedTrot,
-    StateSource,
     check_share,
+    feet_in_level_body_into,
     legs_ik_or_hold,
     set_point_rates_into,
     stance_force_torques_into,
     swing_to_ground_into,
+    trusted_stance_into,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
 from quadvmc.gait import Gait, GaitSchedule, schedule_views
-from quadvmc.interface import JointCommand, Observation, split_readings
+from quadvmc.interface import BodyState, JointCommand, Observation, split_readings
 from quadvmc.jit import index_names, kernel
 from quadvmc.model.params import RobotParams
 
@@ -75,20 +76,25 @@ class PositionParams:
 
 PositionTick = index_names(
     "PositionTick",
-    ("weight", "weight_feedforward", "swing_to_ground", "sag_limit", "acceleration_mass"),
-)
+    (
+        "weight", "weight_feedforward", "swing_to_ground", "sag_limit", "acceleration_mass",
+        "measured_attitude",
+    ),
+)  # fmt: skip
 """The settings array of :func:`position_tick`: weight [N], the weight feedforward on
 (1/0), swing to ground on (1/0), the sag limit [m], the accelerated mass s m [kg] of
-the acceleration feedforward (0: none)."""
+the acceleration feedforward (0: none), the foot frame "measured-attitude" (1/0)."""
 
 
 @kernel
 def position_tick(
     planned_stance: np.ndarray, values: np.ndarray, legs: np.ndarray, params: np.ndarray,
-    q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray, t: float, cmd: np.ndarray,
+    q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray, t: float, R: np.ndarray,
+    cmd: np.ndarray,
 ) -> None:  # fmt: skip
-    """One ``none`` tick (foot frame "planned") in one call: the same kernels, in the
-    order of :meth:`PositionController.step_by_parts`.
+    """One ``none`` tick: the planned feet (raised by the sag, :func:`swing_to_ground_into`;
+    in the measured attitude's frame, :func:`feet_in_level_body_into`), their set-points
+    by IK and the feedforward torques of the planned stance legs.
 
     Args:
         planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
@@ -99,6 +105,8 @@ def position_tick(
         readings: The observation's readings (:attr:`Observation.readings`): the
             measured joint angles.
         t: Time [s].
+        R: The estimated body orientation R_ws (3, 3) (read in the foot frame
+            "measured-attitude" only).
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
     """
     q = split_readings(readings)[3]
@@ -107,6 +115,8 @@ def position_tick(
     p_h = feet[0].copy()  # the schedule stays as the gait wrote it
     if params[PositionTick.swing_to_ground] != 0.0:
         swing_to_ground_into(p_h, stance, legs, q, params[PositionTick.sag_limit])
+    if params[PositionTick.measured_attitude] != 0.0:
+        feet_in_level_body_into(p_h.copy(), R, p_h)
     q_des = cmd[0]
     legs_ik_or_hold(legs, p_h, q_prev, q_des)
     set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
@@ -140,27 +150,26 @@ class PositionController:
         self.schedule = GaitSchedule()  # this tick's, written once a tick
         self.trot = PlannedTrot(robot, self.gait, params.foot_frame, params.swing_to_ground)
         self.weight = robot.total_mass * cfg.estimator.gravity
-        self._acc_mass = float(params.acceleration_feedforward) * robot.total_mass
-        self.state = StateSource(robot, cfg.state_source, cfg.estimator)
+        measured = params.foot_frame == "measured-attitude"
+        # only the measured attitude needs a body state
+        self.estimator_name: str | None = "leg-odometry" if measured else None
+        self.stance_feet = np.ones(4, dtype=bool)
         self._window = cfg.estimator.stance_window
-        self._zero = np.zeros((4, 3))
-        # the one-call tick (position_tick) covers the planned foot frame
-        self.fused = params.foot_frame == "planned"
+        self._level = np.eye(3)  # R where no estimate is read
         tp = self._tick_params = np.zeros(len(PositionTick))
         tp[PositionTick.weight] = self.weight
         tp[PositionTick.weight_feedforward] = 1.0 if params.weight_feedforward else 0.0
         tp[PositionTick.swing_to_ground] = 1.0 if params.swing_to_ground else 0.0
         tp[PositionTick.sag_limit] = SAG_LIMIT
-        tp[PositionTick.acceleration_mass] = self._acc_mass
+        tp[PositionTick.acceleration_mass] = params.acceleration_feedforward * robot.total_mass
+        tp[PositionTick.measured_attitude] = 1.0 if measured else 0.0
         self._prev = np.zeros(2)
 
     def reset(self, p0: np.ndarray) -> None:
         self.trot.reset()
-        self.state.reset(p0)
+        self.stance_feet[:] = True
 
-    def step(self, obs: Observation) -> JointCommand:
-        if not self.fused:
-            return self.step_by_parts(obs)
+    def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:
         t = float(obs.t)
         trot = self.trot
         q_prev, t_prev = trot.q_prev, trot.t_prev
@@ -169,35 +178,17 @@ class PositionController:
         cmd = np.empty((3, 4, 3))
         q_from = obs.q if q_prev is None else q_prev
         sched = self.gait.schedule_into(t, self.schedule)
+        R = self._level if estimate is None else estimate.R
         position_tick(
             sched.planned_stance, sched.values, trot.kernel_legs, self._tick_params, q_from,
-            prev, obs.readings, t, cmd,
+            prev, obs.readings, t, R, cmd,
         )  # fmt: skip
+        if self.estimator_name is not None:  # the estimator's feet of the next tick
+            lo, hi = self._window
+            trusted_stance_into(sched.planned_stance, sched.values, lo, hi, self.stance_feet)
         q_des = cmd[0]
         trot.q_prev, trot.t_prev = q_des, t
         return JointCommand(q_des, cmd[1], cmd[2])
-
-    def step_by_parts(self, obs: Observation) -> JointCommand:
-        """:meth:`step` one method at a time (any set-up; the reference of the one-call
-        tick :func:`position_tick`, which gives the same numbers)."""
-        t = obs.t
-        sched = self.gait.schedule_into(t, self.schedule)
-        stance = sched.planned_stance.copy()
-        rpy = None
-        if self.params.foot_frame == "measured-attitude":
-            still = self.trot.trusted_stance(t, stance, self._window)
-            rpy = self.state.update(obs, still).rpy
-        q_des, qd_des = self.trot.set_points(t, obs.q, rpy)
-        if not self.params.weight_feedforward and self._acc_mass == 0.0:
-            return JointCommand(q_des, qd_des, self._zero)
-        n = int(stance.sum())
-        f_up = self.weight / n if self.params.weight_feedforward else 0.0
-        a_x = float(sched.body_ref[2, 0])
-        f_x = self._acc_mass * a_x / n if self._acc_mass else 0.0
-        tau = np.empty((4, 3))
-        # the ground pushes each stance foot up with f_up and forward with f_x
-        stance_force_torques_into(self.trot.kernel_legs, obs.q, stance, f_x, 0.0, f_up, tau)
-        return JointCommand(q_des, qd_des, tau)
 
     def log_values(self) -> list[float]:
         return []

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from quadvmc.errors import ParameterError
-from quadvmc.estimation import EstimatorParams
+from quadvmc.estimation import STATE_SOURCES, Estimator, EstimatorParams, make_estimator
 from quadvmc.gait import Gait, make_gait
-from quadvmc.interface import Controller
+from quadvmc.interface import Controller, JointCommand, Observation
 from quadvmc.model.params import RobotParams
 
 Factory = Callable[[RobotParams, Gait, Any, "ControllerConfig"], Controller]
@@ -93,7 +93,7 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         spec = controller_spec(self.name)
-        if self.state_source not in ("estimator", "ground-truth"):
+        if self.state_source not in STATE_SOURCES:
             raise ParameterError(
                 "controller.state_source",
                 self.state_source,
@@ -155,3 +155,24 @@ def make_controller(
     spec = controller_spec(base.name)
     made = gait if isinstance(gait, Gait) else make_gait(gait_name, robot, gait)
     return spec.factory(robot, made, base.params, base)
+
+
+def controller_estimator(
+    ctrl: Controller, robot: RobotParams, config: ControllerConfig | None = None
+) -> Estimator | None:
+    """The estimator a controller acts on: the one it names (``estimator_name``) with
+    the configuration's settings, the simulator's truth for ``state_source``
+    "ground-truth", or None where it names none."""
+    name = ctrl.estimator_name
+    if name is None:
+        return None
+    cfg = config if config is not None else ControllerConfig()
+    return make_estimator(name, robot, cfg.estimator, cfg.state_source)
+
+
+def control_tick(estimator: Estimator | None, ctrl: Controller, obs: Observation) -> JointCommand:
+    """One tick: observation -> estimator (over the controller's stance feet of the tick
+    before) -> estimate -> controller; the run loop, the viewer and the environments
+    step a controller so."""
+    estimate = estimator.update(obs, ctrl.stance_feet) if estimator is not None else None
+    return ctrl.step(obs, estimate)

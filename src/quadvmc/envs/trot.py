@@ -39,6 +39,7 @@ import numpy as np
 from gymnasium import spaces
 
 from quadvmc.config import ExperimentConfig
+from quadvmc.controllers import control_tick, controller_estimator
 from quadvmc.errors import ParameterError, SimulationError, check_positive
 from quadvmc.estimation import Observation
 from quadvmc.experiments.reproduce import PushScenario, bench_push_scenarios
@@ -163,6 +164,9 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_space = spaces.Box(-1.0, 1.0, (12,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_HIGH, OBS_HIGH, dtype=np.float32)
         self._ctrl = self._new_controller()
+        self._estimator = controller_estimator(
+            self._ctrl, self.config.robot, self.config.controller
+        )
         self._scenario: PushScenario | None = None
         self._duration = sim_p.duration
         self._f_push = np.zeros(3)
@@ -200,8 +204,14 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
             self._f_push = p.force * np.array((math.cos(ang), math.sin(ang), 0.0))
         self._sim.rng = np.random.default_rng(int(rng.integers(2**63)))
         self._ctrl = self._new_controller()
+        self._estimator = controller_estimator(
+            self._ctrl, self.config.robot, self.config.controller
+        )
         self._obs = self._sim.reset(self._q0, self._z0)
-        self._ctrl.reset(np.array([0.0, 0.0, self._z0]))
+        p0 = np.array([0.0, 0.0, self._z0])
+        if self._estimator is not None:
+            self._estimator.reset(p0)
+        self._ctrl.reset(p0)
         return self._observation(self._obs), self._info(False, None)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -218,7 +228,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         for _ in range(self._ticks):
             t = sim.time
             sim.set_external_wrench(self._f_push if self._pushing(t) else np.zeros(3))
-            cmd = ctrl.step(self._obs)
+            cmd = control_tick(self._estimator, ctrl, self._obs)
             try:
                 self._obs = sim.step(dataclasses.replace(cmd, q_des=cmd.q_des + residual))
             except SimulationError as exc:

@@ -17,10 +17,11 @@ from typing import Any
 import numpy as np
 
 from quadvmc.config import ExperimentConfig, PushParams
-from quadvmc.controllers import make_controller
+from quadvmc.controllers import control_tick, controller_estimator, make_controller
 from quadvmc.errors import ParameterError, RunInterrupted, SimulationError
+from quadvmc.estimation import Estimator
 from quadvmc.gait import Gait
-from quadvmc.interface import Controller, Observation
+from quadvmc.interface import Controller, JointCommand, Observation
 from quadvmc.model.quadruped import Quadruped
 from quadvmc.outputs.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
 from quadvmc.outputs.metrics import compute_metrics
@@ -44,6 +45,8 @@ __all__ = [
     "run",
     "set_up_episode",
     "start_pose",
+    "tick_log_channels",
+    "tick_log_values",
 ]
 
 Progress = Callable[[str], None]
@@ -87,12 +90,14 @@ def start_pose(config: ExperimentConfig) -> tuple[np.ndarray, float]:
 @dataclass
 class Episode:
     """What :func:`run` builds before its loop (:func:`set_up_episode`): the
-    simulator and controller reset to the start pose, the plan, the disturbances
-    (reset; ``push`` the configuration's, first among them), the log's columns and
-    the loop's counts; ``obs``: the simulator's observation of the start pose."""
+    simulator, estimator (None where the controller names none) and controller reset
+    to the start pose, the plan, the disturbances (reset; ``push`` the
+    configuration's, first among them), the log's columns and the loop's counts;
+    ``obs``: the simulator's observation of the start pose."""
 
     sim: Simulator
     ctrl: Controller
+    estimator: Estimator | None
     plan: Gait
     z0: float
     disturbances: tuple[Disturbance, ...]
@@ -103,6 +108,24 @@ class Episode:
     log_every: int
     obs: Observation
 
+    def control(self, obs: Observation) -> JointCommand:
+        """One control tick: the estimate of ``obs`` (the controller's stance feet of the
+        tick before), then the controller's command
+        (:func:`~quadvmc.controllers.control_tick`)."""
+        return control_tick(self.estimator, self.ctrl, obs)
+
+
+def tick_log_channels(estimator: Estimator | None, ctrl: Controller) -> tuple[str, ...]:
+    """The channels of a tick (``ctrl_<channel>`` columns): the estimator's, then the
+    controller's."""
+    return (*(estimator.log_channels if estimator is not None else ()), *ctrl.log_channels)
+
+
+def tick_log_values(estimator: Estimator | None, ctrl: Controller) -> list[float]:
+    """The values of :func:`tick_log_channels`."""
+    values = estimator.log_values() if estimator is not None else []
+    return [*values, *ctrl.log_values()]
+
 
 def set_up_episode(config: ExperimentConfig, extra: tuple[Disturbance, ...] = ()) -> Episode:
     """Build and reset everything one episode of ``config`` needs (the push of the
@@ -112,21 +135,26 @@ def set_up_episode(config: ExperimentConfig, extra: tuple[Disturbance, ...] = ()
     sim = MujocoSim(robot, sim_p.mjcf, sim_p.noise, config.seed, sim_p.control_period)
     plan = config.make_gait()
     ctrl = make_controller(None, robot, plan, config.controller)
+    estimator = controller_estimator(ctrl, robot, config.controller)
     q0, z0 = start_pose(config)
     obs = sim.reset(q0, z0)
     push = config_push(config)
     disturbances = ((push,) if push is not None else ()) + extra
     for dist in disturbances:
         dist.reset(sim)
-    ctrl.reset(np.array([0.0, 0.0, z0]))
+    p0 = np.array([0.0, 0.0, z0])
+    if estimator is not None:
+        estimator.reset(p0)
+    ctrl.reset(p0)
     return Episode(
         sim,
         ctrl,
+        estimator,
         plan,
         z0,
         disturbances,
         push,
-        log_columns(ctrl.log_channels),
+        log_columns(tick_log_channels(estimator, ctrl)),
         sim.steps_per_tick,
         int(round(sim_p.duration / sim_p.control_period)),
         int(round(sim_p.log_period / sim_p.control_period)),
@@ -252,7 +280,9 @@ def _run_body(
     t_first = t_loop_end = None  # wall clock after the first tick and at the end
     t_status = -math.inf  # wall clock of the last "running" status
     # the loop's per-tick lookups, bound once
+    estimator = ep.estimator
     step_ctrl, step = ctrl.step, sim.step
+    estimate_of = estimator.update if estimator is not None else None
     ground_height, flat = sim.ground_height, sim.flat_ground
     series = series_rows.append
     fall_height = sim_p.fall_height
@@ -279,9 +309,10 @@ def _run_body(
             roll, pitch, yaw = truth.rpy
             px, py, pz = truth.p.tolist()
             series((t, px, py, pz, roll, pitch, yaw))
-            cmd = step_ctrl(obs)
+            # as control_tick, its lookups bound once
+            cmd = step_ctrl(obs, estimate_of(obs, ctrl.stance_feet) if estimate_of else None)
             if k % log_every == 0:
-                row = log_row(sim, ctrl, plan, (roll, pitch, yaw), z0)
+                row = log_row(sim, ctrl, plan, (roll, pitch, yaw), z0, estimator)
                 log_rows.append(row)
                 if writer is not None:
                     writer.write(row)
@@ -419,10 +450,12 @@ def log_row(
     plan: Gait,
     rpy: tuple[float, float, float],
     z_plan: float,
+    estimator: Estimator | None = None,
 ) -> list[float]:
     """One row of a run's log (:func:`quadvmc.outputs.logs.log_columns`): the simulator's state
     now (:meth:`MujocoSim.log_state`), the truth's roll, pitch, yaw [rad], the plan
-    (its x now, z_plan [m]), the push, and the controller's channels."""
+    (its x now, z_plan [m]), the push, and the estimator's and controller's channels
+    (:func:`tick_log_values`)."""
     s = sim.log_state()
     t = sim.time
     x_plan, v_plan, stance = plan.log_plan(t)
@@ -438,7 +471,7 @@ def log_row(
         *sim.external_force.tolist(),
         *s[_JOINTS_CONTACTS],
         *stance,
-        *ctrl.log_values(),
+        *tick_log_values(estimator, ctrl),
     ]
 
 

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from quadvmc.config import ExperimentConfig
+from quadvmc.controllers import control_tick, controller_estimator
 from quadvmc.errors import (
     ParameterError,
     QuadvmcError,
@@ -251,8 +252,12 @@ class InteractiveSim:
     def reset(self) -> None:
         """The robot standing at rest, time 0, as at the start of a run."""
         self.ctrl = build_controller(self.config, self.controller_name)
+        self.estimator = controller_estimator(self.ctrl, self.config.robot, self.config.controller)
         self._obs = self.sim.reset(self._q0, self._z0)
-        self.ctrl.reset(np.array([0.0, 0.0, self._z0]))
+        p0 = np.array([0.0, 0.0, self._z0])
+        if self.estimator is not None:
+            self.estimator.reset(p0)
+        self.ctrl.reset(p0)
         self._manual: tuple[np.ndarray, float] | None = None  # (force, until [s])
         self.fell = None
 
@@ -299,7 +304,7 @@ class InteractiveSim:
         sim = self.sim
         t = sim.time
         sim.set_external_wrench(self.push_force(t))
-        cmd = self.ctrl.step(self._obs)
+        cmd = control_tick(self.estimator, self.ctrl, self._obs)
         truth = sim.truth()
         roll, pitch, _ = truth.rpy
         if truth.p[2] < self.config.sim.fall_height:
