@@ -25,7 +25,14 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from quadvmc.errors import ParameterError
-from quadvmc.interface import BodyState, Observation, rpy_from_matrix
+from quadvmc.interface import (
+    PACKED_STATE_SIZE,
+    BodyState,
+    Observation,
+    rpy_from_matrix,
+    split_readings,
+    split_state,
+)
 from quadvmc.jit import index_names, kernel
 from quadvmc.model.kinematics import LegKinematics, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
@@ -307,6 +314,26 @@ def estimator_update(
     state[0], state[1], state[2] = x + v0 * dt, y + v1 * dt, z
 
 
+@kernel
+def estimate_into(
+    state: np.ndarray, params: np.ndarray, legs: np.ndarray, readings: np.ndarray, t: float,
+    stance: np.ndarray, out: np.ndarray,
+) -> bool:  # fmt: skip
+    """One update of :class:`LegOdometryEstimator` (:func:`estimator_update`) of an
+    observation's readings (:attr:`~quadvmc.interface.Observation.readings`) at time t
+    [s], the estimate into ``out``, a packed body state
+    (:attr:`~quadvmc.interface.BodyState.packed`). Returns False, changing nothing, for a
+    zero or non-finite IMU quaternion."""
+    quat, gyro, acc, q, qd, _ = split_readings(readings)
+    p, v, omega, R = split_state(out)
+    if not quat_to_matrix_into(quat, R):
+        return False
+    estimator_update(state, params, legs, R, gyro, acc, q, qd, stance, t)
+    for k in range(3):
+        p[k], v[k], omega[k] = state[k], state[3 + k], gyro[k]
+    return True
+
+
 class LegOdometryEstimator:
     """IMU + leg-kinematics body state estimator (see the module docstring).
 
@@ -366,21 +393,15 @@ class LegOdometryEstimator:
         Raises:
             ParameterError: For a zero or non-finite IMU quaternion.
         """
-        quat = obs.quat
-        R = np.empty((3, 3))
-        if not (
-            type(quat) is np.ndarray
-            and quat.shape == (4,)
-            and quat.dtype == np.float64
-            and quat_to_matrix_into(quat, R)
-        ):
-            R = quat_to_matrix(quat)  # converts, or raises for a bad quaternion
-        s = self.state
-        estimator_update(
-            s, self.kernel_params, self.kernel_legs, R, obs.gyro, obs.acc, obs.q, obs.qd,
-            np.asarray(stance, dtype=bool), float(obs.t),
-        )  # fmt: skip
-        self.last = BodyState(s[0:3].copy(), s[3:6].copy(), R, obs.gyro)
+        if not (type(stance) is np.ndarray and stance.dtype == np.bool_):
+            stance = np.asarray(stance, dtype=bool)
+        packed = np.empty(PACKED_STATE_SIZE)  # the estimate's own: kept by whoever reads it
+        if not estimate_into(
+            self.state, self.kernel_params, self.kernel_legs, obs.readings, float(obs.t),
+            stance, packed,
+        ):  # fmt: skip
+            quat_to_matrix(obs.quat)  # raises for the bad quaternion
+        self.last = BodyState.from_packed(packed)
         return self.last
 
     @property

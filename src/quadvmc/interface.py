@@ -111,6 +111,19 @@ class BodyState:
         return state
 
     @property
+    def packed(self) -> np.ndarray:
+        """The state as one float64 array (:data:`PACKED_STATE_SIZE`,): p, v, omega, R row
+        by row (:func:`split_state`), for compiled ticks that take it in one argument;
+        made once from the fields where the state was not made packed."""
+        packed = self._packed
+        if packed is None:
+            packed = np.empty(PACKED_STATE_SIZE)
+            packed[0:3], packed[3:6] = self.p, self.v
+            packed[6:9], packed[9:18] = self.omega, np.asarray(self.R, dtype=float).reshape(9)
+            self._packed = packed
+        return packed
+
+    @property
     def rpy(self) -> tuple[float, float, float]:
         """Roll, pitch, yaw [rad] (Z-Y-X Euler angles of R)."""
         r = self.rpy_of_R
@@ -118,6 +131,13 @@ class BodyState:
 
     def __repr__(self) -> str:
         return f"BodyState(p={self.p!r}, v={self.v!r}, R={self.R!r}, omega={self.omega!r})"
+
+
+@kernel
+def split_state(packed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The views (p (3,) [m], v (3,) [m/s], omega (3,) [rad/s], R (3, 3)) of a packed body
+    state (:attr:`BodyState.packed`)."""
+    return packed[0:3], packed[3:6], packed[6:9], packed[9:18].reshape(3, 3)
 
 
 @kernel

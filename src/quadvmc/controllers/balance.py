@@ -39,8 +39,10 @@ import numpy as np
 from quadvmc.controllers.common import (
     ContactDetector,
     ContactParams,
+    Field,
     contact_update_into,
     foot_force_torques,
+    record,
 )
 from quadvmc.controllers.force_qp import (
     FALLBACK,
@@ -61,9 +63,10 @@ from quadvmc.interface import (
     heading,
     matrix_rpy,
     split_readings,
+    split_state,
 )
 from quadvmc.jit import index_names, kernel
-from quadvmc.model.kinematics import LegKinematics, leg_ik, leg_pj
+from quadvmc.model.kinematics import LEG_PARAM_SIZE, LegKinematics, leg_ik, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
 
 
@@ -705,71 +708,6 @@ def leg_phases(
 
 
 @kernel
-def balance_tick(
-    planned_stance: np.ndarray, values: np.ndarray, contact: np.ndarray,
-    thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
-    planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
-    swing_time: np.ndarray, lift: np.ndarray, bounced: np.ndarray, use_contact_events: bool,
-    timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
-    still: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
-    inertia: np.ndarray, two_foot_lateral_scale: float, use_drift_correction: bool,
-    use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, readings: np.ndarray, t: float,
-    p: np.ndarray, v: np.ndarray, R: np.ndarray, omega: np.ndarray,
-) -> tuple[int, int, int, int, float, float, float, float, float]:  # fmt: skip
-    """Steps 1-3 of the module docstring up to the force QP: the contact state
-    (:func:`contact_update_into`), the feet (:func:`legs_pj`), the leg phases
-    (:func:`leg_phases`; ``still`` is the estimator's stance feet of the next tick), the
-    commanded speed and its integral, the desired wrench (:func:`body_wrench`).
-
-    The arguments that do not change from tick to tick come first, the observation
-    last (the controller keeps the first ones as one tuple).
-
-    Args:
-        planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
-        contact, thresholds: Contact state (4,) (updated) and the (on, off)
-            thresholds [N] of the foot sensors.
-        P: The legs' kernel parameters.
-        fk ... still: As :func:`leg_phases` (fk written by :func:`legs_pj`).
-        prev: (has a previous tick 1/0, its time [s], the forward position x_cmd [m]
-            the commanded speed integrates), updated.
-        G ... wrench: As :func:`body_wrench` (setpoint's v_cmd and x_cmd written here).
-        two_foot_lateral_scale: The lateral terms' share on fewer than three loaded feet.
-        readings, t: The observation (:attr:`Observation.readings`) and its time [s].
-        p, v, R, omega: The estimate: CoM position (3,) [m] and velocity (3,) [m/s] in
-            {w}, orientation R_ws (3, 3), angular velocity (3,) [rad/s] in {s}.
-
-    Returns:
-        (delayed lift-offs, early and late touchdowns of this tick, loaded feet, yaw
-        [rad], forward and lateral speed [m/s], the lateral speed command [m/s], the
-        time since the last tick [s] (0 on the first)).
-    """
-    _, _, _, q, _, foot_force = split_readings(readings)
-    contact_update_into(contact, foot_force, thresholds[0], thresholds[1])
-    legs_pj(P, q, fk)
-    delayed, early, late = leg_phases(
-        t, planned_stance, contact, fk, phase, planned_prev, lift_due, t_event, swing_time, lift,
-        bounced, use_contact_events, timing, stance, loaded, still,
-    )  # fmt: skip
-    dt = t - prev[1] if prev[0] != 0.0 else 0.0
-    velocity = schedule_views(values)[5]
-    v_cmd = velocity[0]  # the commanded forward speed
-    prev[2] += v_cmd * dt
-    setpoint[Setpoint.v_cmd], setpoint[Setpoint.x_cmd] = v_cmd, prev[2]
-    n_loaded = 0
-    for i in range(4):
-        n_loaded += 1 if loaded[i] else 0
-    roll, pitch, _ = matrix_rpy(R)
-    yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
-        R, p, v, omega, roll, pitch, fk, G, setpoint, inertia,
-        # on two diagonal feet a sideways force comes with a roll moment about the
-        # support line: the lateral terms act (scaled) only on more
-        1.0 if n_loaded >= 3 else two_foot_lateral_scale, use_drift_correction, use_attitude,
-        r_w, wrench,
-    )  # fmt: skip
-    return delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt
-
-
-@kernel
 def foot_offsets(
     placement: np.ndarray, p: np.ndarray, yaw: float, speeds: np.ndarray
 ) -> tuple[float, float]:
@@ -837,89 +775,194 @@ def balance_commands(
     )  # fmt: skip
 
 
+BALANCE_CONFIG: tuple[Field, ...] = (
+    ("legs", np.float64, (4, LEG_PARAM_SIZE)),
+    ("on_force", np.float64, ()),
+    ("off_force", np.float64, ()),
+    ("use_contact_events", np.bool_, ()),
+    ("swing_time", np.float64, ()),
+    ("max_liftoff_delay", np.float64, ()),
+    ("early_touchdown", np.float64, ()),
+    ("odometry_settle_time", np.float64, ()),
+    ("gains", np.float64, (len(Gain),)),
+    ("inertia", np.float64, (3,)),
+    ("two_foot_lateral_scale", np.float64, ()),
+    ("use_drift_correction", np.bool_, ()),
+    ("use_attitude", np.bool_, ()),
+    ("use_qp", np.bool_, ()),
+    ("many_feet_weights", np.float64, (6,)),
+    ("placement", np.float64, (len(Placement),)),
+    ("reach_down_speed", np.float64, ()),
+    ("reach_down_max", np.float64, ()),
+    ("lift_height", np.float64, ()),
+    ("shrink", np.float64, (len(REACH_SHRINK),)),
+    ("stance_kp", np.float64, ()),
+    ("stance_kd", np.float64, ()),
+    ("swing_kp", np.float64, ()),
+    ("swing_kd", np.float64, ()),
+)
+"""The constants of the balance tick (a :func:`record`): the legs' kernel parameters,
+the contact thresholds [N], the contact events on, the leg phases' timing
+(:func:`leg_phases`: T_sw [s], max lift-off delay [s], early touchdown [-], odometry
+settle time [s]), the body wrench's gains (:data:`Gain`) and inertia [kg m^2], the
+lateral share on two feet, the switches, the QP's row weights on three or four feet,
+the foot placement (:data:`Placement`), the late foot's reach down (speed [m/s],
+furthest [m]), the lift height H [m], the reach factors (:func:`reachable_ik`) and the
+servo gains of stance and swing legs [N m/rad, N m s/rad]."""
+
+BALANCE_STATE: tuple[Field, ...] = (
+    ("contact", np.float64, (4,)),
+    ("fk", np.float64, (4, 12)),
+    ("phase", np.int64, (4,)),
+    ("planned_prev", np.uint8, (4,)),
+    ("lift_due", np.float64, (4,)),
+    ("t_event", np.float64, (4,)),
+    ("swing_time", np.float64, (4,)),
+    ("lift", np.float64, (4, 3)),
+    ("bounced", np.uint8, (4,)),
+    ("stance", np.uint8, (4,)),
+    ("loaded", np.uint8, (4,)),
+    ("has_prev", np.uint8, ()),
+    ("t_prev", np.float64, ()),
+    ("x_cmd", np.float64, ()),
+    ("setpoint", np.float64, (len(Setpoint),)),
+    ("r_w", np.float64, (4, 3)),
+    ("wrench", np.float64, (6,)),
+    ("anchor", np.float64, (4, 3)),
+    ("has_anchor", np.uint8, (4,)),
+    ("speeds", np.float64, (4,)),
+    ("f", np.float64, (4, 3)),
+    ("q_prev", np.float64, (4, 3)),
+    ("n_loaded", np.int64, ()),
+    ("yaw", np.float64, ()),
+    ("dt", np.float64, ()),
+    ("fallback", np.float64, ()),
+    ("delayed", np.int64, ()),
+    ("early", np.int64, ()),
+    ("late", np.int64, ()),
+    ("unreachable", np.int64, ()),
+)
+"""The state of the balance tick (a :func:`record`): the contact state, the feet
+(:func:`legs_pj`), the leg phases and their events (:func:`leg_phases`), the last tick
+(``has_prev``, its time [s]) and the forward position x_cmd [m] the commanded speed
+integrates, the set-points of :func:`body_wrench` (:data:`Setpoint`), the feet relative
+to the CoM [m] and the desired wrench [N m, N] in world axes, the stance anchors [m],
+(v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s], the foot forces [N], the last set-points [rad],
+this tick's loaded feet, heading [rad] and time step [s], the QP's fallback (1/0), and
+the counts of delayed lift-offs, early and late touchdowns and unreachable targets."""
+
+
 @kernel
 def balance_before_qp(
-    planned_stance: np.ndarray, values: np.ndarray, contact: np.ndarray,
-    thresholds: np.ndarray, P: np.ndarray, fk: np.ndarray, phase: np.ndarray,
-    planned_prev: np.ndarray, lift_due: np.ndarray, t_event: np.ndarray,
-    swing_time: np.ndarray, lift: np.ndarray, bounced: np.ndarray, use_contact_events: bool,
-    timing: tuple[float, float, float, float], stance: np.ndarray, loaded: np.ndarray,
-    still: np.ndarray, prev: np.ndarray, G: np.ndarray, setpoint: np.ndarray,
-    inertia: np.ndarray, two_foot_lateral_scale: float, use_drift_correction: bool,
-    use_attitude: bool, r_w: np.ndarray, wrench: np.ndarray, use_qp: bool, S: np.ndarray,
-    S_many: np.ndarray, f_prev: np.ndarray, qp_buf: np.ndarray, qp_params: np.ndarray,
-    readings: np.ndarray, t: float, p: np.ndarray, v: np.ndarray, R: np.ndarray,
-    omega: np.ndarray,
-) -> tuple[int, int, int, int, float, float, float, float, float]:  # fmt: skip
-    """A tick up to the force QP: :func:`balance_tick`, then the QP's problem over the
-    loaded feet (:func:`~quadvmc.controllers.force_qp.qp_prepare`, with the row weights
-    S on fewer than three feet, S_many on more) where the QP is used.
+    planned_stance: np.ndarray, values: np.ndarray, config: np.ndarray, state: np.ndarray,
+    qp: np.ndarray, readings: np.ndarray, t: float, estimate: np.ndarray, still: np.ndarray,
+) -> int:  # fmt: skip
+    """Steps 1-3 of the module docstring up to the force QP: the contact state
+    (:func:`contact_update_into`), the feet (:func:`legs_pj`), the leg phases
+    (:func:`leg_phases`), the commanded speed and its integral, the desired wrench
+    (:func:`body_wrench`), then the QP's problem over the loaded feet
+    (:func:`~quadvmc.controllers.force_qp.qp_prepare`, the QP's row weights S on fewer
+    than three feet, ``many_feet_weights`` on more) where the QP is used.
 
     Args:
-        planned_stance ... wrench: As :func:`balance_tick`.
-        use_qp: The QP (else the fallback rule every tick).
-        S, S_many, f_prev, qp_buf, qp_params: The QP's
-            (:class:`~quadvmc.controllers.force_qp.ForceDistributionQP`).
-        readings, t: The observation.
-        p, v, R, omega: The estimate (:func:`balance_tick`).
+        planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
+        config: The constants (:data:`BALANCE_CONFIG`).
+        state: The state (:data:`BALANCE_STATE`), updated.
+        qp: The QP's record (:data:`~quadvmc.controllers.force_qp.QP_DATA`).
+        readings, t: The observation (:attr:`Observation.readings`) and its time [s].
+        estimate: The body state estimate, packed (:attr:`BodyState.packed`).
+        still: (4,) bool out: the loaded feet settled since touchdown (the estimator's
+            stance feet of the next tick).
 
     Returns:
-        :func:`balance_tick`'s values.
+        The number of loaded feet.
     """
-    out = balance_tick(
-        planned_stance, values, contact, thresholds, P, fk, phase, planned_prev, lift_due, t_event,
-        swing_time, lift, bounced, use_contact_events, timing, stance, loaded, still, prev, G,
-        setpoint, inertia, two_foot_lateral_scale, use_drift_correction, use_attitude, r_w,
-        wrench, readings, t, p, v, R, omega,
+    c, s, d = config[0], state[0], qp[0]
+    _, _, _, q, _, foot_force = split_readings(readings)
+    p, v, omega, R = split_state(estimate)
+    contact, fk, loaded = s["contact"], s["fk"], s["loaded"]
+    contact_update_into(contact, foot_force, c["on_force"], c["off_force"])
+    legs_pj(c["legs"], q, fk)
+    timing = (c["swing_time"], c["max_liftoff_delay"], c["early_touchdown"],
+              c["odometry_settle_time"])  # fmt: skip
+    delayed, early, late = leg_phases(
+        t, planned_stance, contact, fk, s["phase"], s["planned_prev"], s["lift_due"],
+        s["t_event"], s["swing_time"], s["lift"], s["bounced"], c["use_contact_events"],
+        timing, s["stance"], loaded, still,
     )  # fmt: skip
-    n_loaded = out[3]
-    if use_qp and n_loaded > 0:
-        qp_prepare(
-            r_w, loaded, n_loaded, S_many if n_loaded >= 3 else S, wrench, f_prev, qp_buf,
-            qp_params,
-        )  # fmt: skip
-    return out
+    s["delayed"] += delayed
+    s["early"] += early
+    s["late"] += late
+    dt = t - s["t_prev"] if s["has_prev"] != 0 else 0.0
+    v_cmd = schedule_views(values)[5][0]  # the commanded forward speed
+    s["x_cmd"] += v_cmd * dt
+    setpoint = s["setpoint"]
+    setpoint[Setpoint.v_cmd], setpoint[Setpoint.x_cmd] = v_cmd, s["x_cmd"]
+    n_loaded = 0
+    for i in range(4):
+        n_loaded += 1 if loaded[i] else 0
+    roll, pitch, _ = matrix_rpy(R)
+    r_w, wrench = s["r_w"], s["wrench"]
+    yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
+        R, p, v, omega, roll, pitch, fk, c["gains"], setpoint, c["inertia"],
+        # on two diagonal feet a sideways force comes with a roll moment about the
+        # support line: the lateral terms act (scaled) only on more
+        1.0 if n_loaded >= 3 else c["two_foot_lateral_scale"], c["use_drift_correction"],
+        c["use_attitude"], r_w, wrench,
+    )  # fmt: skip
+    speeds = s["speeds"]
+    speeds[0], speeds[1], speeds[2], speeds[3] = v_cmd, v_fwd, v_lat, v_lat_cmd
+    s["n_loaded"], s["yaw"], s["dt"] = n_loaded, yaw, dt
+    if c["use_qp"] and n_loaded > 0:
+        S = c["many_feet_weights"] if n_loaded >= 3 else d["S"]
+        qp_prepare(r_w, loaded, n_loaded, S, wrench, d["f_prev"], d["buf"], d["params"])
+    return n_loaded
 
 
 @kernel
 def balance_after_qp(
-    flag: int, n_loaded: int, use_qp: bool, qp_buf: np.ndarray, qp_counts: np.ndarray,
-    qp_params: np.ndarray, f_prev: np.ndarray, P: np.ndarray, fk: np.ndarray,
-    stance: np.ndarray, loaded: np.ndarray, anchor: np.ndarray,
-    has_anchor: np.ndarray, t_event: np.ndarray, swing_time: np.ndarray, lift: np.ndarray,
-    speeds: np.ndarray, placement: np.ndarray, reach_down: tuple[float, float],
-    lift_height: float, shrink: np.ndarray, gains: tuple[float, float, float, float],
-    wrench: np.ndarray, f: np.ndarray, t: float, yaw: float, q_prev: np.ndarray, dt: float,
-    p: np.ndarray, R: np.ndarray, cmd: np.ndarray,
-) -> tuple[int, int]:  # fmt: skip
-    """A tick after the force QP: the foot forces into ``f`` (the QP's solution, checked,
+    flag: int, config: np.ndarray, state: np.ndarray, qp: np.ndarray, readings: np.ndarray,
+    t: float, estimate: np.ndarray, cmd: np.ndarray,
+) -> int:  # fmt: skip
+    """A tick after the force QP: the foot forces (the QP's solution, checked,
     :func:`~quadvmc.controllers.force_qp.qp_finish`, with DAQP's exit ``flag``; without
-    the QP, the fallback rule), then :func:`balance_commands` into ``cmd``.
+    the QP, the fallback rule), then :func:`balance_commands` into ``cmd`` (5, 4, 3):
+    q_des [rad], qd_des [rad/s], tau [N m], kp, kd.
 
     Args:
-        flag, n_loaded: DAQP's exit flag, the loaded feet.
-        use_qp ... f_prev: The QP's.
-        P ... gains, t, yaw, q_prev, dt, cmd: As :func:`balance_commands` (``speeds``
-            already written).
-        p, R: The estimate's CoM position (3,) [m] and orientation R_ws (3, 3).
-        wrench: The desired wrench; f: (4, 3) out, the foot forces [N].
+        flag: DAQP's exit flag.
+        config, state, qp, readings, t, estimate: As :func:`balance_before_qp`.
+        cmd: (5, 4, 3) out.
 
     Returns:
-        (the QP's status code, 0 without the QP; the targets out of reach).
+        The QP's status code (0 without the QP).
     """
+    c, s, d = config[0], state[0], qp[0]
+    n_loaded, loaded, wrench, f = s["n_loaded"], s["loaded"], s["wrench"], s["f"]
+    params = d["params"]
     code = 0
-    lo, hi = qp_params[Qp.fz_min], qp_params[Qp.fz_max]
-    if use_qp:
-        code = qp_finish(flag, n_loaded, loaded, wrench, qp_buf, qp_counts, qp_params, lo, hi,
-                         f_prev, f)  # fmt: skip
+    lo, hi = params[Qp.fz_min], params[Qp.fz_max]
+    if c["use_qp"]:
+        code = qp_finish(flag, n_loaded, loaded, wrench, d["buf"], d["counts"], params, lo, hi,
+                         d["f_prev"], f)  # fmt: skip
     else:
-        fallback_forces_into(wrench[3:], loaded, qp_params[Qp.mu], lo, hi, f)
-    unreachable = balance_commands(
-        P, fk, R, p, stance, loaded, anchor, has_anchor, t_event, swing_time,
-        lift, speeds, placement, reach_down, lift_height, shrink, gains, f, t, yaw, q_prev,
-        dt, cmd,
+        fallback_forces_into(wrench[3:], loaded, params[Qp.mu], lo, hi, f)
+    p, _, _, R = split_state(estimate)
+    # an unreachable target holds the last set-point (the measured angles first)
+    q_prev = s["q_prev"]
+    if s["has_prev"] == 0:
+        q_prev[:, :] = split_readings(readings)[3]
+    gains = (c["stance_kp"], c["stance_kd"], c["swing_kp"], c["swing_kd"])
+    s["unreachable"] += balance_commands(
+        c["legs"], s["fk"], R, p, s["stance"], loaded, s["anchor"], s["has_anchor"],
+        s["t_event"], s["swing_time"], s["lift"], s["speeds"], c["placement"],
+        (c["reach_down_speed"], c["reach_down_max"]), c["lift_height"], c["shrink"], gains, f,
+        t, s["yaw"], q_prev, s["dt"], cmd,
     )  # fmt: skip
-    return code, unreachable
+    q_prev[:, :] = cmd[0]
+    s["has_prev"], s["t_prev"] = 1, t
+    s["fallback"] = 1.0 if code == FALLBACK else 0.0
+    return code
 
 
 class BalanceController:
@@ -952,8 +995,6 @@ class BalanceController:
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
         self.contacts = ContactDetector(params.contact)
         self.qp = ForceDistributionQP(params.qp)
-        self._S_many = np.array((*params.qp.moment_weights, *params.many_feet_force_weights))
-        self._f = np.zeros((4, 3))  # the foot forces of a one-call tick [N]
         self.mass = robot.total_mass
         self.g = cfg.estimator.gravity
         self.inertia = (
@@ -971,45 +1012,23 @@ class BalanceController:
             else math.sqrt(self.z_des / self.g)
         )
         self.foot_radius = robot.foot_radius
-        # the kernels' inputs and work arrays, made once
-        self._P = np.array([leg.kernel_params for leg in self.legs])
-        self._G = np.array([getattr(params.gains, g.name) for g in Gain], dtype=float)
-        self._inertia = np.array(self.inertia, dtype=float)
-        self._setpoint = np.zeros(len(Setpoint))
-        sp = self._setpoint
-        sp[Setpoint.z_des], sp[Setpoint.g], sp[Setpoint.mass] = self.z_des, self.g, self.mass
-        sp[Setpoint.path_gain] = params.path_gain
-        sp[Setpoint.max_path_speed] = params.max_path_speed
-        self._shrink = np.array(REACH_SHRINK)
-        self._fk = np.zeros((4, 12))
-        self._r_w = np.zeros((4, 3))
-        self._wrench = np.zeros(6)
-        self._reach_down = (params.reach_down_speed, params.reach_down_max)
-        self._lift = np.zeros((4, 3))
-        self._bounced = np.zeros(4, dtype=bool)
-        self._anchor = np.zeros((4, 3))
-        self._has_anchor = np.zeros(4, dtype=bool)
-        self._stance = np.ones(4, dtype=bool)
-        self._loaded = np.ones(4, dtype=bool)
-        # the loaded feet settled since touchdown: the estimator's stance feet of the
-        # next tick (written by the tick)
-        self.stance_feet = np.ones(4, dtype=bool)
-        self._timing = (
-            self.T_sw,
-            params.max_liftoff_delay,
-            params.early_touchdown,
-            params.odometry_settle_time,
-        )
-        self._thresholds = np.array((params.contact.on_force, params.contact.off_force))
-        self._prev = np.zeros(3)  # (has a previous tick, its time, x_cmd)
-        self._speeds = np.zeros(4)
         kp_sw, kd_sw = params.swing_kp, params.swing_kd
-        self._gains = (
-            (params.stance_kp, params.stance_kd, kp_sw, kd_sw)
-            if params.use_compliant_stance
-            else (kp_sw, kd_sw, kp_sw, kd_sw)
-        )
-        pl = self._placement = np.zeros(len(Placement))
+        compliant = params.use_compliant_stance
+        self.config = record(BALANCE_CONFIG)
+        c = self.config[0]
+        c["legs"][:] = [leg.kernel_params for leg in self.legs]
+        c["on_force"], c["off_force"] = params.contact.on_force, params.contact.off_force
+        c["use_contact_events"] = params.use_contact_events
+        c["swing_time"], c["max_liftoff_delay"] = self.T_sw, params.max_liftoff_delay
+        c["early_touchdown"] = params.early_touchdown
+        c["odometry_settle_time"] = params.odometry_settle_time
+        c["gains"][:] = [getattr(params.gains, g.name) for g in Gain]
+        c["inertia"][:] = self.inertia
+        c["two_foot_lateral_scale"] = params.gains.two_foot_lateral_scale
+        c["use_drift_correction"] = params.use_drift_correction
+        c["use_attitude"], c["use_qp"] = params.use_attitude, params.use_qp
+        c["many_feet_weights"][:] = (*params.qp.moment_weights, *params.many_feet_force_weights)
+        pl = c["placement"]
         pl[Placement.T_st], pl[Placement.k] = self.T_st, self.k_place
         pl[Placement.clip_x], pl[Placement.clip_y] = params.placement_clip
         pl[Placement.use_feedback] = 1.0 if params.use_foot_placement else 0.0
@@ -1020,97 +1039,70 @@ class BalanceController:
         pl[Placement.lateral_position_clip] = params.lateral_position_clip
         pl[Placement.lateral_speed_gain_change] = params.lateral_speed_gain_change
         pl[Placement.lateral_speed_change_clip] = params.lateral_speed_change_clip
-        self._reset_legs()
-        self.last_wrench = np.zeros(6)
-        self.last_fallback = 0.0
-        self._bind_kernel_args()
-        self._early = 0
-        self._late = 0
-        self._delayed = 0
-        self._unreachable = 0
-
-    # ------------------------------------------------------------------ state
-    def _reset_legs(self) -> None:
-        self.phase = np.full(4, STANCE, dtype=np.int64)
-        self.planned_prev = np.ones(4, dtype=bool)
-        self.lift_due = np.full(4, math.nan)  # NaN: no lift-off due
-        self.swing_time = np.full(4, self.T_sw)
-        self.t_event = np.zeros(4)
-        self._lift[:] = 0.0  # lift-off points in {s}
-        self._bounced[:] = False  # a landing undone this step (leg_phases)
-        self._has_anchor[:] = False  # stance anchors in world axes, set at touchdown
-        self.q_prev: np.ndarray | None = None
-        self._prev[:] = 0.0
+        c["reach_down_speed"], c["reach_down_max"] = params.reach_down_speed, params.reach_down_max
+        c["lift_height"] = self.H
+        c["shrink"][:] = REACH_SHRINK
+        c["stance_kp"] = params.stance_kp if compliant else kp_sw
+        c["stance_kd"] = params.stance_kd if compliant else kd_sw
+        c["swing_kp"], c["swing_kd"] = kp_sw, kd_sw
+        self.state = record(BALANCE_STATE)
+        s = self.state[0]
+        # the state's fields by name, for the Python side (views: the tick writes them)
+        self.phase = s["phase"]
+        self.t_event, self.swing_time, self.lift_due = s["t_event"], s["swing_time"], s["lift_due"]
+        self.contacts.state = s["contact"]
+        self.last_wrench = s["wrench"]  # the latest tick's (overwritten by the next)
+        # the loaded feet settled since touchdown: the estimator's stance feet of the
+        # next tick (written by the tick)
+        self.stance_feet = np.ones(4, dtype=bool)
+        self.reset(np.zeros(3))
 
     @property
     def x_cmd(self) -> float:
         """The forward position [m] the commanded speed has integrated to (the target
         of the forward position spring)."""
-        return float(self._prev[2])
+        return float(self.state[0]["x_cmd"])
+
+    @property
+    def last_fallback(self) -> float:
+        """1.0 where the last tick's QP fell back to the fallback rule, else 0.0."""
+        return float(self.state[0]["fallback"])
 
     def reset(self, p0: np.ndarray) -> None:
+        s = self.state[0]
+        self.state[0] = 0
         self.contacts.reset()
-        self.stance_feet[:] = True
         self.qp.reset()
-        self._reset_legs()
-        self._prev[2] = float(p0[0])  # the forward position the commanded speed integrates from
-        self.last_wrench = np.zeros(6)
-        self._early = self._late = self._delayed = self._unreachable = 0
-        self._bind_kernel_args()
-
-    def _bind_kernel_args(self) -> None:
-        """The two kernels' arguments that stay from tick to tick (arrays changed in
-        place), as tuples; made again when :meth:`reset` replaces arrays."""
-        p, qp = self.params, self.qp
-        self._before_args = (
-            self.schedule.planned_stance, self.schedule.values, self.contacts.state,
-            self._thresholds, self._P,
-            self._fk, self.phase, self.planned_prev, self.lift_due, self.t_event,
-            self.swing_time, self._lift, self._bounced, p.use_contact_events, self._timing,
-            self._stance, self._loaded, self.stance_feet, self._prev, self._G, self._setpoint,
-            self._inertia, p.gains.two_foot_lateral_scale, p.use_drift_correction,
-            p.use_attitude, self._r_w, self._wrench, p.use_qp, qp.S, self._S_many, qp.f_prev,
-            qp.buf, qp.kernel_params,
-        )  # fmt: skip
-        self._after_args = (
-            p.use_qp, qp.buf, qp.counts, qp.kernel_params, qp.f_prev, self._P, self._fk,
-            self._stance, self._loaded,
-            self._anchor, self._has_anchor, self.t_event, self.swing_time, self._lift,
-            self._speeds, self._placement, self._reach_down, self.H, self._shrink, self._gains,
-            self._wrench, self._f,
-        )  # fmt: skip
+        self.stance_feet[:] = True
+        s["phase"][:] = STANCE
+        s["planned_prev"][:] = 1
+        s["lift_due"][:] = math.nan  # NaN: no lift-off due
+        s["swing_time"][:] = self.T_sw
+        s["stance"][:] = s["loaded"][:] = 1
+        sp = s["setpoint"]
+        sp[Setpoint.z_des], sp[Setpoint.g], sp[Setpoint.mass] = self.z_des, self.g, self.mass
+        sp[Setpoint.path_gain] = self.params.path_gain
+        sp[Setpoint.max_path_speed] = self.params.max_path_speed
+        s["x_cmd"] = float(p0[0])  # the forward position the commanded speed integrates from
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:
         if estimate is None:
             raise ParameterError("estimate", None, "balance acts on a body state estimate")
         t = float(obs.t)
-        p_est, R = estimate.p, estimate.R
-        self.gait.schedule_into(t, self.schedule)  # read by the tick through _before_args
-        (delayed, early, late, n_loaded, yaw, v_fwd, v_lat, v_lat_cmd, dt) = balance_before_qp(
-            *self._before_args, obs.readings, t, p_est, estimate.v, R, estimate.omega
-        )
-        self._delayed += delayed
-        self._early += early
-        self._late += late
-        self.last_wrench = self._wrench.copy()
+        sched = self.gait.schedule_into(t, self.schedule)
+        packed, readings, qp = estimate.packed, obs.readings, self.qp
+        n_loaded = balance_before_qp(
+            sched.planned_stance, sched.values, self.config, self.state, qp.data, readings, t,
+            packed, self.stance_feet,
+        )  # fmt: skip
         use_qp = self.params.use_qp
-        flag = self.qp.solve_prepared(n_loaded) if use_qp and n_loaded > 0 else 0
-        sp = self._speeds
-        sp[0], sp[1], sp[2], sp[3] = self._setpoint[Setpoint.v_cmd], v_fwd, v_lat, v_lat_cmd
+        flag = qp.solve_prepared(n_loaded) if use_qp and n_loaded > 0 else 0
         cmd = np.empty((5, 4, 3))
-        q_prev = obs.q if self.q_prev is None else self.q_prev
-        code, unreachable = balance_after_qp(
-            flag, n_loaded, *self._after_args, t, yaw, q_prev, dt, p_est, R, cmd
-        )
+        code = balance_after_qp(flag, self.config, self.state, qp.data, readings, t, packed, cmd)
         if use_qp:
-            self.qp.finished(n_loaded, code)
-        self.last_fallback = 1.0 if code == FALLBACK else 0.0
-        self._unreachable += unreachable
-        self.q_prev = q_des = cmd[0]
-        prev = self._prev
-        prev[0], prev[1] = 1.0, t
-        return JointCommand(q_des, cmd[1], cmd[2], cmd[3], cmd[4])
+            qp.finished(n_loaded, code)
+        return JointCommand(cmd[0], cmd[1], cmd[2], cmd[3], cmd[4])
 
     def log_values(self) -> list[float]:
         W = self.last_wrench
@@ -1127,13 +1119,14 @@ class BalanceController:
         ]
 
     def statistics(self) -> dict[str, Any]:
+        s = self.state[0]
         return {
             "qp_solves": self.qp.solves,
             "qp_fallbacks": self.qp.fallbacks,
-            "early_touchdowns": self._early,
-            "late_touchdowns": self._late,
-            "delayed_liftoffs": self._delayed,
-            "unreachable_targets": self._unreachable,
+            "early_touchdowns": int(s["early"]),
+            "late_touchdowns": int(s["late"]),
+            "delayed_liftoffs": int(s["delayed"]),
+            "unreachable_targets": int(s["unreachable"]),
         }
 
 

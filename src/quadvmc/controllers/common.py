@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +22,18 @@ FOOT_FRAMES = ("planned", "measured-attitude")
 
 SAG_LIMIT = 0.05
 """Largest swing-height correction [m] of :func:`swing_to_ground_into`."""
+
+
+Field = tuple[str, Any, tuple[int, ...]]
+"""A record field: name, numpy scalar type, shape (``()`` for a scalar)."""
+
+
+def record(fields: Sequence[Field]) -> np.ndarray:
+    """One zeroed record of named fields (a structured array of shape (1,)): a compiled
+    tick takes a controller's constants or state in one argument and reads each field by
+    name, ``config[0]["legs"]`` (numba's dispatch costs per argument; flag arrays are
+    uint8, as numba records hold no bool arrays)."""
+    return np.zeros(1, np.dtype([(name, kind, shape) for name, kind, shape in fields]))
 
 
 @dataclass(frozen=True)
@@ -267,7 +280,7 @@ def feet_in_level_body_into(p_h: np.ndarray, R: np.ndarray, out: np.ndarray) -> 
 
 class PlannedTrot:
     """The planned gait (for the trot eq. 42-47) as joint set-points, by analytic IK per
-    leg: the legs' kernel parameters and the last set-points the compiled ticks keep.
+    leg: the gait, the foot frame and the legs' kernel parameters the compiled ticks take.
 
     ``foot_frame``: "planned" uses the planned body pose (level, at the planned
     height), so p_s = p_h and the position servos hold the body's attitude through
@@ -286,10 +299,3 @@ class PlannedTrot:
         self.swing_to_ground = swing_to_ground
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
         self.kernel_legs = np.array([leg.kernel_params for leg in self.legs])
-        # the last set-points (4, 3) [rad] (None before the first) and their time [s],
-        # set by the controller's tick
-        self.q_prev: np.ndarray | None = None
-        self.t_prev = 0.0
-
-    def reset(self) -> None:
-        self.q_prev = None

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from quadvmc.controllers.common import Field, record
 from quadvmc.errors import ParameterError, ShapeError, check_nonnegative, check_positive
 from quadvmc.jit import index_names, kernel
 
@@ -403,6 +404,19 @@ def qp_finish(
     return status
 
 
+QP_DATA: tuple[Field, ...] = (
+    ("buf", np.float64, (qp_block(N_FEET + 1)[0],)),
+    ("counts", np.int64, (len(Count),)),
+    ("f_prev", np.float64, (N_FEET, 3)),
+    ("params", np.float64, (len(Qp),)),
+    ("S", np.float64, (6,)),
+)
+"""The QP's arrays in one record (:func:`~quadvmc.controllers.common.record`), which a
+compiled tick takes as one argument: the problems' blocks (:func:`qp_block`), the
+counters (:data:`Count`), the last forces [N], the settings (:data:`Qp`), the row
+weights S of the wrench's residual (moments, then forces)."""
+
+
 class ForceDistributionQP:
     """The force QP of the module docstring.
 
@@ -417,13 +431,15 @@ class ForceDistributionQP:
 
     def __init__(self, params: ForceQpParams) -> None:
         self.params = params
-        self.S = np.array((*params.moment_weights, *params.force_weights))
+        self.data = record(QP_DATA)
+        d = self.data[0]
+        self.S = d["S"]
+        self.S[:] = (*params.moment_weights, *params.force_weights)
         self._models: dict[int, Any] = {}
         self._ready: dict[int, bool] = {}
         self._bounds: dict[tuple[int, float, float], tuple[np.ndarray, np.ndarray]] = {}
         self._set_bounds: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self.buf = np.zeros(qp_block(N_FEET + 1)[0])
-        self.counts = np.zeros(len(Count), dtype=np.int64)
+        self.buf, self.counts = d["buf"], d["counts"]
         self._blocks: dict[int, dict[str, np.ndarray]] = {}
         for n in range(1, N_FEET + 1):
             o = qp_block(n)
@@ -439,8 +455,8 @@ class ForceDistributionQP:
             b["lower"][:], b["upper"][:] = lo, hi
             self._bounds[(n, params.fz_min, params.fz_max)] = (b["lower"], b["upper"])
         self._sense = {n: np.zeros(5 * n, dtype=np.int32) for n in self._blocks}
-        self.f_prev = np.zeros((N_FEET, 3))
-        self.kernel_params = np.zeros(len(Qp))
+        self.f_prev = d["f_prev"]
+        self.kernel_params = d["params"]
         """The settings array of :func:`qp_prepare` and :func:`qp_finish` (:data:`Qp`)."""
         kp = self.kernel_params
         kp[Qp.damping] = params.regularization + params.smoothing

@@ -32,6 +32,7 @@ from quadvmc.controllers.common import (
     FOOT_FRAMES,
     ContactDetector,
     ContactParams,
+    Field,
     PlannedTrot,
     add_acceleration_feedforward,
     check_share,
@@ -39,15 +40,23 @@ from quadvmc.controllers.common import (
     feet_in_level_body_into,
     foot_force_torques,
     legs_ik_or_hold,
+    record,
     set_point_rates_into,
     trusted_stance_into,
 )
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError, check_nonnegative
 from quadvmc.gait import Gait, GaitSchedule, schedule_views
-from quadvmc.interface import BodyState, JointCommand, Observation, heading, split_readings
+from quadvmc.interface import (
+    BodyState,
+    JointCommand,
+    Observation,
+    heading,
+    split_readings,
+    split_state,
+)
 from quadvmc.jit import index_names, kernel
-from quadvmc.model.kinematics import LegKinematics, leg_pj
+from quadvmc.model.kinematics import LEG_PARAM_SIZE, LegKinematics, leg_pj
 from quadvmc.model.params import RobotParams
 
 LATE_SWING = 0.8
@@ -296,36 +305,52 @@ feet "planned" (1/0), desired speed "planned" (1/0), the accelerated mass s m [k
 the acceleration feedforward, the foot frame "measured-attitude" (1/0)."""
 
 
+VMC_CONFIG: tuple[Field, ...] = (
+    ("legs", np.float64, (4, LEG_PARAM_SIZE)),
+    ("params", np.float64, (len(VmcTick),)),
+    ("gains", np.float64, (len(VmcGain),)),
+)
+"""The constants of :func:`paper_vmc_tick` (a :func:`record`): the legs' kernel
+parameters, the settings (:data:`VmcTick`), the virtual spring-damper's gains
+(:data:`VmcGain`)."""
+
+VMC_STATE: tuple[Field, ...] = (
+    ("contact", np.float64, (4,)),
+    ("has_prev", np.uint8, ()),
+    ("t_prev", np.float64, ()),
+    ("q_prev", np.float64, (4, 3)),
+    ("wrench", np.float64, (6,)),
+    ("ticks", np.int64, ()),
+    ("force_ticks", np.int64, ()),
+)
+"""The state of :func:`paper_vmc_tick` (a :func:`record`): the contact state
+(:func:`contact_update_into`), the last set-points [rad] (``has_prev``) and their time
+[s], the last wrench [m; f] in {w} [N m, N], the ticks and the feet that carried the
+wrench, summed over them."""
+
+
 @kernel
 def paper_vmc_tick(
-    planned_stance: np.ndarray, values: np.ndarray, legs: np.ndarray, params: np.ndarray,
-    gains: np.ndarray, contact: np.ndarray, q_prev: np.ndarray, prev: np.ndarray,
-    readings: np.ndarray, t: float, p: np.ndarray, v: np.ndarray, R: np.ndarray,
-    cmd: np.ndarray, wrench: np.ndarray, still: np.ndarray,
-) -> int:  # fmt: skip
+    planned_stance: np.ndarray, values: np.ndarray, config: np.ndarray, state: np.ndarray,
+    readings: np.ndarray, t: float, estimate: np.ndarray, cmd: np.ndarray, still: np.ndarray,
+) -> None:  # fmt: skip
     """One ``paper-vmc`` tick: the feet that carry the wrench, the planned set-points by
     IK, the wrench of eq. (40) in the heading frame, its stance-leg torques of eq. (41).
 
     Args:
         planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
-        legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
-        params: The settings (:data:`VmcTick`).
-        gains: The virtual spring-damper's gains (:func:`vmc_wrench`).
-        contact: (4,) contact state, updated (:func:`contact_update_into`).
-        q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
-        prev: (has previous set-points 1/0, their time [s]), updated to (1, t).
+        config: The constants (:data:`VMC_CONFIG`).
+        state: The state (:data:`VMC_STATE`), updated.
         readings, t: The observation (:attr:`Observation.readings`) and its time [s].
-        p, v, R: The estimate: CoM position (3,) [m] and velocity (3,) [m/s] in {w},
-            orientation R_ws (3, 3).
+        estimate: The body state estimate, packed (:attr:`BodyState.packed`).
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
-        wrench: (6,) out: the wrench F [m; f] in {w} [N m, N].
         still: (4,) bool out: the carrying feet trusted to be still (the estimator's
             stance feet of the next tick).
-
-    Returns:
-        The number of feet carrying the wrench.
     """
+    c, s = config[0], state[0]
+    legs, params, contact = c["legs"], c["params"], s["contact"]
     _, _, _, q, _, foot_force = split_readings(readings)
+    p, v, _, R = split_state(estimate)
     phase, _, _, _, body_ref, velocity, feet = schedule_views(values)
     planned = planned_stance
     # the feet that carry the wrench
@@ -342,14 +367,18 @@ def paper_vmc_tick(
     )
     for i in range(4):
         still[i] = still[i] and stance[i]
-    # planned set-points
+    # planned set-points; an unreachable foot holds the last (the measured angles first)
     p_s = feet[0]
     if params[VmcTick.measured_attitude] != 0.0:
         p_s = np.empty((4, 3))
         feet_in_level_body_into(feet[0], R, p_s)
+    has_prev = s["has_prev"] != 0
+    q_prev = s["q_prev"]
+    if not has_prev:
+        q_prev[:, :] = q
     q_des = cmd[0]
     legs_ik_or_hold(legs, p_s, q_prev, q_des)
-    set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
+    set_point_rates_into(q_des, q_prev, has_prev, t - s["t_prev"], cmd[1])
     # errors in the heading frame (the body's x and y axes projected on the ground,
     # section 4.3): the plan walks along the body's own heading; eq. (40)
     yaw = heading(R)
@@ -357,10 +386,10 @@ def paper_vmc_tick(
     vx, vy, vz = v[0], v[1], v[2]
     v_x_des = body_ref[1, 0] if params[VmcTick.desired_speed_planned] != 0.0 else velocity[0]
     m0, m1, m2, f0, f1, f2 = vmc_wrench(
-        gains, cy * vx + sy * vy, -sy * vx + cy * vy, vz, p[2], v_x_des, 0.0, 0.0,
+        c["gains"], cy * vx + sy * vy, -sy * vx + cy * vy, vz, p[2], v_x_des, 0.0, 0.0,
         params[VmcTick.z_des],
     )  # fmt: skip
-    F = wrench
+    F = s["wrench"]
     F[0], F[1], F[2] = cy * m0 - sy * m1, sy * m0 + cy * m1, m2
     F[3], F[4], F[5] = cy * f0 - sy * f1, sy * f0 + cy * f1, f2
     vmc_leg_torques_into(F, R, legs, q, stance, cmd[2])
@@ -370,8 +399,10 @@ def paper_vmc_tick(
     n = 0
     for i in range(4):
         n += 1 if stance[i] else 0
-    prev[0], prev[1] = 1.0, t
-    return n
+    s["q_prev"][:, :] = q_des
+    s["has_prev"], s["t_prev"] = 1, t
+    s["ticks"] += 1
+    s["force_ticks"] += n
 
 
 @dataclass(frozen=True)
@@ -419,19 +450,19 @@ class PaperVmcController:
         self.gait = gait
         self.schedule = GaitSchedule()  # this tick's, written once a tick
         self.trot = PlannedTrot(robot, self.gait, params.foot_frame)
-        self.contacts = ContactDetector(params.contact)
         self.vmc = VirtualSpringDamper(params.gains)
         self.legs = self.trot.legs
         self.z_des = self.gait.nominal_com_height
         self.stance_feet = np.ones(4, dtype=bool)
-        # the latest tick's wrench (overwritten by the next)
-        self.last_wrench = np.zeros(6)
-        self._force_ticks = 0
-        self._ticks = 0
+        self.config = record(VMC_CONFIG)
+        self.state = record(VMC_STATE)
+        c, s = self.config[0], self.state[0]
+        c["legs"][:] = self.trot.kernel_legs
+        c["gains"][:] = self.vmc.kernel_gains
         lo, hi = cfg.estimator.stance_window
-        c = params.contact
-        tp = self._tick_params = np.zeros(len(VmcTick))
-        tp[VmcTick.on_force], tp[VmcTick.off_force] = c.on_force, c.off_force
+        co = params.contact
+        tp = c["params"]
+        tp[VmcTick.on_force], tp[VmcTick.off_force] = co.on_force, co.off_force
         tp[VmcTick.late_swing] = LATE_SWING
         tp[VmcTick.trusted_lo], tp[VmcTick.trusted_hi] = lo, hi
         tp[VmcTick.z_des] = self.z_des
@@ -439,54 +470,36 @@ class PaperVmcController:
         tp[VmcTick.desired_speed_planned] = 1.0 if params.desired_speed == "planned" else 0.0
         tp[VmcTick.acceleration_mass] = params.acceleration_feedforward * robot.total_mass
         tp[VmcTick.measured_attitude] = 1.0 if params.foot_frame == "measured-attitude" else 0.0
-        sched = self.schedule
-        # the tick's first arguments: the same arrays, changed in place, tick to tick
-        self._tick_args = (
-            sched.planned_stance, sched.values, self.trot.kernel_legs, self._tick_params,
-            self.vmc.kernel_gains, self.contacts.state,
-        )  # fmt: skip
-        self._prev = np.zeros(2)
-        self._t_tick = math.nan  # the time of the last tick (prev is then (1, it))
+        self.contacts = ContactDetector(params.contact)
+        self.contacts.state = s["contact"]  # the tick's, updated in place
+        self.last_wrench = s["wrench"]  # the latest tick's (overwritten by the next)
+        self.reset(np.zeros(3))
 
     def reset(self, p0: np.ndarray) -> None:
-        self.trot.reset()
+        self.state[0] = 0
         self.contacts.reset()
         self.stance_feet[:] = True
-        self.last_wrench[:] = 0.0
-        self._force_ticks = self._ticks = 0
-        self._t_tick = math.nan
 
     def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:
         if estimate is None:
             raise ParameterError("estimate", None, "paper-vmc acts on a body state estimate")
         t = float(obs.t)
-        trot = self.trot
-        q_prev, t_prev = trot.q_prev, trot.t_prev
-        if q_prev is None or t_prev != self._t_tick:  # else prev is (1, t_prev) already
-            prev = self._prev
-            prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
+        sched = self.gait.schedule_into(t, self.schedule)
         cmd = np.empty((3, 4, 3))
-        q_from = obs.q if q_prev is None else q_prev
-        self.gait.schedule_into(t, self.schedule)  # read by the tick through _tick_args
-        n = paper_vmc_tick(
-            *self._tick_args, q_from, self._prev, obs.readings, t, estimate.p, estimate.v,
-            estimate.R, cmd, self.last_wrench, self.stance_feet,
+        paper_vmc_tick(
+            sched.planned_stance, sched.values, self.config, self.state, obs.readings, t,
+            estimate.packed, cmd, self.stance_feet,
         )  # fmt: skip
-        q_des = cmd[0]
-        trot.q_prev = q_des
-        trot.t_prev = self._t_tick = t  # the kernel has set prev to (1, t)
-        self._ticks += 1
-        self._force_ticks += n
-        return JointCommand(q_des, cmd[1], cmd[2])
+        return JointCommand(cmd[0], cmd[1], cmd[2])
 
     def log_values(self) -> list[float]:
         W = self.last_wrench
         return [float(W[3]), float(W[4]), float(W[5])]
 
     def statistics(self) -> dict[str, Any]:
-        return {
-            "mean_force_feet": self._force_ticks / self._ticks if self._ticks else None,
-        }
+        s = self.state[0]
+        ticks = int(s["ticks"])
+        return {"mean_force_feet": int(s["force_ticks"]) / ticks if ticks else None}
 
 
 register_controller(

@@ -27,10 +27,12 @@ import numpy as np
 from quadvmc.controllers.common import (
     FOOT_FRAMES,
     SAG_LIMIT,
+    Field,
     PlannedTrot,
     check_share,
     feet_in_level_body_into,
     legs_ik_or_hold,
+    record,
     set_point_rates_into,
     stance_force_torques_into,
     swing_to_ground_into,
@@ -39,8 +41,9 @@ from quadvmc.controllers.common import (
 from quadvmc.controllers.registry import ControllerConfig, register_controller
 from quadvmc.errors import ParameterError
 from quadvmc.gait import Gait, GaitSchedule, schedule_views
-from quadvmc.interface import BodyState, JointCommand, Observation, split_readings
+from quadvmc.interface import BodyState, JointCommand, Observation, split_readings, split_state
 from quadvmc.jit import index_names, kernel
+from quadvmc.model.kinematics import LEG_PARAM_SIZE
 from quadvmc.model.params import RobotParams
 
 
@@ -86,11 +89,26 @@ PositionTick = index_names(
 the acceleration feedforward (0: none), the foot frame "measured-attitude" (1/0)."""
 
 
+POSITION_CONFIG: tuple[Field, ...] = (
+    ("legs", np.float64, (4, LEG_PARAM_SIZE)),
+    ("params", np.float64, (len(PositionTick),)),
+)
+"""The constants of :func:`position_tick` (a :func:`record`): the legs' kernel
+parameters and the settings (:data:`PositionTick`)."""
+
+POSITION_STATE: tuple[Field, ...] = (
+    ("has_prev", np.uint8, ()),
+    ("t_prev", np.float64, ()),
+    ("q_prev", np.float64, (4, 3)),
+)
+"""The state of :func:`position_tick` (a :func:`record`): the last set-points [rad]
+(``has_prev``) and their time [s]."""
+
+
 @kernel
 def position_tick(
-    planned_stance: np.ndarray, values: np.ndarray, legs: np.ndarray, params: np.ndarray,
-    q_prev: np.ndarray, prev: np.ndarray, readings: np.ndarray, t: float, R: np.ndarray,
-    cmd: np.ndarray,
+    planned_stance: np.ndarray, values: np.ndarray, config: np.ndarray, state: np.ndarray,
+    readings: np.ndarray, t: float, estimate: np.ndarray, cmd: np.ndarray,
 ) -> None:  # fmt: skip
     """One ``none`` tick: the planned feet (raised by the sag, :func:`swing_to_ground_into`;
     in the measured attitude's frame, :func:`feet_in_level_body_into`), their set-points
@@ -98,17 +116,17 @@ def position_tick(
 
     Args:
         planned_stance, values: This tick's :class:`~quadvmc.gait.GaitSchedule`.
-        legs: The legs' kernel parameters (4, LEG_PARAM_SIZE).
-        params: The settings (:data:`PositionTick`).
-        q_prev: (4, 3) last set-points [rad] (or the measured angles before the first).
-        prev: (has previous set-points 1/0, their time [s]).
+        config: The constants (:data:`POSITION_CONFIG`).
+        state: The state (:data:`POSITION_STATE`), updated.
         readings: The observation's readings (:attr:`Observation.readings`): the
             measured joint angles.
         t: Time [s].
-        R: The estimated body orientation R_ws (3, 3) (read in the foot frame
-            "measured-attitude" only).
+        estimate: The body state estimate, packed (:attr:`BodyState.packed`; its R is
+            read in the foot frame "measured-attitude" only).
         cmd: (3, 4, 3) out: q_des [rad], qd_des [rad/s], tau_ff [N m].
     """
+    c, s = config[0], state[0]
+    legs, params = c["legs"], c["params"]
     q = split_readings(readings)[3]
     _, _, _, _, body_ref, _, feet = schedule_views(values)
     stance = planned_stance
@@ -116,10 +134,17 @@ def position_tick(
     if params[PositionTick.swing_to_ground] != 0.0:
         swing_to_ground_into(p_h, stance, legs, q, params[PositionTick.sag_limit])
     if params[PositionTick.measured_attitude] != 0.0:
-        feet_in_level_body_into(p_h.copy(), R, p_h)
+        feet_in_level_body_into(p_h.copy(), split_state(estimate)[3], p_h)
+    # an unreachable foot holds the last set-point (the measured angles first)
+    has_prev = s["has_prev"] != 0
+    q_prev = s["q_prev"]
+    if not has_prev:
+        q_prev[:, :] = q
     q_des = cmd[0]
     legs_ik_or_hold(legs, p_h, q_prev, q_des)
-    set_point_rates_into(q_des, q_prev, prev[0] != 0.0, t - prev[1], cmd[1])
+    set_point_rates_into(q_des, q_prev, has_prev, t - s["t_prev"], cmd[1])
+    s["q_prev"][:, :] = q_des
+    s["has_prev"], s["t_prev"] = 1, t
     weight_ff = params[PositionTick.weight_feedforward] != 0.0
     s_m = params[PositionTick.acceleration_mass]
     if not weight_ff and s_m == 0.0:
@@ -155,40 +180,35 @@ class PositionController:
         self.estimator_name: str | None = "leg-odometry" if measured else None
         self.stance_feet = np.ones(4, dtype=bool)
         self._window = cfg.estimator.stance_window
-        self._level = np.eye(3)  # R where no estimate is read
-        tp = self._tick_params = np.zeros(len(PositionTick))
+        self._level = BodyState(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(3)).packed
+        self.config = record(POSITION_CONFIG)
+        self.state = record(POSITION_STATE)
+        c = self.config[0]
+        c["legs"][:] = self.trot.kernel_legs
+        tp = c["params"]
         tp[PositionTick.weight] = self.weight
         tp[PositionTick.weight_feedforward] = 1.0 if params.weight_feedforward else 0.0
         tp[PositionTick.swing_to_ground] = 1.0 if params.swing_to_ground else 0.0
         tp[PositionTick.sag_limit] = SAG_LIMIT
         tp[PositionTick.acceleration_mass] = params.acceleration_feedforward * robot.total_mass
         tp[PositionTick.measured_attitude] = 1.0 if measured else 0.0
-        self._prev = np.zeros(2)
 
     def reset(self, p0: np.ndarray) -> None:
-        self.trot.reset()
+        self.state[0] = 0
         self.stance_feet[:] = True
 
     def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:
         t = float(obs.t)
-        trot = self.trot
-        q_prev, t_prev = trot.q_prev, trot.t_prev
-        prev = self._prev
-        prev[0], prev[1] = (0.0 if q_prev is None else 1.0), t_prev
         cmd = np.empty((3, 4, 3))
-        q_from = obs.q if q_prev is None else q_prev
         sched = self.gait.schedule_into(t, self.schedule)
-        R = self._level if estimate is None else estimate.R
         position_tick(
-            sched.planned_stance, sched.values, trot.kernel_legs, self._tick_params, q_from,
-            prev, obs.readings, t, R, cmd,
+            sched.planned_stance, sched.values, self.config, self.state, obs.readings, t,
+            self._level if estimate is None else estimate.packed, cmd,
         )  # fmt: skip
         if self.estimator_name is not None:  # the estimator's feet of the next tick
             lo, hi = self._window
             trusted_stance_into(sched.planned_stance, sched.values, lo, hi, self.stance_feet)
-        q_des = cmd[0]
-        trot.q_prev, trot.t_prev = q_des, t
-        return JointCommand(q_des, cmd[1], cmd[2])
+        return JointCommand(cmd[0], cmd[1], cmd[2])
 
     def log_values(self) -> list[float]:
         return []
