@@ -34,7 +34,7 @@ from quadvmc.interface import (
     split_state,
 )
 from quadvmc.jit import index_names, kernel
-from quadvmc.model.kinematics import LegKinematics, leg_pj
+from quadvmc.model.kinematics import LEG_PARAM_SIZE, LegKinematics, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
 
 __all__ = [
@@ -314,21 +314,35 @@ def estimator_update(
     state[0], state[1], state[2] = x + v0 * dt, y + v1 * dt, z
 
 
+ESTIMATOR_RECORD = np.dtype(
+    [
+        ("state", np.float64, (ESTIMATOR_STATE_SIZE,)),
+        ("params", np.float64, (len(EstParam),)),
+        ("legs", np.float64, (4, LEG_PARAM_SIZE)),
+    ]
+)
+"""The estimator's arrays in one record (a structured array of shape (1,)), which
+:func:`estimate_into` takes as one argument: its state (:data:`ESTIMATOR_STATE_SIZE`),
+its settings (:data:`EstParam`) and the legs' kernel parameters."""
+
+
 @kernel
 def estimate_into(
-    state: np.ndarray, params: np.ndarray, legs: np.ndarray, readings: np.ndarray, t: float,
-    stance: np.ndarray, out: np.ndarray,
-) -> bool:  # fmt: skip
-    """One update of :class:`LegOdometryEstimator` (:func:`estimator_update`) of an
-    observation's readings (:attr:`~quadvmc.interface.Observation.readings`) at time t
-    [s], the estimate into ``out``, a packed body state
+    estimator: np.ndarray, readings: np.ndarray, t: float, stance: np.ndarray, out: np.ndarray
+) -> bool:
+    """One update of :class:`LegOdometryEstimator` (:func:`estimator_update` on the
+    record ``estimator``, :data:`ESTIMATOR_RECORD`) of an observation's readings
+    (:attr:`~quadvmc.interface.Observation.readings`) at time t [s], the feet ``stance``
+    (4,) bool taken to be still; the estimate into ``out``, a packed body state
     (:attr:`~quadvmc.interface.BodyState.packed`). Returns False, changing nothing, for a
     zero or non-finite IMU quaternion."""
+    e = estimator[0]
+    state = e["state"]
     quat, gyro, acc, q, qd, _ = split_readings(readings)
     p, v, omega, R = split_state(out)
     if not quat_to_matrix_into(quat, R):
         return False
-    estimator_update(state, params, legs, R, gyro, acc, q, qd, stance, t)
+    estimator_update(state, e["params"], e["legs"], R, gyro, acc, q, qd, stance, t)
     for k in range(3):
         p[k], v[k], omega[k] = state[k], state[3 + k], gyro[k]
     return True
@@ -354,10 +368,13 @@ class LegOdometryEstimator:
         self.robot = robot
         self.params = params if params is not None else EstimatorParams()
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
-        self.kernel_legs = np.array([leg.kernel_params for leg in self.legs])
+        self.record = np.zeros(1, ESTIMATOR_RECORD)
+        rec = self.record[0]
+        self.kernel_legs = rec["legs"]
+        self.kernel_legs[:] = [leg.kernel_params for leg in self.legs]
         pp = self.params
         hb, tb = pp.height_bandwidth, pp.bias_time_constant
-        kp = self.kernel_params = np.zeros(len(EstParam))
+        kp = self.kernel_params = rec["params"]
         kp[EstParam.velocity_time_constant] = pp.velocity_time_constant
         kp[EstParam.gravity] = pp.gravity
         kp[EstParam.rolling_feet] = 1.0 if pp.rolling_feet else 0.0
@@ -366,7 +383,7 @@ class LegOdometryEstimator:
         kp[EstParam.height_bandwidth] = 0.0 if hb is None else hb
         kp[EstParam.use_bias] = 0.0 if tb is None else 1.0
         kp[EstParam.bias_time_constant] = 1.0 if tb is None else tb
-        self.state = np.zeros(ESTIMATOR_STATE_SIZE)
+        self.state = rec["state"]
         self.last: BodyState | None = None
         if p0 is not None:
             self.state[:3] = [float(v) for v in p0]
@@ -396,10 +413,7 @@ class LegOdometryEstimator:
         if not (type(stance) is np.ndarray and stance.dtype == np.bool_):
             stance = np.asarray(stance, dtype=bool)
         packed = np.empty(PACKED_STATE_SIZE)  # the estimate's own: kept by whoever reads it
-        if not estimate_into(
-            self.state, self.kernel_params, self.kernel_legs, obs.readings, float(obs.t),
-            stance, packed,
-        ):  # fmt: skip
+        if not estimate_into(self.record, obs.readings, float(obs.t), stance, packed):
             quat_to_matrix(obs.quat)  # raises for the bad quaternion
         self.last = BodyState.from_packed(packed)
         return self.last
