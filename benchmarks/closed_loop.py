@@ -226,7 +226,7 @@ def bare_step(controller: str, duration: float, rounds: int = 3) -> tuple[float,
     from quadvmc.sim.env import MujocoSim
 
     ep = set_up_episode(_config(controller, duration))
-    sim, ctrl, n_sub = ep.sim, ep.ctrl, ep.n_sub
+    sim, n_sub = ep.sim, ep.n_sub
     assert isinstance(sim, MujocoSim)
     m, d = sim.model, sim.data
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
