@@ -29,6 +29,7 @@ from quadvmc.controllers.paper_vmc import (
 )
 from quadvmc.controllers.position import PositionController, PositionParams
 from quadvmc.errors import ParameterError
+from quadvmc.estimation import GroundTruth
 from quadvmc.gait import GaitParams
 from quadvmc.interface import BodyState, Controller, Observation
 from quadvmc.model.kinematics import LegKinematics
@@ -224,6 +225,15 @@ def test_every_registered_controller_has_the_interface(robot: RobotParams) -> No
         c.reset(np.zeros(3))
         assert len(c.log_values()) == len(c.log_channels)
         assert isinstance(c.statistics(), dict)
+        # the estimator it names, and the feet that estimator is to trust (all at first)
+        est = controller_estimator(c, robot)
+        assert (est is None) == (c.estimator_name is None)
+        assert c.stance_feet.dtype == np.bool_ and c.stance_feet.tolist() == [True] * 4
+    truth = ControllerConfig(state_source="ground-truth")
+    assert isinstance(
+        controller_estimator(make_controller("balance", robot, GaitParams()), robot, truth),
+        GroundTruth,
+    )
 
 
 # --------------------------------------------------------------- trot controller

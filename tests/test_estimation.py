@@ -284,3 +284,28 @@ def test_the_height_observer_smooths_the_vertical_velocity(
     )
     # measured: 13.5 against 18.9 mm/s RMS over this recording
     assert np.sqrt(np.mean(observer[:, 2] ** 2)) < 0.8 * np.sqrt(np.mean(odometry[:, 2] ** 2))
+
+
+def test_the_estimators_behind_one_protocol(robot: RobotParams) -> None:
+    """make_estimator: the registered leg odometry, or the simulator's truth for the
+    state source "ground-truth" (which needs a truth); an unknown name is refused."""
+    from quadvmc.estimation import Estimator, GroundTruth, estimator_names, make_estimator
+
+    assert "leg-odometry" in estimator_names()
+    est = make_estimator("leg-odometry", robot, PLAIN)
+    assert isinstance(est, LegOdometryEstimator) and isinstance(est, Estimator)
+    est.reset(np.array([0.0, 0.0, 0.7]))
+    assert all(math.isnan(v) for v in est.log_values())
+    truth = make_estimator("leg-odometry", robot, PLAIN, "ground-truth")
+    assert isinstance(truth, GroundTruth)
+    motion = RigidMotion(robot, np.array([0.0, 0.0, 0.7]), np.zeros(3), np.eye(3), np.zeros(3))
+    obs = motion.obs(0.1)
+    s = est.update(obs, np.ones(4, dtype=bool))
+    assert est.log_values() == [*s.v.tolist(), float(s.p[2])]
+    assert len(est.log_values()) == len(est.log_channels)
+    with pytest.raises(ParameterError):
+        truth.update(obs.replace(truth=None), np.ones(4, dtype=bool))
+    with pytest.raises(ParameterError):
+        make_estimator("kalman", robot, PLAIN)
+    with pytest.raises(ParameterError):
+        make_estimator("leg-odometry", robot, PLAIN, "oracle")

@@ -112,3 +112,16 @@ def test_a_packed_body_state_has_views_of_it(rng: np.random.Generator) -> None:
     s.v = np.zeros(3)  # a field set is the state's own
     np.testing.assert_array_equal(s.v, 0.0)
     assert not np.all(packed[3:6] == 0.0)  # the packed array is left alone
+
+
+def test_a_body_state_packs_its_fields(rng: np.random.Generator) -> None:
+    """BodyState.packed: p, v, omega, R row by row, which split_state takes apart again;
+    a state made packed keeps its array."""
+    from quadvmc.interface import BodyState, split_state
+
+    p, v, omega = rng.normal(size=(3, 3))
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    packed = BodyState(p, v, R, omega).packed
+    for a, b in zip(split_state(packed), (p, v, omega, R), strict=True):
+        assert np.array_equal(a, b)
+    assert BodyState.from_packed(packed).packed is packed
