@@ -281,8 +281,7 @@ def _run_body(
     t_status = -math.inf  # wall clock of the last "running" status
     # the loop's per-tick lookups, bound once
     estimator = ep.estimator
-    step_ctrl, step = ctrl.step, sim.step
-    estimate_of = estimator.update if estimator is not None else None
+    step = sim.step
     ground_height, flat = sim.ground_height, sim.flat_ground
     series = series_rows.append
     fall_height = sim_p.fall_height
@@ -309,8 +308,7 @@ def _run_body(
             roll, pitch, yaw = truth.rpy
             px, py, pz = truth.p.tolist()
             series((t, px, py, pz, roll, pitch, yaw))
-            # as control_tick, its lookups bound once
-            cmd = step_ctrl(obs, estimate_of(obs, ctrl.stance_feet) if estimate_of else None)
+            cmd = control_tick(estimator, ctrl, obs)
             if k % log_every == 0:
                 row = log_row(sim, ctrl, plan, (roll, pitch, yaw), z0, estimator)
                 log_rows.append(row)
