@@ -404,8 +404,12 @@ def qp_finish(
     return status
 
 
+QP_BUF_SIZE = sum(24 * k * k + 37 * k for k in range(1, N_FEET + 1))
+"""Length of the QP's float array: the blocks of 1 ... N_FEET feet (:func:`qp_block`;
+plain arithmetic here, so that importing compiles nothing)."""
+
 QP_DATA: tuple[Field, ...] = (
-    ("buf", np.float64, (qp_block(N_FEET + 1)[0],)),
+    ("buf", np.float64, (QP_BUF_SIZE,)),
     ("counts", np.int64, (len(Count),)),
     ("f_prev", np.float64, (N_FEET, 3)),
     ("params", np.float64, (len(Qp),)),
