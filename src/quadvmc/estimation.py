@@ -18,24 +18,79 @@ is 0.5 m after 10 s). :class:`LegOdometryEstimator` therefore fuses
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from quadvmc.errors import ParameterError
-from quadvmc.interface import BodyState, Observation, rpy_from_matrix
+from quadvmc.interface import (
+    PACKED_STATE_SIZE,
+    BodyState,
+    Observation,
+    rpy_from_matrix,
+    split_readings,
+    split_state,
+)
 from quadvmc.jit import index_names, kernel
-from quadvmc.model.kinematics import LegKinematics, leg_pj
+from quadvmc.model.kinematics import LEG_PARAM_SIZE, LegKinematics, leg_pj
 from quadvmc.model.params import LEG_NAMES, RobotParams
 
 __all__ = [
+    "ESTIMATE_CHANNELS",
+    "STATE_SOURCES",
     "BodyState",
+    "Estimator",
     "EstimatorParams",
+    "GroundTruth",
     "LegOdometryEstimator",
     "Observation",
+    "estimator_names",
+    "make_estimator",
     "quat_to_matrix",
+    "register_estimator",
     "rpy_from_matrix",
 ]
+
+ESTIMATE_CHANNELS: tuple[str, ...] = ("est_vx", "est_vy", "est_vz", "est_z")
+"""Log channels of an estimate: its velocity (3,) [m/s] in {w} and height [m]."""
+
+STATE_SOURCES = ("estimator", "ground-truth")
+"""Where the controllers' body state comes from (``ControllerConfig.state_source``)."""
+
+
+@runtime_checkable
+class Estimator(Protocol):
+    """What the run loop needs of a state estimator: once a tick, before the controller,
+    ``update(obs, stance_feet)`` gives the estimate the controller acts on.
+
+    Attributes:
+        log_channels: Names of the logged signals (``ctrl_<channel>`` columns, before
+            the controller's), in the order of :meth:`log_values`.
+    """
+
+    log_channels: tuple[str, ...]
+
+    def reset(self, p0: np.ndarray) -> None:
+        """Start a new run with the CoM at p0 (3,) [m] in {w}, at rest."""
+        ...
+
+    def update(self, obs: Observation, stance_feet: np.ndarray) -> BodyState:
+        """The body state at the observation's time, the feet ``stance_feet`` (4,) bool
+        taken to be still on the ground (the controller's choice of the tick before)."""
+        ...
+
+    def log_values(self) -> list[float]:
+        """The current values of :attr:`log_channels` (NaN before the first update)."""
+        ...
+
+
+def _estimate_log_values(state: BodyState | None) -> list[float]:
+    if state is None:
+        return [math.nan] * len(ESTIMATE_CHANNELS)
+    vx, vy, vz = state.v.tolist()
+    return [vx, vy, vz, float(state.p[2])]
 
 
 @kernel
@@ -259,6 +314,40 @@ def estimator_update(
     state[0], state[1], state[2] = x + v0 * dt, y + v1 * dt, z
 
 
+ESTIMATOR_RECORD = np.dtype(
+    [
+        ("state", np.float64, (ESTIMATOR_STATE_SIZE,)),
+        ("params", np.float64, (len(EstParam),)),
+        ("legs", np.float64, (4, LEG_PARAM_SIZE)),
+    ]
+)
+"""The estimator's arrays in one record (a structured array of shape (1,)), which
+:func:`estimate_into` takes as one argument: its state (:data:`ESTIMATOR_STATE_SIZE`),
+its settings (:data:`EstParam`) and the legs' kernel parameters."""
+
+
+@kernel
+def estimate_into(
+    estimator: np.ndarray, readings: np.ndarray, t: float, stance: np.ndarray, out: np.ndarray
+) -> bool:
+    """One update of :class:`LegOdometryEstimator` (:func:`estimator_update` on the
+    record ``estimator``, :data:`ESTIMATOR_RECORD`) of an observation's readings
+    (:attr:`~quadvmc.interface.Observation.readings`) at time t [s], the feet ``stance``
+    (4,) bool taken to be still; the estimate into ``out``, a packed body state
+    (:attr:`~quadvmc.interface.BodyState.packed`). Returns False, changing nothing, for a
+    zero or non-finite IMU quaternion."""
+    e = estimator[0]
+    state = e["state"]
+    quat, gyro, acc, q, qd, _ = split_readings(readings)
+    p, v, omega, R = split_state(out)
+    if not quat_to_matrix_into(quat, R):
+        return False
+    estimator_update(state, e["params"], e["legs"], R, gyro, acc, q, qd, stance, t)
+    for k in range(3):
+        p[k], v[k], omega[k] = state[k], state[3 + k], gyro[k]
+    return True
+
+
 class LegOdometryEstimator:
     """IMU + leg-kinematics body state estimator (see the module docstring).
 
@@ -279,10 +368,13 @@ class LegOdometryEstimator:
         self.robot = robot
         self.params = params if params is not None else EstimatorParams()
         self.legs = [LegKinematics(robot, n) for n in LEG_NAMES]
-        self.kernel_legs = np.array([leg.kernel_params for leg in self.legs])
+        self.record = np.zeros(1, ESTIMATOR_RECORD)
+        rec = self.record[0]
+        self.kernel_legs = rec["legs"]
+        self.kernel_legs[:] = [leg.kernel_params for leg in self.legs]
         pp = self.params
         hb, tb = pp.height_bandwidth, pp.bias_time_constant
-        kp = self.kernel_params = np.zeros(len(EstParam))
+        kp = self.kernel_params = rec["params"]
         kp[EstParam.velocity_time_constant] = pp.velocity_time_constant
         kp[EstParam.gravity] = pp.gravity
         kp[EstParam.rolling_feet] = 1.0 if pp.rolling_feet else 0.0
@@ -291,9 +383,22 @@ class LegOdometryEstimator:
         kp[EstParam.height_bandwidth] = 0.0 if hb is None else hb
         kp[EstParam.use_bias] = 0.0 if tb is None else 1.0
         kp[EstParam.bias_time_constant] = 1.0 if tb is None else tb
-        self.state = np.zeros(ESTIMATOR_STATE_SIZE)
+        self.state = rec["state"]
+        self.last: BodyState | None = None
         if p0 is not None:
             self.state[:3] = [float(v) for v in p0]
+
+    log_channels: tuple[str, ...] = ESTIMATE_CHANNELS
+
+    def reset(self, p0: np.ndarray) -> None:
+        """Start again with the CoM at p0 (3,) [m] in {w}, at rest (no bias)."""
+        self.state[:] = 0.0
+        self.state[:3] = [float(v) for v in p0]
+        self.last = None
+
+    def log_values(self) -> list[float]:
+        """Values of :data:`ESTIMATE_CHANNELS` of the last update (NaN before the first)."""
+        return _estimate_log_values(self.last)
 
     def update(self, obs: Observation, stance: np.ndarray) -> BodyState:
         """Advance the estimate to the observation's time.
@@ -301,22 +406,17 @@ class LegOdometryEstimator:
         Args:
             obs: Sensor readings.
             stance: (4,) bool, which feet are taken to be still on the ground.
+
+        Raises:
+            ParameterError: For a zero or non-finite IMU quaternion.
         """
-        quat = obs.quat
-        R = np.empty((3, 3))
-        if not (
-            type(quat) is np.ndarray
-            and quat.shape == (4,)
-            and quat.dtype == np.float64
-            and quat_to_matrix_into(quat, R)
-        ):
-            R = quat_to_matrix(quat)  # converts, or raises for a bad quaternion
-        s = self.state
-        estimator_update(
-            s, self.kernel_params, self.kernel_legs, R, obs.gyro, obs.acc, obs.q, obs.qd,
-            np.asarray(stance, dtype=bool), float(obs.t),
-        )  # fmt: skip
-        return BodyState(s[0:3].copy(), s[3:6].copy(), R, obs.gyro)
+        if not (type(stance) is np.ndarray and stance.dtype == np.bool_):
+            stance = np.asarray(stance, dtype=bool)
+        packed = np.empty(PACKED_STATE_SIZE)  # the estimate's own: kept by whoever reads it
+        if not estimate_into(self.record, obs.readings, float(obs.t), stance, packed):
+            quat_to_matrix(obs.quat)  # raises for the bad quaternion
+        self.last = BodyState.from_packed(packed)
+        return self.last
 
     @property
     def p_list(self) -> tuple[float, float, float]:
@@ -345,3 +445,73 @@ class LegOdometryEstimator:
     def v(self) -> np.ndarray:
         """Estimated CoM velocity (3,) in {w} [m/s]."""
         return self.state[3:6].copy()
+
+
+class GroundTruth:
+    """The simulator's true body state as the estimate (``state_source = "ground-truth"``,
+    for studies): the observation's ``truth``, whatever the stance feet."""
+
+    log_channels: tuple[str, ...] = ESTIMATE_CHANNELS
+
+    def __init__(self) -> None:
+        self.last: BodyState | None = None
+
+    def reset(self, p0: np.ndarray) -> None:
+        self.last = None
+
+    def update(self, obs: Observation, stance_feet: np.ndarray) -> BodyState:
+        """The observation's truth.
+
+        Raises:
+            ParameterError: The observation has no ground truth.
+        """
+        if obs.truth is None:
+            raise ParameterError(
+                "observation.truth", None, "state_source 'ground-truth' needs a ground truth"
+            )
+        self.last = obs.truth
+        return obs.truth
+
+    def log_values(self) -> list[float]:
+        """Values of :data:`ESTIMATE_CHANNELS` of the last update (NaN before the first)."""
+        return _estimate_log_values(self.last)
+
+
+EstimatorFactory = Callable[[RobotParams, EstimatorParams], Estimator]
+"""``factory(robot, params) -> Estimator``."""
+
+_ESTIMATORS: dict[str, EstimatorFactory] = {"leg-odometry": LegOdometryEstimator}
+
+
+def register_estimator(name: str, factory: EstimatorFactory) -> None:
+    """Register an estimator under ``name`` (a controller names it in ``estimator_name``)."""
+    if name in _ESTIMATORS and _ESTIMATORS[name] is not factory:
+        raise ParameterError("estimator", name, "an estimator of this name is registered")
+    _ESTIMATORS[name] = factory
+
+
+def estimator_names() -> tuple[str, ...]:
+    """Names of the registered estimators."""
+    return tuple(_ESTIMATORS)
+
+
+def make_estimator(
+    name: str, robot: RobotParams, params: EstimatorParams, state_source: str = "estimator"
+) -> Estimator:
+    """The registered estimator ``name`` (``state_source`` "estimator"), or the
+    simulator's truth (:class:`GroundTruth`, "ground-truth").
+
+    Raises:
+        ParameterError: An unknown name or state source.
+    """
+    if state_source not in STATE_SOURCES:
+        raise ParameterError(
+            "controller.state_source", state_source, "expected 'estimator' or 'ground-truth'"
+        )
+    try:
+        factory = _ESTIMATORS[name]
+    except (KeyError, TypeError):
+        raise ParameterError("estimator", name, f"expected one of {estimator_names()}") from None
+    if state_source == "ground-truth":
+        return GroundTruth()
+    return factory(robot, params)
