@@ -140,3 +140,24 @@ def test_no_shim_modules(name: str) -> None:
 def test_layers_are_folders() -> None:
     for layer in ("model", "gait", "controllers", "sim", "viz", "experiments", "outputs", "envs"):
         assert (SRC / layer / "__init__.py").is_file(), layer
+
+
+LAYERS = (
+    "errors", "jit", "interface", "model", "gait", "estimation", "controllers", "sim",
+    "config", "outputs", "experiments", "viz", "envs", "cli",
+)  # fmt: skip
+"""Bottom to top: a module imports only from its own layer and the layers below it
+(``quadvmc/__init__.py``, the package's public face, may import any)."""
+
+
+def test_imports_point_down() -> None:
+    rank = {name: i for i, name in enumerate(LAYERS)}
+    upward = []
+    for name, path in MODULES.items():
+        if name == "quadvmc":
+            continue
+        own = rank[name.split(".")[1]]
+        for dep in _imports(name, path):
+            if dep != "quadvmc" and rank[dep.split(".")[1]] > own:
+                upward.append(f"{name} -> {dep}")
+    assert upward == []
