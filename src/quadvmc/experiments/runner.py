@@ -24,7 +24,7 @@ from quadvmc.gait import Gait
 from quadvmc.interface import Controller, JointCommand, Observation
 from quadvmc.model.quadruped import Quadruped
 from quadvmc.outputs.logs import CONTROLLER_PREFIX, CsvLogWriter, RowBuffer, log_columns
-from quadvmc.outputs.metrics import compute_metrics
+from quadvmc.outputs.metrics import compute_metrics, tracking_errors
 from quadvmc.outputs.rundir import RunDir, SignalStop, open_run_dir
 from quadvmc.sim.base import Simulator
 from quadvmc.sim.disturbance import Disturbance, Push
@@ -376,6 +376,7 @@ def _run_body(
         fall_time=fall_time,
         fall_reason=fall_reason,
     )
+    metrics.update(_tracking(config, plan, s))
     metrics.update(
         _log_statistics(log, columns, sim.torque_limits(), metrics.get("steady_start_s"))
     )
@@ -411,6 +412,21 @@ def _run_body(
         state = "interrupted" if interrupted else "fell" if fell else "complete"
         rd.set_status(state, t_end, message=fall_reason)
     return RunResult(metrics, log, s, path, wall)
+
+
+def _tracking(
+    config: ExperimentConfig, plan: Gait, series: dict[str, np.ndarray]
+) -> dict[str, float | None]:
+    """The tracking errors of a run (:func:`~quadvmc.outputs.metrics.tracking_errors`)
+    against the plan's commanded velocity (with no command: the gait's own speed),
+    counted from the end of the stand and each step of the command schedule."""
+    t = series["t"]
+    cmd = plan.commanded_velocities(t) if len(t) else np.zeros((0, 3))
+    stand = plan.stand_time
+    steps = config.command.change_times if config.command is not None else ()
+    changes = tuple(sorted({stand, *(max(stand, ts) for ts in steps)}))
+    data = {**series, "cmd_vx": cmd[:, 0], "cmd_vy": cmd[:, 1], "cmd_yaw_rate": cmd[:, 2]}
+    return tracking_errors(data, changes, plan.cycle_time)
 
 
 BODY_FORCE_CHANNELS = ("body_fx", "body_fy", "body_fz")
@@ -452,11 +468,14 @@ def log_row(
 ) -> list[float]:
     """One row of a run's log (:func:`quadvmc.outputs.logs.log_columns`): the simulator's state
     now (:meth:`MujocoSim.log_state`), the truth's roll, pitch, yaw [rad], the plan
-    (its x now, z_plan [m]), the push, and the estimator's and controller's channels
+    (its x now, z_plan [m]), the push, the contacts and planned stance, the commanded
+    velocity (:meth:`~quadvmc.gait.Gait.commanded_velocity`), and the estimator's and
+    controller's channels
     (:func:`tick_log_values`)."""
     s = sim.log_state()
     t = sim.time
     x_plan, v_plan, stance = plan.log_plan(t)
+    cmd = plan.commanded_velocity(t)
     return [
         t,
         *s[_QPOS],
@@ -469,6 +488,9 @@ def log_row(
         *sim.external_force.tolist(),
         *s[_JOINTS_CONTACTS],
         *stance,
+        float(cmd[0]),
+        float(cmd[1]),
+        float(cmd[2]),
         *tick_log_values(estimator, ctrl),
     ]
 

@@ -332,6 +332,16 @@ class Gait(ABC):
             out[i] = self.schedule_into(ti, s).body_ref[0, 1]
         return out.reshape(ts.shape)
 
+    def commanded_velocities(self, t: npt.ArrayLike) -> np.ndarray:
+        """The commanded (ramped) (vx [m/s], vy [m/s], yaw rate [rad/s]) at every time
+        of ``t`` [s]: shape ``t.shape + (3,)`` (:meth:`commanded_velocity`)."""
+        ts = np.asarray(t, dtype=float)
+        out = np.empty((ts.size, 3))
+        s = GaitSchedule()
+        for i, ti in enumerate(ts.ravel().tolist()):
+            out[i] = self.schedule_into(ti, s).velocity
+        return out.reshape((*ts.shape, 3))
+
     def swing_trajectory(
         self,
         lift_off: npt.ArrayLike,

@@ -64,6 +64,7 @@ COLUMNS: tuple[str, ...] = tuple(
     + _joint_columns()
     + [f"contact_{leg}" for leg in LEG_NAMES]
     + [f"stance_{leg}" for leg in LEG_NAMES]
+    + ["cmd_vx", "cmd_vy", "cmd_yaw_rate"]
 )
 """Column names of the CSV log that every run has, in order."""
 
