@@ -1,7 +1,7 @@
 """Disturbance rejection of every controller: the targets of the controllers issue.
 
 Usage: python benchmarks/controllers.py [--suite quick|full] [--workers N] [--json]
-       [--out FILE] [--parts trot,push,envelope,robust]
+       [--out FILE] [--parts trot,push,envelope,robust,commands] [--seeds 1,2]
 
 Each part runs whole closed-loop simulations (:func:`quadvmc.experiments.run`, in
 memory) on all cores and prints what it measured beside the target, PASS or MISS:
@@ -19,6 +19,14 @@ memory) on all cores and prints what it measured beside the target, PASS or MISS
 * ``robust``: floor friction 0.3 ... 1.2, the trunk 30 % heavier, and (``none``) servo
   stiffness 1000 / 2000 / 4000 N m/rad, each a 12 s trot, with the paper's cycloid
   stance profile and with the linear one.
+
+* ``commands`` (not in the default parts): ``balance`` under velocity commands,
+  20 s each with sensor noise (the seeds of ``--seeds``, friction within +/-10 %):
+  vx -0.5 ... 1.5 m/s, vy +/-0.5 m/s, yaw rate +/-1 rad/s and combinations in the
+  periodic trot, and walk / trot / pace / bound / pronk at 0.5 m/s (walk and pronk
+  0.3 m/s): the tracking errors (RMS of the one-cycle mean velocity against the
+  command from 2 s after each change, :func:`quadvmc.outputs.metrics.tracking_errors`)
+  against 0.1 m/s and 0.1 rad/s (0.15 m/s for the gaits), and falls.
 
 ``--json`` prints the whole result as JSON on the last line; ``--out`` writes it to a
 file as the parts finish. Wall time on the 2-core reference machine: see the README.
@@ -85,6 +93,9 @@ def _episode(task: tuple[str, dict[str, Any]]) -> dict[str, Any]:
         "push_roll_width_deg": width("push_roll_range_deg"),
         "push_pitch_width_deg": width("push_pitch_range_deg"),
         "qp_fallbacks": (m.get("controller_statistics") or {}).get("qp_fallbacks"),
+        "tracking_vx_rms": m.get("tracking_vx_rms"),
+        "tracking_vy_rms": m.get("tracking_vy_rms"),
+        "tracking_yaw_rate_rms": m.get("tracking_yaw_rate_rms"),
     }
 
 
@@ -307,7 +318,81 @@ def part_robust(pool: ProcessPoolExecutor, suite: str) -> dict[str, Any]:
     return out
 
 
-PARTS = {"trot": part_trot, "push": part_push, "envelope": part_envelope, "robust": part_robust}
+COMMAND_CASES: tuple[tuple[str, str, tuple[float, float, float]], ...] = (
+    ("vx -0.5", "periodic", (-0.5, 0.0, 0.0)),
+    ("vx 0", "periodic", (0.0, 0.0, 0.0)),
+    ("vx 0.5", "periodic", (0.5, 0.0, 0.0)),
+    ("vx 1.0", "periodic", (1.0, 0.0, 0.0)),
+    ("vx 1.5", "periodic", (1.5, 0.0, 0.0)),
+    ("vy -0.5", "periodic", (0.0, -0.5, 0.0)),
+    ("vy 0.5", "periodic", (0.0, 0.5, 0.0)),
+    ("yaw -1", "periodic", (0.0, 0.0, -1.0)),
+    ("yaw 1", "periodic", (0.0, 0.0, 1.0)),
+    ("vx 0.5 yaw 0.5", "periodic", (0.5, 0.0, 0.5)),
+    ("vx 1.0 vy 0.3", "periodic", (1.0, 0.3, 0.0)),
+    ("vx 0.5 vy -0.3 yaw -0.5", "periodic", (0.5, -0.3, -0.5)),
+    ("walk 0.3", "walk", (0.3, 0.0, 0.0)),
+    ("trot 0.5", "periodic", (0.5, 0.0, 0.0)),
+    ("pace 0.5", "pace", (0.5, 0.0, 0.0)),
+    ("bound 0.5", "bound", (0.5, 0.0, 0.0)),
+    ("pronk 0.3", "pronk", (0.3, 0.0, 0.0)),
+)
+"""The ``commands`` part's runs: (label, gait, (vx [m/s], vy [m/s], yaw rate [rad/s]))."""
+
+COMMAND_DURATION = 20.0  # [s] each command run
+COMMAND_TARGET, GAIT_TARGET = 0.1, 0.15  # [m/s] (and [rad/s]) RMS
+
+
+def part_commands(
+    pool: ProcessPoolExecutor, suite: str, seeds: tuple[int, ...] = (1,)
+) -> dict[str, Any]:
+    from quadvmc.config import ExperimentConfig
+    from quadvmc.experiments import REALISTIC_NOISE, perturbed_friction
+
+    base = ExperimentConfig()
+    noise = {k: getattr(REALISTIC_NOISE, k) for k in REALISTIC_NOISE.__dataclass_fields__}
+    tasks, keys = [], []
+    for label, gait, (vx, vy, wz) in COMMAND_CASES:
+        for seed in seeds:
+            friction = perturbed_friction(base, seed)
+            changes = {
+                "seed": seed,
+                "gait": {"name": gait},
+                "command": {"vx": vx, "vy": vy, "yaw_rate": wz},
+                "sim": {"duration": COMMAND_DURATION, "noise": noise,
+                        "mjcf": {"friction": friction}},
+            }  # fmt: skip
+            tasks.append(("balance", changes))
+            keys.append((label, seed))
+    results = _map(pool, tasks)
+    rows: dict[str, Any] = {}
+    print(f"  commands (balance, {COMMAND_DURATION:g} s, seeds {list(seeds)}): "
+          "vx / vy [m/s], yaw rate [rad/s] RMS, worst seed; falls")  # fmt: skip
+    for label, gait, _ in COMMAND_CASES:
+        runs = [r for (lab, _), r in zip(keys, results, strict=True) if lab == label]
+        target = (
+            COMMAND_TARGET if gait == "periodic" and not label.startswith("trot") else GAIT_TARGET
+        )
+        worst = {
+            k: max((r[k] for r in runs if r[k] is not None), default=None)
+            for k in ("tracking_vx_rms", "tracking_vy_rms", "tracking_yaw_rate_rms")
+        }
+        falls = sum(r["fell"] for r in runs)
+        ok = falls == 0 and all(v is not None and v <= target for v in worst.values())
+        rows[label] = {"gait": gait, "target": target, "falls": falls, **worst, "runs": runs}
+        cells = " ".join("  -  " if v is None else f"{v:5.3f}" for v in worst.values())
+        print(f"    {label:24s} {gait:8s} {cells}  falls {falls}/{len(runs)}  {_verdict(ok)}")
+    return {"seeds": list(seeds), "cases": rows}
+
+
+PARTS = {
+    "trot": part_trot,
+    "push": part_push,
+    "envelope": part_envelope,
+    "robust": part_robust,
+    "commands": part_commands,
+}
+DEFAULT_PARTS = ("trot", "push", "envelope", "robust")
 
 
 def _commit() -> str | None:
@@ -335,7 +420,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--suite", choices=("quick", "full"), default="quick")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    p.add_argument("--parts", default=",".join(PARTS), help="comma-separated: " + ",".join(PARTS))
+    p.add_argument(
+        "--parts", default=",".join(DEFAULT_PARTS), help="comma-separated: " + ",".join(PARTS)
+    )
+    p.add_argument("--seeds", default="1", help="the commands part's noise seeds, e.g. 2,3")
     p.add_argument("--json", action="store_true", help="last line: the results as JSON")
     p.add_argument("--out", help="also write the results to this JSON file")
     args = p.parse_args(argv)
@@ -370,7 +458,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ) as pool:
         for name in parts:
             t0 = time.perf_counter()
-            out[name] = PARTS[name](pool, args.suite)
+            if name == "commands":
+                seeds = tuple(int(v) for v in args.seeds.split(",") if v.strip())
+                out[name] = part_commands(pool, args.suite, seeds)
+            else:
+                out[name] = PARTS[name](pool, args.suite)
             out[name]["wall_s"] = time.perf_counter() - t0
             print(f"  ({name}: {out[name]['wall_s']:.0f} s)")
             if args.out:

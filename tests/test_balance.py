@@ -276,17 +276,22 @@ def test_the_position_placement_terms(compiled: bool) -> None:
     fn = foot_offsets if compiled else python_version(foot_offsets)
     T_st, k = 0.5, 0.28
     base = [T_st, k, 0.3, 0.4, 1.0, 0.02, 0.0]
-    off = np.array([*base, 0.0, 0.05, 0.005, -0.04, 0.025])
+    off = np.array([*base, 0.0, 0.05, 0.005, -0.04, 0.025, 0.0])
     on = off.copy()
     on[7] = 1.0
-    p = np.array([1.0, 0.2, 0.5])  # 0.2 m left of the path, heading 0
+    p = np.array([1.0, 0.2, 0.5])
     for v_y, soft in ((0.2, -0.008), (0.625, -0.025), (0.9, -0.014), (1.3, 0.0)):
-        speeds = np.array([0.5, 0.5, v_y, 0.0])
+        speeds = np.array([0.5, 0.5, v_y, 0.0, 0.2, 0.0])  # 0.2 m left of the path
         x0, y0 = fn(off, p, 0.0, speeds)
         x1, y1 = fn(on, p, 0.0, speeds)
         assert x0 == x1 == pytest.approx(0.5 * T_st / 2)
         assert y0 == pytest.approx(k * v_y)
         assert y1 - y0 == pytest.approx(0.005 + soft)  # y term at its 5 mm clip
+    # turning left at 1 rad/s: the centripetal offset -c v_cmd omega_cmd, to the right
+    turning = off.copy()
+    turning[12] = 0.064  # c = h / g [s^2]
+    x2, y2 = fn(turning, p, 0.0, np.array([0.5, 0.5, 0.0, 0.0, 0.0, 1.0]))
+    assert x2 == pytest.approx(0.5 * T_st / 2) and y2 == pytest.approx(-0.064 * 0.5)
 
 
 def _land_then_read(

@@ -13,7 +13,7 @@ from quadvmc.model.params import LEG_NAMES, RobotParams
 
 ROBOT = RobotParams()
 RF, LF, LH, RH = range(4)
-NAMES = sorted(PRESETS)
+NAMES = sorted(set(PRESETS) - {"stand"})  # stand: no leg ever changes phase (test_go_commands)
 
 
 def sample(name: str, command: GaitCommand | None = None, cycles: int = 3, n: int = 4000):
@@ -144,7 +144,7 @@ def test_zero_command_steps_in_place() -> None:
         ({"offsets": (0.0, 0.5, 0.0)}, "offsets"),
         ({"offsets": (0.0, 0.5, 1.0, 0.5)}, "offsets.LH"),
         ({"offsets": (0.0, -0.1, 0.0, 0.5)}, "offsets.LF"),
-        ({"duty": 1.0}, "duty"),
+        ({"duty": 1.5}, "duty"),
         ({"duty": 0.0}, "duty"),
         ({"cycle_time": math.nan}, "cycle_time"),
         ({"lift_height": -0.1}, "lift_height"),
@@ -158,7 +158,7 @@ def test_periodic_params_reject_bad_values(changes: dict[str, object], field: st
 
 
 def test_presets_are_documented_and_checked() -> None:
-    assert set(PRESETS) == {"periodic", "walk", "pace", "bound", "pronk"}
+    assert set(PRESETS) == {"periodic", "walk", "pace", "bound", "pronk", "stand"}
     assert PRESETS["walk"][0].duty == 0.75
     for params, description in PRESETS.values():
         assert description

@@ -11,16 +11,21 @@ Per tick:
    reaching down until it touches, and so does one that bounces off the ground
    as it lands (its touchdown is undone).
 3. **Desired body wrench** in the heading frame: weight compensation plus
-   spring-dampers on the forward speed (toward the commanded walking speed), the
-   lateral position (saturated) and velocity, the height, and roll, pitch, yaw.
+   spring-dampers on the forward speed (toward the commanded speed), the forward
+   and lateral position on the path the command integrates (saturated), the
+   lateral velocity (toward the commanded one), the height, roll, pitch, and the
+   heading toward the plan's (the yaw rate's integral), the yaw rate toward the
+   commanded one.
 4. **Force distribution** over the feet in contact by a QP with friction
    pyramids (:mod:`quadvmc.controllers.force_qp`); tau = -J_v^T R^T f.
 5. **Compliant stance, stiff swing**: stance joints get low servo gains around
    the point where the foot touched down, plus the QP's torques; swing joints
    track the swing trajectory with the model's stiff gains.
 6. **Foot placement** at hip + v_cmd T_st / 2 + k (v - v_cmd), k = sqrt(h / g) by
-   default, clipped, fore-aft and lateral in the heading frame; the lateral
-   command steers back toward the path (drift correction), and the lateral
+   default, clipped, fore-aft and lateral in the heading frame, plus the turning
+   terms (the hip's rotation over half a stance, and the centripetal offset
+   -(h / g) v_cmd omega_cmd); the lateral command (the commanded lateral speed)
+   steers back toward the path (drift correction), and the lateral
    placement also answers the lateral error, with a softer speed gain (position
    placement).
 
@@ -140,24 +145,30 @@ Gain = index_names("Gain", GAIN_FIELDS)
 """Positions of :data:`GAIN_FIELDS` in the gains array of :func:`body_wrench`."""
 
 Setpoint = index_names(
-    "Setpoint", ("v_cmd", "x_cmd", "z_des", "g", "mass", "path_gain", "max_path_speed")
-)
-"""The set-point array of :func:`body_wrench`: commanded speed [m/s] and forward
-position [m], desired height [m], gravity [m/s^2], mass [kg], path gain [1/s], its
-largest lateral speed [m/s]."""
+    "Setpoint",
+    (
+        "v_cmd", "x_cmd", "z_des", "g", "mass", "path_gain", "max_path_speed",
+        "vy_cmd", "yaw_rate_cmd", "y_cmd", "yaw_ref",
+    ),
+)  # fmt: skip
+"""The set-point array of :func:`body_wrench`: commanded forward speed [m/s], the
+path's x [m] in {w}, desired height [m], gravity [m/s^2], mass [kg], path gain [1/s],
+its largest lateral speed [m/s], the commanded lateral speed [m/s] and yaw rate
+[rad/s], the path's y [m] in {w} and the heading reference [rad]."""
 
 Placement = index_names(
     "Placement",
     (
         "T_st", "k", "clip_x", "clip_y", "use_feedback", "foot_radius", "touchdown_depth",
         "use_position", "lateral_position_gain", "lateral_position_clip",
-        "lateral_speed_gain_change", "lateral_speed_change_clip",
+        "lateral_speed_gain_change", "lateral_speed_change_clip", "turning_gain",
     ),
 )  # fmt: skip
 """The foot placement array of :func:`foot_offsets`: stance time [s], gain k [s], the
 fore-aft and lateral clips [m], the velocity feedback on (1/0), foot radius [m],
 touchdown depth [m], the position placement on (1/0), its gain [m/m] and clip [m],
-the lateral speed gain's change [s] and its clip [m]."""
+the lateral speed gain's change [s] and its clip [m], the share [-] of the turning
+term's centripetal offset."""
 
 
 ABLATION_SWITCHES: tuple[str, ...] = (
@@ -216,6 +227,9 @@ class BalanceParams:
             the term fades back to 0 at twice it, so that after a push (lateral
             speeds beyond 0.6-1.25 m/s) the capture is k's again (unbounded, 3 of the
             36 lateral pushes of 300-450 N of the quick suite fell).
+        turning_gain: Share [-] of the centripetal offset -(h / g) v_x omega_cmd in
+            the lateral placement while turning (the stance's mean lateral force
+            then turns the body's velocity with the heading).
         inertia: Body inertia diag [kg m^2] for the moment; None: the robot's
             composite inertia at the nominal stance.
         use_attitude: Roll, pitch and yaw spring-dampers in the wrench.
@@ -252,6 +266,7 @@ class BalanceParams:
     lateral_position_clip: float = 0.005
     lateral_speed_gain_change: float = -0.04
     lateral_speed_change_clip: float = 0.025
+    turning_gain: float = 1.0
     inertia: tuple[float, float, float] | None = None
     use_attitude: bool = True
     use_qp: bool = True
@@ -288,6 +303,7 @@ class BalanceParams:
         check_nonnegative("lateral_position_gain", self.lateral_position_gain)
         check_nonnegative("lateral_position_clip", self.lateral_position_clip)
         check_nonnegative("lateral_speed_change_clip", self.lateral_speed_change_clip)
+        check_nonnegative("turning_gain", self.turning_gain)
         if len(self.many_feet_force_weights) != 3:
             raise ParameterError(
                 "many_feet_force_weights", self.many_feet_force_weights, "expected three"
@@ -347,7 +363,7 @@ def body_wrench(
     use_attitude: bool,
     r_w: np.ndarray,
     wrench: np.ndarray,
-) -> tuple[float, float, float, float]:
+) -> tuple[float, float, float, float, float]:
     """Step 2 of the module docstring: the desired body wrench, in world axes.
 
     Args:
@@ -362,9 +378,15 @@ def body_wrench(
         r_w: Output (4, 3): the feet relative to the CoM, world axes [m].
         wrench: Output (6,): [moment; force] [N m, N], world axes.
 
+    The path is the point (x_cmd, y_cmd) in {w} that the commanded velocity,
+    turned by the heading reference, integrates to; the position errors are the
+    path's offset from the CoM in the heading frame, the heading error the
+    reference's from the measured heading (wrapped to +/- pi).
+
     Returns:
         (yaw [rad], forward and lateral speed in the heading frame [m/s], the
-        lateral speed command of the drift correction [m/s]).
+        lateral speed command [m/s]: the commanded one plus the drift correction's,
+        the CoM's lateral offset from the path [m], heading frame).
     """
     for i in range(4):
         for a in range(3):
@@ -374,26 +396,23 @@ def body_wrench(
     px, py, pz = p[0], p[1], p[2]
     vx, vy, vz = v[0], v[1], v[2]
     v_fwd, v_lat = cy * vx + sy * vy, -sy * vx + cy * vy
-    v_cmd, x_cmd, z_des = (
-        setpoint[Setpoint.v_cmd],
-        setpoint[Setpoint.x_cmd],
-        setpoint[Setpoint.z_des],
-    )
+    v_cmd, z_des = setpoint[Setpoint.v_cmd], setpoint[Setpoint.z_des]
     g, m = setpoint[Setpoint.g], setpoint[Setpoint.mass]
     path_gain, max_path_speed = setpoint[Setpoint.path_gain], setpoint[Setpoint.max_path_speed]
-    y_lat = -sy * px + cy * py  # the path is the x axis of {w}
-    v_lat_cmd = 0.0
+    vy_cmd, w_cmd = setpoint[Setpoint.vy_cmd], setpoint[Setpoint.yaw_rate_cmd]
+    dx, dy = px - setpoint[Setpoint.x_cmd], py - setpoint[Setpoint.y_cmd]
+    x_fwd, y_lat = cy * dx + sy * dy, -sy * dx + cy * dy  # the CoM from the path
+    v_lat_cmd = vy_cmd
     if use_drift_correction:
-        v_lat_cmd = max(-max_path_speed, min(max_path_speed, -path_gain * y_lat))
+        v_lat_cmd += max(-max_path_speed, min(max_path_speed, -path_gain * y_lat))
     kd_x, kp_x, max_x = G[Gain.kd_x], G[Gain.kp_x], G[Gain.max_x_error]
     kp_y, kd_y, max_y = G[Gain.kp_y], G[Gain.kd_y], G[Gain.max_y_error]
     kp_z, kd_z, kp_rp, kd_rp = G[Gain.kp_z], G[Gain.kd_z], G[Gain.kp_rp], G[Gain.kd_rp]
     kp_yaw, kd_yaw, lim = G[Gain.kp_yaw], G[Gain.kd_yaw], G[Gain.max_attitude_error]
-    x_fwd = cy * px + sy * py
-    e_x = max(-max_x, min(max_x, x_cmd - x_fwd))
+    e_x = max(-max_x, min(max_x, -x_fwd))
     a_x = kd_x * (v_cmd - v_fwd) + kp_x * e_x
     e_y = max(-max_y, min(max_y, -y_lat)) if use_drift_correction else 0.0
-    a_y = lateral_share * (kp_y * e_y + kd_y * (0.0 - v_lat))
+    a_y = lateral_share * (kp_y * e_y + kd_y * (vy_cmd - v_lat))
     a_z = kp_z * (z_des - pz) + kd_z * (0.0 - vz) + g
     fh0, fh1 = m * a_x, m * a_y
     wrench[3] = cy * fh0 - sy * fh1
@@ -408,13 +427,15 @@ def body_wrench(
         wh0, wh1 = cy * w0 + sy * w1, -sy * w0 + cy * w1
         e_r = max(-lim, min(lim, -roll))
         e_p = max(-lim, min(lim, -pitch))
-        e_yaw = max(-lim, min(lim, -yaw)) if use_drift_correction else 0.0
+        d_yaw = setpoint[Setpoint.yaw_ref] - yaw
+        d_yaw -= 2.0 * math.pi * math.floor((d_yaw + math.pi) / (2.0 * math.pi))
+        e_yaw = max(-lim, min(lim, d_yaw)) if use_drift_correction else 0.0
         mh0 = inertia[0] * (kp_rp * e_r - kd_rp * wh0)
         mh1 = inertia[1] * (kp_rp * e_p - kd_rp * wh1)
         wrench[0] = cy * mh0 - sy * mh1
         wrench[1] = sy * mh0 + cy * mh1
-        wrench[2] = inertia[2] * (kp_yaw * e_yaw + kd_yaw * (0.0 - w2))
-    return yaw, v_fwd, v_lat, v_lat_cmd
+        wrench[2] = inertia[2] * (kp_yaw * e_yaw + kd_yaw * (w_cmd - w2))
+    return yaw, v_fwd, v_lat, v_lat_cmd, y_lat
 
 
 @kernel
@@ -425,6 +446,7 @@ def swing_target(
     r: float,
     lift: np.ndarray,
     offset: tuple[float, float],
+    turn: float,
     yaw: float,
     drop: float,
     lift_height: float,
@@ -437,6 +459,8 @@ def swing_target(
         r: Swing progress (may pass 1 for a late foot).
         lift: Lift-off point (3,) in {s} [m].
         offset: Placement (fore-aft, lateral) [m] from the hip, heading frame.
+        turn: The hip's turn [rad] over half a stance, omega_cmd T_st / 2: the
+            placement moves by turn z x (hip - CoM), the hip's own motion while turning.
         yaw: Heading [rad].
         drop: How far below the CoM [m] the touchdown point lies (negative z).
         lift_height: H [m].
@@ -444,8 +468,8 @@ def swing_target(
     hw0 = R[0, 0] * hip[0] + R[0, 1] * hip[1] + R[0, 2] * hip[2]
     hw1 = R[1, 0] * hip[0] + R[1, 1] * hip[1] + R[1, 2] * hip[2]
     cy, sy = math.cos(yaw), math.sin(yaw)
-    td0 = hw0 + cy * offset[0] - sy * offset[1]
-    td1 = hw1 + sy * offset[0] + cy * offset[1]
+    td0 = hw0 + cy * offset[0] - sy * offset[1] - turn * hw1
+    td1 = hw1 + sy * offset[0] + cy * offset[1] + turn * hw0
     td2 = drop
     tx = R[0, 0] * td0 + R[1, 0] * td1 + R[2, 0] * td2
     ty = R[0, 1] * td0 + R[1, 1] * td1 + R[2, 1] * td2
@@ -496,6 +520,7 @@ def leg_commands(
     swing_time: np.ndarray,
     lift: np.ndarray,
     offset: tuple[float, float],
+    turn: float,
     yaw: float,
     drop: float,
     reach_down: tuple[float, float],
@@ -526,7 +551,7 @@ def leg_commands(
         anchor, has_anchor: (4, 3) [m] and (4,) bool, updated in place.
         t: Time [s]; t_event, swing_time: (4,) each swing's start and duration [s].
         lift: Lift-off points (4, 3) in {s}.
-        offset, yaw, lift_height: See :func:`swing_target`.
+        offset, turn, yaw, lift_height: See :func:`swing_target`.
         drop: The touchdown point's height below the CoM [m] (negative) on time;
             a late foot reaches further down, at ``reach_down`` = (speed [m/s],
             furthest [m]).
@@ -571,7 +596,7 @@ def leg_commands(
             r = (t - t_event[i]) / T_i
             reach = min(reach_down[1], reach_down[0] * (r - 1.0) * T_i) if r > 1.0 else 0.0
             target = swing_target(
-                R, P[i, 0:3], pz, r, lift[i], offset, yaw, drop - reach, lift_height
+                R, P[i, 0:3], pz, r, lift[i], offset, turn, yaw, drop - reach, lift_height
             )
         t1, t2, t3, k = reachable_ik(P[i], target, shrink)
         if k > 0:
@@ -713,7 +738,10 @@ def foot_offsets(
 ) -> tuple[float, float]:
     """Step 4's foot placement: the touchdown's (fore-aft, lateral) offset [m] from
     the hip, heading frame: v_cmd T_st / 2 + k (v - v_cmd), each feedback term
-    clipped; with the position placement (``use_position`` 1) the lateral one adds
+    clipped, and laterally the turning term -c v_cmd omega_cmd (c: ``turning_gain``
+    [s^2]; the mean lateral force of the stance turns the velocity with the heading,
+    v x omega of Raibert-style placement); with the position placement
+    (``use_position`` 1) the lateral one adds
     ``lateral_speed_gain_change`` times v_y (up to its clip, then fading back to 0 at
     twice the clip) and ``lateral_position_gain`` times the lateral error y
     (saturated), then is clipped again.
@@ -721,17 +749,19 @@ def foot_offsets(
     Args:
         placement: As :func:`balance_commands`.
         p: CoM position (3,) [m], world axes; yaw: heading [rad].
-        speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s].
+        speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd [m/s], the CoM's lateral offset from
+            the path [m], omega_cmd [rad/s]) (:data:`SPEEDS`).
     """
     v_cmd, v_fwd, v_lat, v_lat_cmd = speeds[0], speeds[1], speeds[2], speeds[3]
+    y_lat, w_cmd = speeds[4], speeds[5]
     T_st, k = placement[Placement.T_st], placement[Placement.k]
     off_x, off_y = v_cmd * T_st / 2.0, v_lat_cmd * T_st / 2.0
+    off_y -= placement[Placement.turning_gain] * v_cmd * w_cmd
     if placement[Placement.use_feedback] != 0.0:
         cx, cyl = placement[Placement.clip_x], placement[Placement.clip_y]
         off_x += max(-cx, min(cx, k * (v_fwd - v_cmd)))
         off_y += max(-cyl, min(cyl, k * (v_lat - v_lat_cmd)))
         if placement[Placement.use_position] != 0.0:
-            y_lat = -math.sin(yaw) * p[0] + math.cos(yaw) * p[1]  # as in body_wrench
             lim = placement[Placement.lateral_position_clip]
             dy = max(-lim, min(lim, placement[Placement.lateral_position_gain] * y_lat))
             # the softer speed capture for the trot's own sway only: up to lim_v it
@@ -759,7 +789,7 @@ def balance_commands(
     The arguments that do not change from tick to tick come first.
 
     Args:
-        speeds: (v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s].
+        speeds: As :func:`foot_offsets`.
         placement: The foot placement settings (:data:`Placement`).
         The rest: as :func:`leg_commands`.
 
@@ -768,9 +798,10 @@ def balance_commands(
     """
     off_x, off_y = foot_offsets(placement, p, yaw, speeds)
     drop = placement[Placement.foot_radius] - p[2] - placement[Placement.touchdown_depth]
+    turn = speeds[5] * placement[Placement.T_st] / 2.0
     return leg_commands(
         P, fk, R, p, stance, loaded, f, anchor, has_anchor, t, t_event, swing_time, lift,
-        (off_x, off_y), yaw, drop, reach_down, lift_height, shrink, q_prev, dt, gains,
+        (off_x, off_y), turn, yaw, drop, reach_down, lift_height, shrink, q_prev, dt, gains,
         cmd[0], cmd[1], cmd[2], cmd[3], cmd[4],
     )  # fmt: skip
 
@@ -830,7 +861,8 @@ BALANCE_STATE: tuple[Field, ...] = (
     ("wrench", np.float64, (6,)),
     ("anchor", np.float64, (4, 3)),
     ("has_anchor", np.uint8, (4,)),
-    ("speeds", np.float64, (4,)),
+    ("y_cmd", np.float64, ()),
+    ("speeds", np.float64, (6,)),
     ("f", np.float64, (4, 3)),
     ("q_prev", np.float64, (4, 3)),
     ("n_loaded", np.int64, ()),
@@ -844,10 +876,11 @@ BALANCE_STATE: tuple[Field, ...] = (
 )
 """The state of the balance tick (a :func:`record`): the contact state, the feet
 (:func:`legs_pj`), the leg phases and their events (:func:`leg_phases`), the last tick
-(``has_prev``, its time [s]) and the forward position x_cmd [m] the commanded speed
-integrates, the set-points of :func:`body_wrench` (:data:`Setpoint`), the feet relative
-to the CoM [m] and the desired wrench [N m, N] in world axes, the stance anchors [m],
-(v_cmd, v_fwd, v_lat, v_lat_cmd) [m/s], the foot forces [N], the last set-points [rad],
+(``has_prev``, its time [s]) and the path (x_cmd, y_cmd) [m] in {w} the commanded
+velocity integrates (turned by the heading reference), the set-points of
+:func:`body_wrench` (:data:`Setpoint`), the feet relative to the CoM [m] and the
+desired wrench [N m, N] in world axes, the stance anchors [m], the speeds and path
+offset of :func:`foot_offsets`, the foot forces [N], the last set-points [rad],
 this tick's loaded feet, heading [rad] and time step [s], the QP's fallback (1/0), and
 the counts of delayed lift-offs, early and late touchdowns and unreachable targets."""
 
@@ -894,16 +927,22 @@ def balance_before_qp(
     s["early"] += early
     s["late"] += late
     dt = t - s["t_prev"] if s["has_prev"] != 0 else 0.0
-    v_cmd = schedule_views(values)[5][0]  # the commanded forward speed
-    s["x_cmd"] += v_cmd * dt
+    _, _, _, _, body_ref, velocity, _ = schedule_views(values)
+    v_cmd, vy_cmd, w_cmd = velocity[0], velocity[1], velocity[2]
+    yaw_ref = body_ref[0, 2]  # the plan's heading, the yaw rate's integral
+    c_ref, s_ref = math.cos(yaw_ref), math.sin(yaw_ref)
+    s["x_cmd"] += (c_ref * v_cmd - s_ref * vy_cmd) * dt
+    s["y_cmd"] += (s_ref * v_cmd + c_ref * vy_cmd) * dt
     setpoint = s["setpoint"]
     setpoint[Setpoint.v_cmd], setpoint[Setpoint.x_cmd] = v_cmd, s["x_cmd"]
+    setpoint[Setpoint.vy_cmd], setpoint[Setpoint.y_cmd] = vy_cmd, s["y_cmd"]
+    setpoint[Setpoint.yaw_rate_cmd], setpoint[Setpoint.yaw_ref] = w_cmd, yaw_ref
     n_loaded = 0
     for i in range(4):
         n_loaded += 1 if loaded[i] else 0
     roll, pitch, _ = matrix_rpy(R)
     r_w, wrench = s["r_w"], s["wrench"]
-    yaw, v_fwd, v_lat, v_lat_cmd = body_wrench(
+    yaw, v_fwd, v_lat, v_lat_cmd, y_lat = body_wrench(
         R, p, v, omega, roll, pitch, fk, c["gains"], setpoint, c["inertia"],
         # on two diagonal feet a sideways force comes with a roll moment about the
         # support line: the lateral terms act (scaled) only on more
@@ -912,6 +951,7 @@ def balance_before_qp(
     )  # fmt: skip
     speeds = s["speeds"]
     speeds[0], speeds[1], speeds[2], speeds[3] = v_cmd, v_fwd, v_lat, v_lat_cmd
+    speeds[4], speeds[5] = y_lat, w_cmd
     s["n_loaded"], s["yaw"], s["dt"] = n_loaded, yaw, dt
     if c["use_qp"] and n_loaded > 0:
         S = c["many_feet_weights"] if n_loaded >= 3 else d["S"]
@@ -1039,6 +1079,7 @@ class BalanceController:
         pl[Placement.lateral_position_clip] = params.lateral_position_clip
         pl[Placement.lateral_speed_gain_change] = params.lateral_speed_gain_change
         pl[Placement.lateral_speed_change_clip] = params.lateral_speed_change_clip
+        pl[Placement.turning_gain] = params.turning_gain * self.z_des / self.g
         c["reach_down_speed"], c["reach_down_max"] = params.reach_down_speed, params.reach_down_max
         c["lift_height"] = self.H
         c["shrink"][:] = REACH_SHRINK
@@ -1059,9 +1100,14 @@ class BalanceController:
 
     @property
     def x_cmd(self) -> float:
-        """The forward position [m] the commanded speed has integrated to (the target
-        of the forward position spring)."""
+        """The path's x [m] in {w} the commanded velocity has integrated to (the
+        target of the forward and lateral position springs, with :attr:`y_cmd`)."""
         return float(self.state[0]["x_cmd"])
+
+    @property
+    def y_cmd(self) -> float:
+        """The path's y [m] in {w} (:attr:`x_cmd`)."""
+        return float(self.state[0]["y_cmd"])
 
     @property
     def last_fallback(self) -> float:
@@ -1083,7 +1129,8 @@ class BalanceController:
         sp[Setpoint.z_des], sp[Setpoint.g], sp[Setpoint.mass] = self.z_des, self.g, self.mass
         sp[Setpoint.path_gain] = self.params.path_gain
         sp[Setpoint.max_path_speed] = self.params.max_path_speed
-        s["x_cmd"] = float(p0[0])  # the forward position the commanded speed integrates from
+        # the path the commanded velocity integrates from
+        s["x_cmd"], s["y_cmd"] = float(p0[0]), float(p0[1])
 
     # ------------------------------------------------------------------- tick
     def step(self, obs: Observation, estimate: BodyState | None) -> JointCommand:

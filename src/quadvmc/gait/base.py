@@ -197,7 +197,7 @@ class GaitPattern:
     Attributes:
         offsets: Phase offset per leg in [0, 1), LEG_NAMES order: leg i stands for
             frac(theta + offset_i) in [0, duty), theta the cycles since walking began.
-        duty: Each leg's stance share of the cycle, in (0, 1).
+        duty: Each leg's stance share of the cycle, in (0, 1] (1: standing).
         cycle_time: Gait cycle T [s].
         lift_height: Swing lift H [m].
         stance_height: S0 [m], hip joint to foot centre in stance.

@@ -51,7 +51,8 @@ class PeriodicParams:
 
     Attributes:
         offsets: Phase offset per leg in [0, 1), LEG_NAMES order (RF, LF, LH, RH).
-        duty: Duty factor: each leg's stance share of the cycle, in (0, 1).
+        duty: Duty factor: each leg's stance share of the cycle, in (0, 1]; 1 stands
+            (no leg ever swings: the ``stand`` gait a schedule can end in).
         cycle_time: Gait cycle T [s].
         lift_height: Swing lift H [m].
         stance_height: S0 [m], from the hip joint down to the foot centre in stance.
@@ -60,7 +61,7 @@ class PeriodicParams:
 
     Raises:
         ParameterError: For offsets outside [0, 1) or not four of them, a duty outside
-            (0, 1), or a non-positive or non-finite time or height.
+            (0, 1], or a non-positive or non-finite time or height.
     """
 
     offsets: tuple[float, float, float, float] = (0.0, 0.5, 0.0, 0.5)
@@ -81,8 +82,8 @@ class PeriodicParams:
                 raise ParameterError(f"offsets.{leg}", value, "expected a phase in [0, 1)")
         object.__setattr__(self, "offsets", tuple(float(v) for v in offsets))
         d = check_positive("duty", self.duty)
-        if d >= 1.0:
-            raise ParameterError("duty", self.duty, "expected a stance share in (0, 1)")
+        if d > 1.0:
+            raise ParameterError("duty", self.duty, "expected a stance share in (0, 1]")
         for name in ("cycle_time", "lift_height", "stance_height"):
             check_positive(name, getattr(self, name))
         for name in ("stand_time", "ramp_time"):
@@ -119,6 +120,10 @@ PRESETS: dict[str, tuple[PeriodicParams, str]] = {
     "pronk": (
         PeriodicParams(offsets=(0.0, 0.0, 0.0, 0.0), duty=0.6, cycle_time=0.5),
         "pronk: all four feet together (duty 0.6, 0.5 s)",
+    ),
+    "stand": (
+        PeriodicParams(offsets=(0.0, 0.0, 0.0, 0.0), duty=1.0, cycle_time=1.0),
+        "stand: all four feet down (duty 1); a schedule can end in it",
     ),
 }
 """The registered periodic gaits: name -> (default parameters, description). Starting
