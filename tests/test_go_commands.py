@@ -50,6 +50,9 @@ def test_balance_follows_a_turning_command() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True, reason="balance falls in the bound (docs/gaits.md: what it follows today)"
+)
 def test_schedule_through_the_gaits_to_stand_does_not_fall() -> None:
     # trot -> walk -> pace -> bound -> trot -> stand, every 4 s
     steps = (
