@@ -197,7 +197,7 @@ class GaitPattern:
     Attributes:
         offsets: Phase offset per leg in [0, 1), LEG_NAMES order: leg i stands for
             frac(theta + offset_i) in [0, duty), theta the cycles since walking began.
-        duty: Each leg's stance share of the cycle, in (0, 1).
+        duty: Each leg's stance share of the cycle, in (0, 1] (1: standing).
         cycle_time: Gait cycle T [s].
         lift_height: Swing lift H [m].
         stance_height: S0 [m], hip joint to foot centre in stance.
@@ -331,6 +331,16 @@ class Gait(ABC):
         for i, ti in enumerate(ts.ravel().tolist()):
             out[i] = self.schedule_into(ti, s).body_ref[0, 1]
         return out.reshape(ts.shape)
+
+    def commanded_velocities(self, t: npt.ArrayLike) -> np.ndarray:
+        """The commanded (ramped) (vx [m/s], vy [m/s], yaw rate [rad/s]) at every time
+        of ``t`` [s]: shape ``t.shape + (3,)`` (:meth:`commanded_velocity`)."""
+        ts = np.asarray(t, dtype=float)
+        out = np.empty((ts.size, 3))
+        s = GaitSchedule()
+        for i, ti in enumerate(ts.ravel().tolist()):
+            out[i] = self.schedule_into(ti, s).velocity
+        return out.reshape((*ts.shape, 3))
 
     def swing_trajectory(
         self,
