@@ -276,3 +276,18 @@ def test_absurd_robot_parameters_refused_readably(tmp_path: Path) -> None:
 def test_empty_out_refused(tmp_path: Path, command: list[str]) -> None:
     refused(cli(*command, "--out", "", cwd=tmp_path), "--out")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_log_from_before_the_command_columns_still_reads(tmp_path: Path) -> None:
+    """Logs written before cmd_vx, cmd_vy, cmd_yaw_rate existed read as written."""
+    import numpy as np
+
+    from quadvmc.outputs.logs import COLUMNS, COMMAND_COLUMNS, read_csv, write_csv
+
+    before = COLUMNS[: -len(COMMAND_COLUMNS)]
+    rows = np.zeros((3, len(before) + 1))
+    rows[:, 0] = (0.0, 0.01, 0.02)
+    write_csv(tmp_path / "log.csv", rows, (*before, "ctrl_body_fx"))
+    log = read_csv(tmp_path / "log.csv")
+    assert list(log["time"]) == [0.0, 0.01, 0.02] and "cmd_vx" not in log
+    assert "ctrl_body_fx" in log

@@ -64,11 +64,16 @@ COLUMNS: tuple[str, ...] = tuple(
     + _joint_columns()
     + [f"contact_{leg}" for leg in LEG_NAMES]
     + [f"stance_{leg}" for leg in LEG_NAMES]
-    + ["cmd_vx", "cmd_vy", "cmd_yaw_rate"]
+    + ["cmd_vx", "cmd_vy", "cmd_yaw_rate"]  # COMMAND_COLUMNS
 )
 """Column names of the CSV log that every run has, in order."""
 
 COLUMN_INDEX: dict[str, int] = {name: i for i, name in enumerate(COLUMNS)}
+
+COMMAND_COLUMNS: tuple[str, ...] = ("cmd_vx", "cmd_vy", "cmd_yaw_rate")
+"""The commanded velocity's columns, the last of :data:`COLUMNS`."""
+
+_COLUMNS_BEFORE_COMMAND = COLUMNS[: -len(COMMAND_COLUMNS)]
 
 CONTROLLER_PREFIX = "ctrl_"
 """Prefix of the controller's own columns."""
@@ -273,8 +278,10 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     if not lines or not lines[0].strip():
         raise LogError(str(path), None, None, "empty file; rerun the simulation")
     header = lines[0].strip().split(",")
-    extra = header[len(COLUMNS) :]
-    if tuple(header[: len(COLUMNS)]) != COLUMNS or not all(
+    # a log from before the command columns existed reads as it was written
+    expected = COLUMNS if tuple(header[: len(COLUMNS)]) == COLUMNS else _COLUMNS_BEFORE_COMMAND
+    extra = header[len(expected) :]
+    if tuple(header[: len(expected)]) != expected or not all(
         c.startswith(CONTROLLER_PREFIX) for c in extra
     ):
         bad = next(
