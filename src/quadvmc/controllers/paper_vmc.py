@@ -8,16 +8,16 @@ share is realised as feedforward joint torques through its Jacobian transpose
 * ``desired_speed``: "commanded" (default) damps the forward CoM velocity toward
   the commanded walking speed, ramped with the gait (section 3.3's "desired speed
   in the forward direction"); "planned" toward the planned instantaneous body
-  speed of the cycloid stance (0 -> 2 S / T_m -> 0 each half cycle), 0.1.0's reading.
+  speed of the cycloid stance (0 -> 2 S / T_m -> 0 each half cycle), the other reading.
 * ``force_feet``: "contact" (default) shares the wrench over the feet that are on
   the ground by the foot sensors (and planned in stance, or late in their swing);
-  "planned" over the feet the clock plans in stance, 0.1.0's choice.
+  "planned" over the feet the clock plans in stance.
 * ``acceleration_feedforward``: the position control it adds to is ``none``'s: the
   planned stance legs also push the share of the force behind the plan's fore-aft
   acceleration (:class:`~quadvmc.controllers.position.PositionParams`, the same
-  default 0.6); 0 gives 0.1.0's set-points (no feedforward beside the wrench).
+  default 0.6); 0 gives the wrench alone as feedforward.
   ``none``'s weight feedforward is not added: the wrench's height spring carries the
-  body (with both it fell in 3 of 5 seeded trots).
+  body (docs/controllers.md says why).
 """
 
 from __future__ import annotations

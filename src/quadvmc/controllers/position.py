@@ -1,11 +1,12 @@
 """``none``: joint position control of the planned trot (the paper's "before
 optimization"). The servos track the planned feet through analytic IK.
 
-Three options, on by default, change what 0.1.0 did (``docs/controllers.md`` says why):
+Three options, on by default, beside plain position control (``docs/controllers.md``
+says why):
 
 * ``weight_feedforward``: each planned stance leg's joints get the torque that
   carries its share of the weight (tau = -J_v^T (0, 0, m g / n)), so the servo no
-  longer needs a position error to hold the body up (0.1.0's body stood 7 mm low);
+  longer needs a position error to hold the body up;
 * ``acceleration_feedforward``: ... and the share of the force that gives the
   planned body its fore-aft acceleration (eq. 44's profile): tau = -J_v^T
   (s m a_x / n, 0, ...), s the option's value, so the servos no longer need a
