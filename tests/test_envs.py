@@ -111,3 +111,51 @@ def test_the_example_rolls_out_zero_and_random_residuals(capsys: pytest.CaptureF
     assert [r["policy"] for r in results] == ["zero", "random"]
     assert all(r["steps"] == 100 and not r["fell"] for r in results)
     assert "zero residual" in capsys.readouterr().out
+
+
+def test_bad_actions_and_stepping_an_ended_or_closed_env_raise() -> None:
+    """A non-finite action raises (it used to give reward NaN, then a silent reset);
+    after termination or truncation step() asks for reset(); after close() nothing runs."""
+    from quadvmc.errors import ParameterError
+
+    env = TrotEnv(config=ExperimentConfig(sim=SimParams(duration=0.02)))
+    env.reset(seed=0)
+    with pytest.raises(ParameterError, match="finite"):
+        env.step(np.full(12, np.nan))
+    ended = False
+    for _ in range(10):
+        _, reward, terminated, truncated, _ = env.step(np.zeros(12))
+        assert np.isfinite(reward)
+        if terminated or truncated:
+            ended = True
+            break
+    assert ended
+    with pytest.raises(ParameterError, match="reset"):
+        env.step(np.zeros(12))
+    env.reset(seed=1)
+    env.step(np.zeros(12))  # a new episode steps again
+    env.close()
+    with pytest.raises(ParameterError, match="close"):
+        env.step(np.zeros(12))
+    with pytest.raises(ParameterError, match="close"):
+        env.reset(seed=2)
+
+
+BAD_OPTIONS = (
+    {"scenario": -1}, {"scenario": 1.5}, {"scenario": 999}, {"scenario": "x"},
+    {"scenario": True}, "str", {"other": 1},
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("options", BAD_OPTIONS)
+def test_reset_options_are_checked(options: object) -> None:
+    from quadvmc.errors import ParameterError
+
+    env = TrotEnv(pushes=True)
+    n = len(env.scenarios)
+    assert n > 2
+    with pytest.raises(ParameterError, match="options"):
+        env.reset(seed=0, options=options)  # type: ignore[arg-type]
+    obs, _ = env.reset(seed=0, options={"scenario": n - 1})
+    assert obs.shape == (OBS_DIM,)
+    env.close()

@@ -291,3 +291,20 @@ def test_a_log_from_before_the_command_columns_still_reads(tmp_path: Path) -> No
     log = read_csv(tmp_path / "log.csv")
     assert list(log["time"]) == [0.0, 0.01, 0.02] and "cmd_vx" not in log
     assert "ctrl_body_fx" in log
+
+
+@pytest.mark.parametrize("timestep", [1e-9, 0.5])
+def test_an_absurd_physics_time_step_is_refused_before_anything_runs(
+    timestep: float, tmp_path: Path
+) -> None:
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f"[sim.mjcf]\ntimestep = {timestep}\n")
+    out = tmp_path / "run"
+    r = subprocess.run(
+        [sys.executable, "-m", "quadvmc.cli", "simulate", "--config", str(cfg), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2 and "sim.mjcf.timestep" in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()

@@ -171,6 +171,8 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         self._duration = sim_p.duration
         self._f_push = np.zeros(3)
         self._obs: Observation | None = None
+        self._ended = False  # the episode terminated or was truncated: reset() next
+        self._closed = False
         self._renderer: Any = None
 
     # ------------------------------------------------------------------ episode
@@ -187,15 +189,17 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
             seed: Seeds the scenario draw and the sensor noise.
             options: ``{"scenario": k}`` picks scenario k instead of drawing one.
         """
+        if self._closed:
+            raise ParameterError("env", "closed", "make a new environment after close()")
+        k = _scenario_option(options, len(self.scenarios))
         super().reset(seed=seed)
         rng = self.np_random
         self._scenario = None
         self._duration = self.config.sim.duration
         if self.scenarios:
-            k = options.get("scenario") if options else None
             if k is None:
                 k = int(rng.integers(len(self.scenarios)))
-            self._scenario = self.scenarios[int(k)]
+            self._scenario = self.scenarios[k]
             self._duration = self._scenario.duration
         self._f_push = np.zeros(3)
         if self._scenario is not None:
@@ -212,16 +216,25 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         if self._estimator is not None:
             self._estimator.reset(p0)
         self._ctrl.reset(p0)
+        self._ended = False
         return self._observation(self._obs), self._info(False, None)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold the action for one action period; see the module docstring."""
+        if self._closed:
+            raise ParameterError("env", "closed", "make a new environment after close()")
         if self._obs is None:
             raise ParameterError("env", "not reset", "call reset() before step()")
+        if self._ended:
+            raise ParameterError(
+                "env", "episode ended", "the episode terminated or was truncated: call reset()"
+            )
         a = np.asarray(action, dtype=float).reshape(-1)
         if a.shape != (12,):
             raise ParameterError("action", a.shape, "expected 12 values")
-        a = np.clip(a, -1.0, 1.0)
+        if not np.all(np.isfinite(a)):
+            raise ParameterError("action", a.tolist(), "expected finite values")
+        a = np.clip(a, -1.0, 1.0)  # the action space's bounds (documented)
         residual = self.residual_scale * a.reshape(4, 3)
         sim, ctrl = self._sim, self._ctrl
         fall_reason: str | None = None
@@ -257,6 +270,7 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         if terminated:
             reward -= w.fall
         truncated = not terminated and sim.time >= self._duration - 1e-9
+        self._ended = terminated or truncated
         info = self._info(terminated, fall_reason)
         return self._observation(obs), float(reward), terminated, truncated, info
 
@@ -324,8 +338,30 @@ class TrotEnv(gym.Env[np.ndarray, np.ndarray]):
         return frame
 
     def close(self) -> None:
-        """Free the renderer and the simulator."""
+        """Free the renderer and the simulator; the environment cannot be used after."""
+        self._closed = True
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
         self._sim.close()
+
+
+def _scenario_option(options: object, n: int) -> int | None:
+    """``reset``'s ``options["scenario"]``: None to draw one, else an index 0 <= k < n."""
+    if options is None:
+        return None
+    if not isinstance(options, dict):
+        raise ParameterError("options", options, "expected a dict such as {'scenario': 0}")
+    unknown = sorted(set(options) - {"scenario"})
+    if unknown:
+        raise ParameterError(f"options.{unknown[0]}", options[unknown[0]], "unknown option")
+    k = options.get("scenario")
+    if k is None:
+        return None
+    if isinstance(k, bool) or not isinstance(k, int | np.integer):
+        raise ParameterError("options.scenario", k, f"expected an integer 0 ... {n - 1}")
+    if n == 0:
+        raise ParameterError("options.scenario", k, "this environment has no push scenarios")
+    if not 0 <= int(k) < n:
+        raise ParameterError("options.scenario", k, f"expected an integer 0 ... {n - 1}")
+    return int(k)

@@ -83,6 +83,13 @@ _FLOOR_CONTYPE = 1
 _FLOOR_CONAFFINITY = 2
 
 
+MIN_TIMESTEP = 1e-5
+"""Smallest physics time step [s] accepted (0.1 s of simulation per 10 000 steps)."""
+
+MAX_TIMESTEP = 0.01
+"""Largest physics time step [s] accepted (the servos' and contacts' stiffness needs less)."""
+
+
 @dataclass(frozen=True)
 class MjcfOptions:
     """Simulation settings of the generated MuJoCo model (validated on construction).
@@ -173,6 +180,13 @@ class MjcfOptions:
             elif value is not None and not isinstance(value, cls):
                 raise ParameterError(name, value, f"expected a {cls.__name__} or None")
         check_positive("timestep", self.timestep)
+        if not MIN_TIMESTEP <= self.timestep <= MAX_TIMESTEP:
+            raise ParameterError(
+                "sim.mjcf.timestep",
+                self.timestep,
+                f"expected {MIN_TIMESTEP:g} ... {MAX_TIMESTEP:g} s (a simulated second would "
+                "take hours below, and contacts go unstable above)",
+            )
         check_nonnegative("friction", self.friction)
         check_nonnegative("torsional_friction", self.torsional_friction)
         check_nonnegative("rolling_friction", self.rolling_friction)
