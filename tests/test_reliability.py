@@ -105,7 +105,7 @@ def _damage(text: str) -> dict[str, str]:
         "header only": lines[0] + "\n",
         "empty": "",
         "not a number": "\n".join([lines[0], ",".join([first[0], "abc", *first[2:]]), *lines[2:]]),
-        "missing columns": "\n".join(",".join(ln.split(",")[:-3]) for ln in lines),
+        "missing columns": "\n".join(",".join(ln.split(",")[:-4]) for ln in lines),
         "changed header": "\n".join([lines[0].replace("pitch", "pitchy"), *lines[1:]]),
         "short extra row": text + "1,2,3\n",
         "nan": "\n".join([lines[0], nan_row, *lines[2:]]),
