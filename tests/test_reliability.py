@@ -308,3 +308,13 @@ def test_an_absurd_physics_time_step_is_refused_before_anything_runs(
     )
     assert r.returncode == 2 and "sim.mjcf.timestep" in r.stderr and "Traceback" not in r.stderr
     assert not out.exists()
+
+
+def test_a_command_field_given_twice_is_refused(tmp_path: Path) -> None:
+    r = subprocess.run(
+        [sys.executable, "-m", "quadvmc.cli", "simulate", "--command", "vx=0.3,vx=0.4",
+         "--out", str(tmp_path / "run")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2 and "vx is given twice" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "run").exists()

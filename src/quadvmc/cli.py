@@ -91,6 +91,8 @@ def _parse_command(text: str) -> dict[str, float]:
             raise ParameterError(
                 "--command", text, "expected vx=V,vy=V,yaw_rate=V ([m/s], [m/s], [rad/s])"
             )
+        if key in values:
+            raise ParameterError("--command", text, f"{key} is given twice")
         try:
             values[key] = float(value)
         except ValueError:
